@@ -1,0 +1,67 @@
+cmake_minimum_required(VERSION 3.18)
+project(tvray VERSION 0.1.0 LANGUAGES CXX)
+
+option(TVRAY_WITH_OIIO "Write PNG/EXR through OpenImageIO (off: raw RGBA float + JSON only)" ON)
+option(TVRAY_BUILD_TESTS "Build the Catch2 test suite" ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+find_package(OpenCL REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(Threads REQUIRED)
+
+add_library(tvray_warnings INTERFACE)
+target_compile_options(tvray_warnings INTERFACE -Wall -Wextra -Wno-unused-parameter)
+
+# Kernels are embedded at build time: every .cl file has its #include "..." of
+# shared headers inlined, with #line markers so build logs name the real file.
+file(GLOB TVRAY_KERNEL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/kernels/*.cl)
+file(GLOB TVRAY_KERNEL_HEADERS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/kernels/*.h)
+add_executable(tvray_embed cmake/embed_kernels.cpp)
+set(TVRAY_EMBEDDED ${CMAKE_BINARY_DIR}/generated/embedded_kernels.cpp)
+add_custom_command(
+  OUTPUT ${TVRAY_EMBEDDED}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/generated
+  COMMAND tvray_embed ${TVRAY_EMBEDDED} ${CMAKE_SOURCE_DIR}/kernels ${TVRAY_KERNEL_SOURCES}
+  DEPENDS tvray_embed ${TVRAY_KERNEL_SOURCES} ${TVRAY_KERNEL_HEADERS}
+  COMMENT "Embedding OpenCL kernels")
+
+# Core library: volumes, OpenCL, rendering. Depends only on OpenCL, zlib and
+# header-only libraries; image files sit at the edge (image_io_*.cpp).
+file(GLOB TVRAY_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/core/*.cpp)
+add_library(tvray_core STATIC ${TVRAY_CORE_SOURCES} ${TVRAY_EMBEDDED})
+target_include_directories(tvray_core PUBLIC ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR})
+target_compile_definitions(tvray_core PUBLIC
+  CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120
+  TVRAY_SOURCE_KERNEL_DIR="${CMAKE_SOURCE_DIR}/kernels")
+target_link_libraries(tvray_core PUBLIC OpenCL::OpenCL nlohmann_json::nlohmann_json ZLIB::ZLIB Threads::Threads
+  PRIVATE tvray_warnings)
+
+# Image output edge.
+add_library(tvray_image STATIC host/image_io.cpp)
+target_link_libraries(tvray_image PUBLIC tvray_core PRIVATE tvray_warnings)
+if(TVRAY_WITH_OIIO)
+  # Debian 12's OpenImageIOConfig.cmake references paths its package does not
+  # ship (opencv4, Imath targets); pkg-config describes it correctly.
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO Imath)
+  target_compile_definitions(tvray_image PUBLIC TVRAY_WITH_OIIO=1)
+  target_link_libraries(tvray_image PRIVATE PkgConfig::OIIO)
+endif()
+
+file(GLOB TVRAY_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/cli/*.cpp)
+add_executable(tvray ${TVRAY_CLI_SOURCES})
+target_link_libraries(tvray PRIVATE tvray_image CLI11::CLI11 tvray_warnings)
+set_target_properties(tvray PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+if(TVRAY_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,492 @@
+// tvray: command-line batch rendering of volume time series.
+//   tvray render  INPUT [options]   one image per time step
+//   tvray devices                   OpenCL platforms and devices
+//   tvray info    INPUT             dims, type, range, steps, emptiness
+#include <CLI/CLI.hpp>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <algorithm>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "tvray/emptiness.hpp"
+#include "tvray/error.hpp"
+#include "tvray/generate.hpp"
+#include "tvray/image_io.hpp"
+#include "tvray/renderer.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace tvray {
+namespace {
+
+struct SeriesOptions {
+  std::string input, dims, type, spacing, time;
+  bool strict = false;
+
+  void add(CLI::App* cmd) {
+    cmd->add_option("input", input, "Volume file (.raw, .nrrd, .nhdr) or printf pattern such as step_%03d.raw")
+        ->required();
+    cmd->add_option("--dims", dims, "Raw dims X,Y,Z (else from NAME_XxYxZ_TYPE.raw or the JSON sidecar)");
+    cmd->add_option("--type", type, "Raw voxel type: uint8|uint16|int16|float32");
+    cmd->add_option("--spacing", spacing, "Voxel spacing SX,SY,SZ (default from header/sidecar, else 1,1,1)");
+    cmd->add_option("--time", time, "Steps FIRST:LAST[:STRIDE] (pattern numbers, or indices into a 4-D file)");
+    cmd->add_flag("--strict", strict, "Reject NaN/Inf voxels instead of rendering them transparent");
+  }
+
+  SeriesSpec spec() const {
+    SeriesSpec s;
+    s.path = input;
+    if (!dims.empty()) s.dims = parse_dims(dims, "--dims");
+    if (!type.empty()) s.type = parse_voxel_type(type, "--type");
+    if (!spacing.empty()) s.spacing = parse_vec3(spacing, "--spacing");
+    if (!time.empty()) s.time = parse_time_range(time);
+    s.strict = strict;
+    return s;
+  }
+
+  static std::array<double, 3> parse_vec3(const std::string& text, const std::string& what) {
+    std::array<double, 3> v{};
+    char tail = 0;
+    if (std::sscanf(text.c_str(), "%lf,%lf,%lf%c", &v[0], &v[1], &v[2], &tail) != 3)
+      throw Error(what + ": expected three numbers X,Y,Z, got '" + text + "'");
+    for (double c : v)
+      if (!std::isfinite(c)) throw Error(what + ": values must be finite, got '" + text + "'");
+    return v;
+  }
+};
+
+ValueRange parse_range(const std::string& text) {
+  ValueRange r;
+  char tail = 0;
+  if (std::sscanf(text.c_str(), "%lf:%lf%c", &r.lo, &r.hi, &tail) != 2 || !(r.hi > r.lo))
+    throw Error("--range: expected 'auto' or LO:HI with LO < HI, got '" + text + "'");
+  return r;
+}
+
+void warn_nonfinite(const Volume& v, bool& warned) {
+  if (v.nonfinite_count == 0 || warned) return;
+  std::fprintf(stderr, "tvray: warning: %s: %llu non-finite voxels rendered transparent (--strict rejects them)\n",
+               v.source.c_str(), (unsigned long long)v.nonfinite_count);
+  warned = true;
+}
+
+class Progress {
+ public:
+  Progress(int total, bool enabled) : total_(total), enabled_(enabled && isatty(2)) {}
+  void update(int done, const std::string& what) {
+    if (!enabled_) return;
+    const double elapsed = seconds();
+    const double eta = done > 0 ? elapsed / done * (total_ - done) : 0.0;
+    const int width = 30, filled = total_ > 0 ? width * done / total_ : width;
+    std::fprintf(stderr, "\r[%.*s%*s] %d/%d  %5.1fs  ETA %5.1fs  %-30.30s", filled,
+                 "##############################", width - filled, "", done, total_, elapsed, eta, what.c_str());
+    std::fflush(stderr);
+  }
+  void finish() {
+    if (enabled_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  double seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+  int total_;
+  bool enabled_;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+struct RenderOptions {
+  SeriesOptions series;
+  std::string device, sampler = "auto", range = "auto", tf = "grayscale", size = "512x512";
+  std::string camera_file, eye, target, up, out, stats, background = "0,0,0";
+  double azimuth = 30, elevation = 20, distance = 0, fov = 30, orbit_step = 0;
+  bool ortho = false, force = false, no_progress = false;
+  RenderSettings settings;
+};
+
+// Orbit distance at which the volume's bounding sphere fills the view.
+double fit_distance(const Volume& vol, double fov_deg) {
+  const VolumeBox box = volume_box(vol.dims, vol.spacing);
+  const double r = std::sqrt(box.max[0] * box.max[0] + box.max[1] * box.max[1] + box.max[2] * box.max[2]);
+  return 1.02 * r / std::sin(fov_deg * M_PI / 360.0);
+}
+
+Camera make_camera(const RenderOptions& o, const Volume& first) {
+  if (!o.camera_file.empty()) return Camera::from_json_file(o.camera_file);
+  Camera cam;
+  if (!o.eye.empty()) {
+    cam.eye = SeriesOptions::parse_vec3(o.eye, "--eye");
+    if (!o.target.empty()) cam.target = SeriesOptions::parse_vec3(o.target, "--target");
+    if (!o.up.empty()) cam.up = SeriesOptions::parse_vec3(o.up, "--up");
+    cam.fov_deg = o.fov;
+    cam.orthographic = o.ortho;
+  } else {
+    cam = Camera::orbit(o.azimuth, o.elevation, o.distance > 0 ? o.distance : fit_distance(first, o.fov), o.fov,
+                        o.ortho);
+  }
+  camera_frame(cam, 16, 16);  // validates eye/target/up now, before any work
+  return cam;
+}
+
+int run_render(RenderOptions& o, CLI::App* cmd) {
+  int w = 0, h = 0;
+  char tail = 0;
+  if (std::sscanf(o.size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w <= 0 || h <= 0 || w > 16384 || h > 16384)
+    throw Error("--size: expected WxH with 1..16384, got '" + o.size + "'");
+  o.settings.width = w;
+  o.settings.height = h;
+  float background[3];
+  {
+    auto bg = SeriesOptions::parse_vec3(o.background, "--background");
+    for (int i = 0; i < 3; ++i) background[i] = float(bg[i]);
+  }
+  const TransferFunction tf = TransferFunction::load(o.tf);
+  VolumeSeries series = VolumeSeries::open(o.series.spec());
+  Volume shape;  // dims and spacing only, for the default camera distance
+  shape.dims = series.dims();
+  shape.spacing = series.spacing();
+  const Camera base_camera = make_camera(o, shape);
+  const bool is_series = series.step_count() > 1;
+  if (o.out.empty()) o.out = image_format_supported("png") ? "out/frame_####.png" : "out/frame_####.raw";
+  const std::string first_out = expand_output_pattern(o.out, series.time_index(0), is_series);
+  {
+    std::string ext = fs::path(first_out).extension().string();
+    if (!ext.empty()) ext = ext.substr(1);
+    if (!image_format_supported(ext))
+      throw Error(first_out + ": this build cannot write '" + ext + "' images" +
+                  (image_format_supported("png") ? " (use .png, .exr or .raw)" : " (built without OpenImageIO: use .raw)"));
+  }
+  if (is_series && expand_output_pattern(o.out, series.time_index(0), true) ==
+                       expand_output_pattern(o.out, series.time_index(series.step_count() - 1), true))
+    throw Error("--out: pattern '" + o.out + "' gives every step the same file name");
+  ensure_output_folder(first_out);
+  o.settings.range = o.range == "auto" ? series.scan_range() : parse_range(o.range);
+
+  ClContext cl(o.device);
+  Renderer renderer(cl, parse_sampler(o.sampler));
+  renderer.set_transfer_function(tf);
+
+  std::string stats_path = o.stats.empty() ? (fs::path(first_out).parent_path() / "stats.jsonl").string() : o.stats;
+  std::ofstream stats_file;
+  if (stats_path != "-") {
+    stats_file.open(stats_path, std::ios::app);
+    if (!stats_file) throw Error(stats_path + ": cannot open the stats file for writing");
+  }
+  std::ostream& stats_out = stats_path == "-" ? std::cout : stats_file;
+
+  Progress progress(series.step_count(), !o.no_progress);
+  bool warned = false;
+  int rendered = 0, kept = 0;
+  for (int i = 0; i < series.step_count(); ++i) {
+    const std::string out = expand_output_pattern(o.out, series.time_index(i), is_series);
+    progress.update(i, fs::path(out).filename().string());
+    if (!o.force && fs::exists(out)) {  // a rerun resumes where it stopped
+      ++kept;
+      continue;
+    }
+    Volume vol = series.load(i);
+    warn_nonfinite(vol, warned);
+    FrameStats st;
+    st.upload_ms = renderer.upload(vol);
+    Camera cam = o.orbit_step != 0 ? base_camera.orbited(o.orbit_step * i) : base_camera;
+    Image img = renderer.render(cam, o.settings, &st);
+    write_image(img, out, background);
+    json rec = {{"step", series.time_index(i)},
+                {"input", series.step_file(i)},
+                {"output", out},
+                {"device", cl.info().name},
+                {"platform", cl.info().platform},
+                {"sampler", sampler_name(renderer.sampler())},
+                {"width", img.width},
+                {"height", img.height},
+                {"upload_ms", st.upload_ms},
+                {"render_ms", st.render_ms},
+                {"samples", st.samples},
+                {"bound_hits", st.bound_hits}};
+    stats_out << rec.dump() << "\n" << std::flush;
+    if (st.bound_hits > 0)
+      std::fprintf(stderr, "tvray: warning: step %d: %llu rays hit the per-ray sample bound\n", series.time_index(i),
+                   (unsigned long long)st.bound_hits);
+    ++rendered;
+  }
+  progress.update(series.step_count(), "done");
+  progress.finish();
+  std::fprintf(stderr, "tvray: %d image(s) written%s, e.g. %s; stats in %s\n", rendered,
+               kept ? (", " + std::to_string(kept) + " kept (use --force to redo)").c_str() : "", first_out.c_str(),
+               stats_path.c_str());
+  return 0;
+}
+
+int run_devices() {
+  for (const auto& d : list_devices()) {
+    std::printf("%d: %s / %s [%s] %s, %u compute units, %.0f MiB global, %.0f MiB max alloc, images %s\n", d.index,
+                d.platform.c_str(), d.name.c_str(), d.type.c_str(), d.version.c_str(), d.compute_units,
+                d.global_mem / 1048576.0, d.max_alloc / 1048576.0, d.image_support ? "yes" : "no");
+  }
+  return 0;
+}
+
+int run_info(const SeriesOptions& so, const std::string& tf_name, int cell_size, bool as_json) {
+  VolumeSeries series = VolumeSeries::open(so.spec());
+  const TransferFunction tf = TransferFunction::load(tf_name);
+  const ValueRange range = series.scan_range();
+  json steps = json::array();
+  for (int i = 0; i < series.step_count(); ++i) {
+    Volume v = series.load(i);
+    CellGrid grid = cell_min_max(v, cell_size);
+    ValueRange r = v.finite_range();
+    steps.push_back({{"step", series.time_index(i)},
+                     {"file", series.step_file(i)},
+                     {"min", r.lo},
+                     {"max", r.hi},
+                     {"nonfinite", v.nonfinite_count},
+                     {"empty_fraction", empty_cell_fraction(grid, tf, range)}});
+  }
+  const auto& sp = series.spacing();
+  if (as_json) {
+    json j = {{"input", so.input},
+              {"dims", {series.dims().x, series.dims().y, series.dims().z}},
+              {"type", voxel_type_name(series.type())},
+              {"spacing", {sp[0], sp[1], sp[2]}},
+              {"time_steps", series.step_count()},
+              {"range", {range.lo, range.hi}},
+              {"cell_size", cell_size},
+              {"transfer_function", tf.name},
+              {"steps", steps}};
+    std::printf("%s\n", j.dump(2).c_str());
+    return 0;
+  }
+  std::printf("%s\n  dims %s, %s, spacing %g,%g,%g, %d step(s), range %g..%g\n", so.input.c_str(),
+              to_string(series.dims()).c_str(), voxel_type_name(series.type()), sp[0], sp[1], sp[2],
+              series.step_count(), range.lo, range.hi);
+  std::printf("  empty cells at cell size %d under TF '%s':\n", cell_size, tf.name.c_str());
+  for (auto& s : steps)
+    std::printf("    step %4d: %6.2f%% empty, values %g..%g%s\n", s["step"].get<int>(),
+                100.0 * s["empty_fraction"].get<double>(), s["min"].get<double>(), s["max"].get<double>(),
+                s["nonfinite"].get<uint64_t>() ? (", " + std::to_string(s["nonfinite"].get<uint64_t>()) +
+                                                  " non-finite").c_str()
+                                               : "");
+  return 0;
+}
+
+struct BenchOptions {
+  SeriesOptions series;
+  std::string device, tf = "grayscale", range = "auto", sizes = "512x512", samplers = "buffer,image", json_path;
+  int repeat = 5, orbit = 4;
+};
+
+std::vector<std::string> split_list(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+// Naive-renderer baseline: median render ms (profiling events) over
+// `repeat` runs after a warm-up, per sampler and image size, on the same
+// data and cameras in one process, so ratios between rows are meaningful.
+int run_bench(const BenchOptions& o) {
+  if (o.repeat < 1 || o.orbit < 1) throw Error("bench: --repeat and --orbit must be >= 1");
+  VolumeSeries series = VolumeSeries::open(o.series.spec());
+  Volume vol = series.load(0);
+  const TransferFunction tf = TransferFunction::load(o.tf);
+  RenderSettings base;
+  base.range = o.range == "auto" ? vol.finite_range() : parse_range(o.range);
+  ClContext cl(o.device);
+  json results = json::array();
+  std::printf("%-10s %-7s %-10s %12s %12s %14s\n", "structure", "sampler", "size", "render_ms", "samples", "samples/s");
+  for (const std::string& sname : split_list(o.samplers)) {
+    const SamplerKind kind = parse_sampler(sname);
+    if (kind == SamplerKind::Image && !cl.info().image_support) continue;
+    Renderer r(cl, kind);
+    const double upload_ms = r.upload(vol);
+    r.set_transfer_function(tf);
+    for (const std::string& size : split_list(o.sizes)) {
+      RenderSettings st = base;
+      char tail = 0;
+      if (std::sscanf(size.c_str(), "%dx%d%c", &st.width, &st.height, &tail) != 2 || st.width <= 0 || st.height <= 0)
+        throw Error("--sizes: expected WxH entries, got '" + size + "'");
+      std::vector<double> frame_ms;
+      uint64_t samples = 0;
+      for (int c = 0; c < o.orbit; ++c) {
+        const Camera cam = Camera::orbit(30.0 + 360.0 * c / o.orbit, 20, fit_distance(vol, 30.0), 30.0);
+        FrameStats fs;
+        r.render(cam, st, &fs);  // warm-up: program build, caches
+        for (int k = 0; k < o.repeat; ++k) {
+          r.render(cam, st, &fs);
+          frame_ms.push_back(fs.render_ms);
+        }
+        samples += fs.samples;
+      }
+      std::sort(frame_ms.begin(), frame_ms.end());
+      const double median = frame_ms[frame_ms.size() / 2];
+      const double per_frame = double(samples) / o.orbit;
+      const double rate = per_frame / (median * 1e-3);
+      std::printf("%-10s %-7s %-10s %12.2f %12.0f %14.4g\n", "naive", sampler_name(r.sampler()), size.c_str(), median,
+                  per_frame, rate);
+      results.push_back({{"structure", "naive"},
+                         {"traversal", "none"},
+                         {"sampler", sampler_name(r.sampler())},
+                         {"width", st.width},
+                         {"height", st.height},
+                         {"render_ms", median},
+                         {"render_ms_all", frame_ms},
+                         {"samples", per_frame},
+                         {"samples_per_s", rate},
+                         {"upload_ms", upload_ms}});
+    }
+  }
+  json doc = {{"input", o.series.input},
+              {"dims", {vol.dims.x, vol.dims.y, vol.dims.z}},
+              {"type", voxel_type_name(vol.type)},
+              {"device", cl.info().name},
+              {"platform", cl.info().platform},
+              {"repeat", o.repeat},
+              {"cameras", o.orbit},
+              {"results", results}};
+  if (!o.json_path.empty()) {
+    std::ofstream out(o.json_path);
+    if (!(out << doc.dump(2) << "\n")) throw Error(o.json_path + ": cannot write the benchmark JSON");
+  }
+  return 0;
+}
+
+int run_generate(const std::string& name, const std::string& dims_text, int steps, uint32_t seed,
+                 const std::string& out) {
+  if (name != "blobs") throw Error("generate: unknown data set '" + name + "' (available: blobs)");
+  if (steps < 1) throw Error("generate: --steps must be >= 1");
+  BlobsParams p;
+  p.dims = parse_dims(dims_text, "--dims");
+  p.steps = steps;
+  p.seed = seed;
+  const bool per_step_files = out.find('%') != std::string::npos || out.find('#') != std::string::npos;
+  ensure_output_folder(expand_output_pattern(out, 0, false));
+  std::vector<Volume> all;
+  for (int t = 0; t < steps; ++t) {
+    Volume v = generate_blobs_step(p, t);
+    if (per_step_files)
+      write_raw_with_sidecar({v}, expand_output_pattern(out, t, true));
+    else
+      all.push_back(std::move(v));
+  }
+  if (!per_step_files) write_raw_with_sidecar(all, out);
+  std::fprintf(stderr, "tvray: wrote %s (%s x %d steps, uint8)\n", out.c_str(), to_string(p.dims).c_str(), steps);
+  return 0;
+}
+
+}  // namespace
+}  // namespace tvray
+
+int main(int argc, char** argv) {
+  using namespace tvray;
+  CLI::App app{"tvray: GPU/CPU volume ray casting of time series through OpenCL"};
+  app.require_subcommand(1);
+  app.footer("Run 'tvray COMMAND --help' for a worked example of each command.");
+
+  RenderOptions ro;
+  CLI::App* render = app.add_subcommand("render", "Render one image per time step");
+  ro.series.add(render);
+  render->add_option("--out", ro.out, "Output pattern: #### or %04d is the step (.png, .exr, .raw)");
+  render->add_option("--tf", ro.tf, "Transfer function: preset name or ParaView colormap JSON")
+      ->capture_default_str();
+  render->add_option("--range", ro.range, "Value range the TF spans: auto (all steps) or LO:HI")
+      ->capture_default_str();
+  render->add_option("--size", ro.size, "Image size WxH")->capture_default_str();
+  render->add_option("--camera", ro.camera_file, "Camera JSON file (look-at or orbit form)");
+  render->add_option("--azimuth", ro.azimuth, "Orbit azimuth in degrees")->capture_default_str();
+  render->add_option("--elevation", ro.elevation, "Orbit elevation in degrees")->capture_default_str();
+  render->add_option("--distance", ro.distance, "Orbit distance (volume spans [-1,1]; default: fit the whole box)");
+  render->add_option("--fov", ro.fov, "Vertical field of view in degrees")->capture_default_str();
+  render->add_flag("--ortho", ro.ortho, "Orthographic projection");
+  render->add_option("--eye", ro.eye, "Look-at form: eye X,Y,Z (with --target, --up)");
+  render->add_option("--target", ro.target, "Look-at target X,Y,Z (default 0,0,0)");
+  render->add_option("--up", ro.up, "Look-at up X,Y,Z (default 0,0,1)");
+  render->add_option("--orbit-step", ro.orbit_step, "Degrees the camera orbits per time step");
+  render->add_option("--step", ro.settings.step, "Sample distance (default 2/(5*max dim), thesis 5)");
+  render->add_option("--opacity-unit", ro.settings.opacity_unit, "Distance the TF's opacity refers to (default: default step)");
+  render->add_option("--ert", ro.settings.ert_threshold, "Early ray termination opacity")->capture_default_str();
+  render->add_option("--density", ro.settings.density, "Opacity scale (thesis 5.4)")->capture_default_str();
+  render->add_option("--tf-scale", ro.settings.tf_scale, "Transfer scale (thesis 5.4)")->capture_default_str();
+  render->add_option("--tf-offset", ro.settings.tf_offset, "Transfer offset")->capture_default_str();
+  render->add_option("--background", ro.background, "PNG background R,G,B in [0,1]")->capture_default_str();
+  render->add_option("--sampler", ro.sampler, "auto|image|buffer (auto: image on GPUs, buffer on CPUs)")
+      ->capture_default_str();
+  render->add_option("--device", ro.device, "OpenCL device index or name substring (or $TVRAY_DEVICE)");
+  render->add_option("--stats", ro.stats, "JSON-lines stats file, '-' for stdout (default OUTDIR/stats.jsonl)");
+  render->add_flag("--force", ro.force, "Overwrite existing images (default: keep them, so reruns resume)");
+  render->add_flag("--no-progress", ro.no_progress, "No progress bar on stderr");
+  render->footer(
+      "Example:\n"
+      "  tvray render data/generated/blobs_96x96x96x8_uint8.raw --tf blobs --size 512x512 \\\n"
+      "      --orbit-step 5 --out out/blobs_####.png\n"
+      "  tvray render scan_%03d.nrrd --time 0:40:2 --range 0:4095 --tf ct-bone --out frames/%04d.png");
+
+  CLI::App* devices = app.add_subcommand("devices", "List OpenCL platforms and devices");
+  devices->footer("Example:\n  tvray devices\n  TVRAY_DEVICE=pthread tvray render ...   # choose a device by name");
+
+  SeriesOptions io;
+  std::string info_tf = "grayscale";
+  int info_cell = 8;
+  bool info_json = false;
+  CLI::App* info = app.add_subcommand("info", "Describe a volume or series: dims, type, range, emptiness");
+  io.add(info);
+  info->add_option("--tf", info_tf, "Transfer function deciding emptiness")->capture_default_str();
+  info->add_option("--cell-size", info_cell, "Emptiness cell size in voxels")->capture_default_str()
+      ->check(CLI::Range(1, 256));
+  info->add_flag("--json", info_json, "Print one JSON object");
+  info->footer("Example:\n  tvray info data/generated/blobs_96x96x96x8_uint8.raw --tf blobs");
+
+  std::string gen_name, gen_dims = "96,96,96", gen_out;
+  int gen_steps = 8;
+  uint32_t gen_seed = 1;
+  CLI::App* generate = app.add_subcommand("generate", "Write a generated time series (raw + JSON sidecar)");
+  generate->add_option("name", gen_name, "Data set: blobs (moving, growing soft blobs)")->required();
+  generate->add_option("--dims", gen_dims, "Dims X,Y,Z")->capture_default_str();
+  generate->add_option("--steps", gen_steps, "Time steps")->capture_default_str();
+  generate->add_option("--seed", gen_seed, "Random seed (same seed, same bytes)")->capture_default_str();
+  generate->add_option("--out", gen_out, "One .raw file for all steps, or a pattern (step_%03d.raw) for one per step")
+      ->required();
+  generate->footer("Example:\n  tvray generate blobs --dims 96,96,96 --steps 8 --out data/generated/blobs_96x96x96x8_uint8.raw");
+
+  BenchOptions bo;
+  CLI::App* bench = app.add_subcommand("bench", "Benchmark the renderer on one volume (medians of repeated runs)");
+  bo.series.add(bench);
+  bench->add_option("--tf", bo.tf, "Transfer function")->capture_default_str();
+  bench->add_option("--range", bo.range, "Value range: auto or LO:HI")->capture_default_str();
+  bench->add_option("--sizes", bo.sizes, "Image sizes, comma separated")->capture_default_str();
+  bench->add_option("--samplers", bo.samplers, "Samplers, comma separated (image skipped without image support)")
+      ->capture_default_str();
+  bench->add_option("--repeat", bo.repeat, "Timed renders per camera after one warm-up")->capture_default_str();
+  bench->add_option("--orbit", bo.orbit, "Number of cameras around the volume")->capture_default_str();
+  bench->add_option("--device", bo.device, "OpenCL device index or name substring");
+  bench->add_option("--json", bo.json_path, "Write the results as JSON");
+  bench->footer("Example:\n  tvray bench data/generated/blobs_256x256x256x1_uint8.raw --sizes 512x512,1024x1024 \\\n"
+                "      --samplers buffer,image --repeat 5 --json out/bench.json");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    if (render->parsed()) return run_render(ro, render);
+    if (devices->parsed()) return run_devices();
+    if (info->parsed()) return run_info(io, info_tf, info_cell, info_json);
+    if (bench->parsed()) return run_bench(bo);
+    if (generate->parsed()) return run_generate(gen_name, gen_dims, gen_steps, gen_seed, gen_out);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "tvray: error: %s\n", e.what());
+    return 1;
+  }
+  return 1;
+}

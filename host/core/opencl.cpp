@@ -1,0 +1,237 @@
+#include "tvray/opencl.hpp"
+
+#include <algorithm>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include "host/core/embedded_kernels.hpp"
+#include "tvray/error.hpp"
+
+namespace tvray {
+
+const char* cl_error_name(cl_int code) {
+  switch (code) {
+#define TVRAY_CL_ERR(name) \
+  case name:               \
+    return #name;
+    TVRAY_CL_ERR(CL_SUCCESS)
+    TVRAY_CL_ERR(CL_DEVICE_NOT_FOUND)
+    TVRAY_CL_ERR(CL_DEVICE_NOT_AVAILABLE)
+    TVRAY_CL_ERR(CL_COMPILER_NOT_AVAILABLE)
+    TVRAY_CL_ERR(CL_MEM_OBJECT_ALLOCATION_FAILURE)
+    TVRAY_CL_ERR(CL_OUT_OF_RESOURCES)
+    TVRAY_CL_ERR(CL_OUT_OF_HOST_MEMORY)
+    TVRAY_CL_ERR(CL_PROFILING_INFO_NOT_AVAILABLE)
+    TVRAY_CL_ERR(CL_MEM_COPY_OVERLAP)
+    TVRAY_CL_ERR(CL_IMAGE_FORMAT_MISMATCH)
+    TVRAY_CL_ERR(CL_IMAGE_FORMAT_NOT_SUPPORTED)
+    TVRAY_CL_ERR(CL_BUILD_PROGRAM_FAILURE)
+    TVRAY_CL_ERR(CL_MAP_FAILURE)
+    TVRAY_CL_ERR(CL_MISALIGNED_SUB_BUFFER_OFFSET)
+    TVRAY_CL_ERR(CL_EXEC_STATUS_ERROR_FOR_EVENTS_IN_WAIT_LIST)
+    TVRAY_CL_ERR(CL_COMPILE_PROGRAM_FAILURE)
+    TVRAY_CL_ERR(CL_LINKER_NOT_AVAILABLE)
+    TVRAY_CL_ERR(CL_LINK_PROGRAM_FAILURE)
+    TVRAY_CL_ERR(CL_DEVICE_PARTITION_FAILED)
+    TVRAY_CL_ERR(CL_KERNEL_ARG_INFO_NOT_AVAILABLE)
+    TVRAY_CL_ERR(CL_INVALID_VALUE)
+    TVRAY_CL_ERR(CL_INVALID_DEVICE_TYPE)
+    TVRAY_CL_ERR(CL_INVALID_PLATFORM)
+    TVRAY_CL_ERR(CL_INVALID_DEVICE)
+    TVRAY_CL_ERR(CL_INVALID_CONTEXT)
+    TVRAY_CL_ERR(CL_INVALID_QUEUE_PROPERTIES)
+    TVRAY_CL_ERR(CL_INVALID_COMMAND_QUEUE)
+    TVRAY_CL_ERR(CL_INVALID_HOST_PTR)
+    TVRAY_CL_ERR(CL_INVALID_MEM_OBJECT)
+    TVRAY_CL_ERR(CL_INVALID_IMAGE_FORMAT_DESCRIPTOR)
+    TVRAY_CL_ERR(CL_INVALID_IMAGE_SIZE)
+    TVRAY_CL_ERR(CL_INVALID_SAMPLER)
+    TVRAY_CL_ERR(CL_INVALID_BINARY)
+    TVRAY_CL_ERR(CL_INVALID_BUILD_OPTIONS)
+    TVRAY_CL_ERR(CL_INVALID_PROGRAM)
+    TVRAY_CL_ERR(CL_INVALID_PROGRAM_EXECUTABLE)
+    TVRAY_CL_ERR(CL_INVALID_KERNEL_NAME)
+    TVRAY_CL_ERR(CL_INVALID_KERNEL_DEFINITION)
+    TVRAY_CL_ERR(CL_INVALID_KERNEL)
+    TVRAY_CL_ERR(CL_INVALID_ARG_INDEX)
+    TVRAY_CL_ERR(CL_INVALID_ARG_VALUE)
+    TVRAY_CL_ERR(CL_INVALID_ARG_SIZE)
+    TVRAY_CL_ERR(CL_INVALID_KERNEL_ARGS)
+    TVRAY_CL_ERR(CL_INVALID_WORK_DIMENSION)
+    TVRAY_CL_ERR(CL_INVALID_WORK_GROUP_SIZE)
+    TVRAY_CL_ERR(CL_INVALID_WORK_ITEM_SIZE)
+    TVRAY_CL_ERR(CL_INVALID_GLOBAL_OFFSET)
+    TVRAY_CL_ERR(CL_INVALID_EVENT_WAIT_LIST)
+    TVRAY_CL_ERR(CL_INVALID_EVENT)
+    TVRAY_CL_ERR(CL_INVALID_OPERATION)
+    TVRAY_CL_ERR(CL_INVALID_GL_OBJECT)
+    TVRAY_CL_ERR(CL_INVALID_BUFFER_SIZE)
+    TVRAY_CL_ERR(CL_INVALID_MIP_LEVEL)
+    TVRAY_CL_ERR(CL_INVALID_GLOBAL_WORK_SIZE)
+    TVRAY_CL_ERR(CL_INVALID_PROPERTY)
+    TVRAY_CL_ERR(CL_INVALID_IMAGE_DESCRIPTOR)
+    TVRAY_CL_ERR(CL_INVALID_COMPILER_OPTIONS)
+    TVRAY_CL_ERR(CL_INVALID_LINKER_OPTIONS)
+    TVRAY_CL_ERR(CL_INVALID_DEVICE_PARTITION_COUNT)
+#undef TVRAY_CL_ERR
+    case -1001:
+      return "CL_PLATFORM_NOT_FOUND_KHR";
+    default:
+      return "CL_UNKNOWN_ERROR";
+  }
+}
+
+void cl_check(cl_int code, const char* call, const std::string& detail) {
+  if (code == CL_SUCCESS) return;
+  std::ostringstream msg;
+  msg << call << " failed: " << cl_error_name(code) << " (" << code << ")";
+  if (!detail.empty()) msg << ": " << detail;
+  throw Error(msg.str());
+}
+
+namespace {
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return s;
+}
+
+std::string trim(std::string s) {
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\0')) s.pop_back();
+  size_t b = s.find_first_not_of(' ');
+  return b == std::string::npos ? std::string() : s.substr(b);
+}
+
+struct Found {
+  DeviceInfo info;
+  cl::Device device;
+};
+
+std::vector<Found> enumerate() {
+  std::vector<cl::Platform> platforms;
+  cl_int err = cl::Platform::get(&platforms);
+  if (err == -1001 || platforms.empty())
+    throw Error("no OpenCL platform found (install pocl-opencl-icd, or register your GPU's ICD in /etc/OpenCL/vendors or $OCL_ICD_VENDORS)");
+  cl_check(err, "clGetPlatformIDs");
+  std::vector<Found> found;
+  for (auto& platform : platforms) {
+    std::vector<cl::Device> devices;
+    err = platform.getDevices(CL_DEVICE_TYPE_ALL, &devices);
+    if (err == CL_DEVICE_NOT_FOUND) continue;
+    cl_check(err, "clGetDeviceIDs");
+    for (auto& dev : devices) {
+      Found f;
+      f.device = dev;
+      f.info.index = int(found.size());
+      f.info.platform = trim(platform.getInfo<CL_PLATFORM_NAME>());
+      f.info.name = trim(dev.getInfo<CL_DEVICE_NAME>());
+      f.info.vendor = trim(dev.getInfo<CL_DEVICE_VENDOR>());
+      f.info.version = trim(dev.getInfo<CL_DEVICE_VERSION>());
+      cl_device_type type = dev.getInfo<CL_DEVICE_TYPE>();
+      f.info.type = (type & CL_DEVICE_TYPE_GPU) ? "GPU" : (type & CL_DEVICE_TYPE_CPU) ? "CPU" : "other";
+      f.info.global_mem = dev.getInfo<CL_DEVICE_GLOBAL_MEM_SIZE>();
+      f.info.max_alloc = dev.getInfo<CL_DEVICE_MAX_MEM_ALLOC_SIZE>();
+      f.info.image_support = dev.getInfo<CL_DEVICE_IMAGE_SUPPORT>() != 0;
+      f.info.compute_units = dev.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>();
+      found.push_back(f);
+    }
+  }
+  if (found.empty()) throw Error("no OpenCL device found on any platform");
+  return found;
+}
+
+}  // namespace
+
+std::vector<DeviceInfo> list_devices() {
+  std::vector<DeviceInfo> out;
+  for (auto& f : enumerate()) out.push_back(f.info);
+  return out;
+}
+
+ClContext::ClContext(const std::string& selector_arg) {
+  std::string selector = selector_arg;
+  if (selector.empty()) {
+    if (const char* env = std::getenv("TVRAY_DEVICE")) selector = env;
+  }
+  auto found = enumerate();
+  const Found* chosen = nullptr;
+  if (selector.empty()) {
+    for (auto& f : found)
+      if (f.info.type == "GPU") {
+        chosen = &f;
+        break;
+      }
+    if (!chosen) chosen = &found[0];
+  } else if (selector.find_first_not_of("0123456789") == std::string::npos) {
+    size_t idx = std::stoul(selector);
+    if (idx >= found.size())
+      throw Error("no OpenCL device " + selector + " (there are " + std::to_string(found.size()) +
+                  "; see `tvray devices`)");
+    chosen = &found[idx];
+  } else {
+    std::string needle = lower(selector);
+    for (auto& f : found)
+      if (lower(f.info.platform + " " + f.info.name).find(needle) != std::string::npos) {
+        chosen = &f;
+        break;
+      }
+    if (!chosen) throw Error("no OpenCL device matches '" + selector + "' (see `tvray devices`)");
+  }
+  info_ = chosen->info;
+  device_ = chosen->device;
+  is_cpu_ = info_.type == "CPU";
+  cl_int err = CL_SUCCESS;
+  context_ = cl::Context(device_, nullptr, nullptr, nullptr, &err);
+  cl_check(err, "clCreateContext", info_.name);
+  queue_ = cl::CommandQueue(context_, device_, CL_QUEUE_PROFILING_ENABLE, &err);
+  cl_check(err, "clCreateCommandQueue", info_.name);
+}
+
+cl::Program& ClContext::program(const std::string& file, const std::string& options) {
+  const std::string key = file + "|" + options;
+  auto it = programs_.find(key);
+  if (it != programs_.end()) return it->second;
+
+  std::string source, extra;
+  if (const char* dir = std::getenv("TVRAY_KERNEL_DIR")) {
+    // Development: kernels straight from disk; the compiler resolves includes.
+    std::ifstream in(std::string(dir) + "/" + file);
+    if (!in) throw Error(std::string(dir) + "/" + file + ": cannot read kernel source ($TVRAY_KERNEL_DIR)");
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    source = ss.str();
+    extra = std::string(" -I ") + dir;
+  } else {
+    for (auto& k : embedded_kernels())
+      if (k.name == file) source = k.source;
+    if (source.empty()) throw Error("kernel " + file + " is not embedded in this build");
+  }
+  cl_int err = CL_SUCCESS;
+  cl::Program program(context_, source, false, &err);
+  cl_check(err, "clCreateProgramWithSource", file);
+  const std::string opts = options + extra;
+  err = program.build(std::vector<cl::Device>{device_}, opts.c_str());
+  if (err != CL_SUCCESS) {
+    std::string log = program.getBuildInfo<CL_PROGRAM_BUILD_LOG>(device_);
+    // The log is multi-line by nature: print it first, then the one-line error.
+    throw Error("clBuildProgram failed: " + std::string(cl_error_name(err)) + " (" + std::to_string(err) +
+                "): kernels/" + file + " [" + opts + "]\n" + log);
+  }
+  return programs_.emplace(key, program).first->second;
+}
+
+double ClContext::event_ms(const cl::Event& ev) {
+  cl_ulong start = 0, end = 0;
+  cl_check(ev.getProfilingInfo(CL_PROFILING_COMMAND_START, &start), "clGetEventProfilingInfo");
+  cl_check(ev.getProfilingInfo(CL_PROFILING_COMMAND_END, &end), "clGetEventProfilingInfo");
+  return double(end - start) * 1e-6;
+}
+
+void ClContext::record(const std::string& kernel, double ms) {
+  auto& slot = launches_[kernel];
+  slot.first += ms;
+  slot.second += 1;
+}
+
+}  // namespace tvray

@@ -1,0 +1,106 @@
+// The double-precision host reference renderer: the same compositing loop as
+// the kernels (kernels/tvray_composite_loop.h), instantiated with double and
+// a host trilinear sampler over the volume's exact voxel values.
+#include <cmath>
+#include <thread>
+#include <vector>
+
+#include "host/core/render_math.hpp"
+#include "host/core/render_setup.hpp"
+#include "tvray/renderer.hpp"
+
+namespace tvray {
+namespace f64 {
+
+struct HostVolume {
+  std::vector<double> values;  // NaN for non-finite voxels
+};
+
+#define TVRAY_VOLUME_PARAM const HostVolume* volume
+#define TVRAY_VOLUME_ARG volume
+static inline double tvray_sample(TVRAY_VOLUME_PARAM, const tvray_shade* s, tvray_vec3 c) {
+  int x0, x1, y0, y1, z0, z1;
+  double wx, wy, wz;
+  tvray_trilinear_axis(c.x, s->nx, &x0, &x1, &wx);
+  tvray_trilinear_axis(c.y, s->ny, &y0, &y1, &wy);
+  tvray_trilinear_axis(c.z, s->nz, &z0, &z1, &wz);
+  auto at = [&](int x, int y, int z) { return volume->values[(size_t(z) * s->ny + y) * s->nx + x]; };
+  double v[8] = {at(x0, y0, z0), at(x1, y0, z0), at(x0, y1, z0), at(x1, y1, z0),
+                 at(x0, y0, z1), at(x1, y0, z1), at(x0, y1, z1), at(x1, y1, z1)};
+  return tvray_trilerp(v, wx, wy, wz);
+}
+#define TVRAY_REAL double
+#include "kernels/tvray_composite_loop.h"
+#undef TVRAY_REAL
+#undef TVRAY_VOLUME_PARAM
+#undef TVRAY_VOLUME_ARG
+
+}  // namespace f64
+
+Image render_reference(const Volume& volume, const TransferFunction& tf, const Camera& camera,
+                       const RenderSettings& settings, uint64_t* samples_out) {
+  using namespace f64;
+  const RenderSetup rs = make_render_setup(volume.dims, volume.spacing, camera, settings);
+  HostVolume hv;
+  hv.values.resize(volume.dims.count());
+  for (uint64_t i = 0; i < hv.values.size(); ++i) hv.values[i] = volume.value(i);
+
+  tvray_shade s;
+  s.box_min = tvray_make_vec3(rs.box.min[0], rs.box.min[1], rs.box.min[2]);
+  s.voxels_per_unit = tvray_make_vec3(rs.voxels_per_unit[0], rs.voxels_per_unit[1], rs.voxels_per_unit[2]);
+  s.step = rs.step;
+  s.ert_threshold = settings.ert_threshold;
+  s.opacity_exponent = rs.opacity_exponent;
+  s.density = settings.density;
+  s.tf_scale = settings.tf_scale;
+  s.tf_offset = settings.tf_offset;
+  s.value_scale = rs.value_scale;
+  s.value_offset = rs.value_offset;
+  s.nx = int(volume.dims.x);
+  s.ny = int(volume.dims.y);
+  s.nz = int(volume.dims.z);
+  s.tf_size = int(tf.table.size());
+  s.max_samples = rs.max_samples;
+  const float* table = tf.table.front().data();
+  const tvray_vec3 bmax = tvray_make_vec3(rs.box.max[0], rs.box.max[1], rs.box.max[2]);
+  auto v3 = [](const Vec3d& v) { return tvray_make_vec3(v[0], v[1], v[2]); };
+
+  Image img;
+  img.width = settings.width;
+  img.height = settings.height;
+  img.rgba.assign(size_t(img.width) * img.height * 4, 0.0f);
+  std::vector<uint64_t> row_samples(img.height, 0);
+  auto render_rows = [&](int first, int stride) {
+    for (int py = first; py < img.height; py += stride) {
+      for (int px = 0; px < img.width; ++px) {
+        tvray_vec3 o, d;
+        tvray_camera_ray(v3(rs.frame.eye), v3(rs.frame.forward), v3(rs.frame.right), v3(rs.frame.up),
+                         rs.frame.orthographic, px, py, img.width, img.height, &o, &d);
+        tvray_rgba acc = {0, 0, 0, 0};
+        int samples = 0;
+        double t0, t1;
+        if (tvray_intersect_box(o, d, s.box_min, bmax, &t0, &t1)) {
+          double t_entry = std::fmax(t0, 0.0);
+          tvray_composite_interval(&hv, table, &s, o, d, t_entry, t_entry, t1, &acc, &samples);
+        }
+        float* out = &img.rgba[(size_t(py) * img.width + px) * 4];
+        out[0] = float(acc.r);
+        out[1] = float(acc.g);
+        out[2] = float(acc.b);
+        out[3] = float(acc.a);
+        row_samples[py] += samples;
+      }
+    }
+  };
+  const int threads = std::max(1u, std::thread::hardware_concurrency());
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) pool.emplace_back(render_rows, t, threads);
+  for (auto& t : pool) t.join();
+  if (samples_out) {
+    *samples_out = 0;
+    for (auto n : row_samples) *samples_out += n;
+  }
+  return img;
+}
+
+}  // namespace tvray

@@ -1,0 +1,273 @@
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "host/core/render_setup.hpp"
+#include "kernels/tvray_render_params.h"
+#include "tvray/error.hpp"
+#include "tvray/renderer.hpp"
+
+namespace tvray {
+
+SamplerKind parse_sampler(const std::string& name) {
+  if (name == "auto") return SamplerKind::Auto;
+  if (name == "image") return SamplerKind::Image;
+  if (name == "buffer") return SamplerKind::Buffer;
+  throw Error("--sampler: unknown sampler '" + name + "' (auto, image, buffer)");
+}
+
+const char* sampler_name(SamplerKind kind) {
+  switch (kind) {
+    case SamplerKind::Image:
+      return "image";
+    case SamplerKind::Buffer:
+      return "buffer";
+    default:
+      return "auto";
+  }
+}
+
+namespace {
+
+const char* cl_voxel_type(VoxelType t) {
+  switch (t) {
+    case VoxelType::UInt8:
+      return "uchar";
+    case VoxelType::UInt16:
+      return "ushort";
+    case VoxelType::Int16:
+      return "short";
+    default:
+      return "float";
+  }
+}
+
+// What read_imagef returns for integer data is normalised; this undoes it.
+double image_value_scale(VoxelType t) {
+  switch (t) {
+    case VoxelType::UInt8:
+      return 255.0;
+    case VoxelType::UInt16:
+      return 65535.0;
+    case VoxelType::Int16:
+      return 32767.0;
+    default:
+      return 1.0;
+  }
+}
+
+void copy3(float dst[3], const double src[3]) {
+  for (int a = 0; a < 3; ++a) dst[a] = float(src[a]);
+}
+
+std::string human_bytes(uint64_t b) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%llu bytes (%.1f MiB)", (unsigned long long)b, b / 1048576.0);
+  return buf;
+}
+
+}  // namespace
+
+void check_fits_device(const DeviceInfo& device, uint64_t bytes, const std::string& source) {
+  if (bytes > device.max_alloc)
+    throw Error(source + ": volume needs " + human_bytes(bytes) + " but device '" + device.name +
+                "' allows at most " + human_bytes(device.max_alloc) + " in one allocation");
+}
+
+struct Renderer::Impl {
+  ClContext& cl;
+  SamplerKind requested;
+  SamplerKind active = SamplerKind::Buffer;
+  Dims dims;
+  VoxelType type = VoxelType::UInt8;
+  std::array<double, 3> spacing{1, 1, 1};
+  bool have_volume = false;
+  cl::Buffer volume_buffer;
+  cl::Image3D volume_image;
+  cl::Buffer tf_buffer;
+  int tf_size = 0;
+  cl::Buffer image_buffer, samples_buffer, bound_buffer;
+  size_t image_capacity = 0;
+
+  Impl(ClContext& c, SamplerKind s) : cl(c), requested(s) {}
+
+  cl::Kernel kernel() {
+    std::string opts = "-cl-std=CL1.2";
+    if (active == SamplerKind::Image)
+      opts += " -DTVRAY_SAMPLER_IMAGE";
+    else
+      opts += std::string(" -DTVRAY_VOXEL_T=") + cl_voxel_type(type);
+    cl_int err = CL_SUCCESS;
+    cl::Kernel k(cl.program("render_naive.cl", opts), "render_naive", &err);
+    cl_check(err, "clCreateKernel", "render_naive");
+    return k;
+  }
+};
+
+Renderer::Renderer(ClContext& cl, SamplerKind sampler) : impl_(std::make_unique<Impl>(cl, sampler)) {
+  if (sampler == SamplerKind::Image && !cl.info().image_support)
+    throw Error("--sampler image: device '" + cl.info().name + "' has no image support");
+}
+
+Renderer::~Renderer() = default;
+
+SamplerKind Renderer::sampler() const { return impl_->active; }
+
+double Renderer::upload(const Volume& volume) {
+  Impl& m = *impl_;
+  const uint64_t bytes = volume.bytes.size();
+  if (bytes != volume.dims.count() * voxel_size(volume.type))
+    throw Error(volume.source + ": volume holds " + std::to_string(bytes) + " bytes, dims say otherwise");
+  check_fits_device(m.cl.info(), bytes, volume.source);
+
+  // Images are faster on GPUs (texture units), buffers on PoCL (measured).
+  m.active = m.requested;
+  if (m.active == SamplerKind::Auto)
+    m.active = (!m.cl.is_cpu() && m.cl.info().image_support) ? SamplerKind::Image : SamplerKind::Buffer;
+  if (m.active == SamplerKind::Image) {
+    size_t mw = m.cl.device().getInfo<CL_DEVICE_IMAGE3D_MAX_WIDTH>();
+    size_t mh = m.cl.device().getInfo<CL_DEVICE_IMAGE3D_MAX_HEIGHT>();
+    size_t md = m.cl.device().getInfo<CL_DEVICE_IMAGE3D_MAX_DEPTH>();
+    if (volume.dims.x > mw || volume.dims.y > mh || volume.dims.z > md) {
+      if (m.requested == SamplerKind::Image)
+        throw Error(volume.source + ": " + to_string(volume.dims) + " exceeds the device's 3-D image limit " +
+                    std::to_string(mw) + "x" + std::to_string(mh) + "x" + std::to_string(md) +
+                    " (use --sampler buffer)");
+      m.active = SamplerKind::Buffer;
+    }
+  }
+
+  cl_int err = CL_SUCCESS;
+  cl::Event ev;
+  m.dims = volume.dims;
+  m.type = volume.type;
+  m.spacing = volume.spacing;
+  if (m.active == SamplerKind::Image) {
+    cl::ImageFormat format(CL_R, CL_FLOAT);
+    if (volume.type == VoxelType::UInt8) format.image_channel_data_type = CL_UNORM_INT8;
+    if (volume.type == VoxelType::UInt16) format.image_channel_data_type = CL_UNORM_INT16;
+    if (volume.type == VoxelType::Int16) format.image_channel_data_type = CL_SNORM_INT16;
+    m.volume_image = cl::Image3D(m.cl.context(), CL_MEM_READ_ONLY, format, volume.dims.x, volume.dims.y,
+                                 volume.dims.z, 0, 0, nullptr, &err);
+    cl_check(err, "clCreateImage", volume.source + " (" + human_bytes(bytes) + ")");
+    err = m.cl.queue().enqueueWriteImage(m.volume_image, CL_TRUE, {0, 0, 0},
+                                         {volume.dims.x, volume.dims.y, volume.dims.z}, 0, 0,
+                                         const_cast<uint8_t*>(volume.bytes.data()), nullptr, &ev);
+    cl_check(err, "clEnqueueWriteImage", volume.source);
+    m.volume_buffer = cl::Buffer();
+  } else {
+    m.volume_buffer = cl::Buffer(m.cl.context(), CL_MEM_READ_ONLY, bytes, nullptr, &err);
+    cl_check(err, "clCreateBuffer", volume.source + " (" + human_bytes(bytes) + ")");
+    err = m.cl.queue().enqueueWriteBuffer(m.volume_buffer, CL_TRUE, 0, bytes, volume.bytes.data(), nullptr, &ev);
+    cl_check(err, "clEnqueueWriteBuffer", volume.source);
+    m.volume_image = cl::Image3D();
+  }
+  m.have_volume = true;
+  double ms = ClContext::event_ms(ev);
+  m.cl.record("upload", ms);
+  return ms;
+}
+
+void Renderer::set_transfer_function(const TransferFunction& tf) {
+  Impl& m = *impl_;
+  if (tf.table.empty()) throw Error("transfer function '" + tf.name + "' has an empty table");
+  cl_int err = CL_SUCCESS;
+  const size_t bytes = tf.table.size() * sizeof(tf.table[0]);
+  m.tf_buffer = cl::Buffer(m.cl.context(), CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes,
+                           const_cast<std::array<float, 4>*>(tf.table.data()), &err);
+  cl_check(err, "clCreateBuffer", "transfer function");
+  m.tf_size = int(tf.table.size());
+}
+
+Image Renderer::render(const Camera& camera, const RenderSettings& settings, FrameStats* stats) {
+  Impl& m = *impl_;
+  if (!m.have_volume) throw Error("Renderer::render called before upload");
+  if (m.tf_size == 0) throw Error("Renderer::render called before set_transfer_function");
+  const RenderSetup s = make_render_setup(m.dims, m.spacing, camera, settings);
+
+  tvray_render_params p;
+  std::memset(&p, 0, sizeof p);
+  copy3(p.eye, s.frame.eye.data());
+  copy3(p.forward, s.frame.forward.data());
+  copy3(p.right, s.frame.right.data());
+  copy3(p.up, s.frame.up.data());
+  copy3(p.box_min, s.box.min);
+  copy3(p.box_max, s.box.max);
+  copy3(p.voxels_per_unit, s.voxels_per_unit);
+  p.step = float(s.step);
+  p.ert_threshold = float(settings.ert_threshold);
+  p.opacity_exponent = float(s.opacity_exponent);
+  p.density = float(settings.density);
+  p.tf_scale = float(settings.tf_scale);
+  p.tf_offset = float(settings.tf_offset);
+  const double norm = m.active == SamplerKind::Image ? image_value_scale(m.type) : 1.0;
+  p.value_scale = float(s.value_scale * norm);
+  p.value_offset = float(s.value_offset);
+  p.dims[0] = int(m.dims.x);
+  p.dims[1] = int(m.dims.y);
+  p.dims[2] = int(m.dims.z);
+  p.width = settings.width;
+  p.height = settings.height;
+  p.tf_size = m.tf_size;
+  p.orthographic = s.frame.orthographic ? 1 : 0;
+  p.max_samples = s.max_samples;
+
+  const size_t pixels = size_t(settings.width) * settings.height;
+  cl_int err = CL_SUCCESS;
+  if (pixels > m.image_capacity) {
+    m.image_buffer = cl::Buffer(m.cl.context(), CL_MEM_WRITE_ONLY, pixels * 4 * sizeof(float), nullptr, &err);
+    cl_check(err, "clCreateBuffer", "image");
+    m.samples_buffer = cl::Buffer(m.cl.context(), CL_MEM_WRITE_ONLY, pixels * sizeof(cl_uint), nullptr, &err);
+    cl_check(err, "clCreateBuffer", "samples");
+    m.image_capacity = pixels;
+  }
+  if (!m.bound_buffer()) {
+    m.bound_buffer = cl::Buffer(m.cl.context(), CL_MEM_READ_WRITE, sizeof(cl_uint), nullptr, &err);
+    cl_check(err, "clCreateBuffer", "bound counter");
+  }
+  const cl_uint zero = 0;
+  cl_check(m.cl.queue().enqueueWriteBuffer(m.bound_buffer, CL_TRUE, 0, sizeof zero, &zero), "clEnqueueWriteBuffer");
+
+  cl::Kernel k = m.kernel();
+  int arg = 0;
+  cl_check(k.setArg(arg++, sizeof p, &p), "clSetKernelArg", "render_naive params");
+  if (m.active == SamplerKind::Image)
+    cl_check(k.setArg(arg++, m.volume_image), "clSetKernelArg", "volume image");
+  else
+    cl_check(k.setArg(arg++, m.volume_buffer), "clSetKernelArg", "volume buffer");
+  cl_check(k.setArg(arg++, m.tf_buffer), "clSetKernelArg", "tf");
+  cl_check(k.setArg(arg++, m.image_buffer), "clSetKernelArg", "image");
+  cl_check(k.setArg(arg++, m.samples_buffer), "clSetKernelArg", "samples");
+  cl_check(k.setArg(arg++, m.bound_buffer), "clSetKernelArg", "bound hits");
+
+  // 2-D work-groups of neighbouring pixels keep their rays coherent.
+  const size_t lx = 16, ly = m.cl.is_cpu() ? 16 : 8;
+  const cl::NDRange global((settings.width + lx - 1) / lx * lx, (settings.height + ly - 1) / ly * ly);
+  cl::Event ev;
+  err = m.cl.queue().enqueueNDRangeKernel(k, cl::NullRange, global, cl::NDRange(lx, ly), nullptr, &ev);
+  cl_check(err, "clEnqueueNDRangeKernel", "render_naive");
+
+  Image img;
+  img.width = settings.width;
+  img.height = settings.height;
+  img.rgba.resize(pixels * 4);
+  std::vector<cl_uint> samples(pixels);
+  cl_uint bound_hits = 0;
+  cl_check(m.cl.queue().enqueueReadBuffer(m.image_buffer, CL_TRUE, 0, pixels * 4 * sizeof(float), img.rgba.data()),
+           "clEnqueueReadBuffer", "image");
+  cl_check(m.cl.queue().enqueueReadBuffer(m.samples_buffer, CL_TRUE, 0, pixels * sizeof(cl_uint), samples.data()),
+           "clEnqueueReadBuffer", "samples");
+  cl_check(m.cl.queue().enqueueReadBuffer(m.bound_buffer, CL_TRUE, 0, sizeof bound_hits, &bound_hits),
+           "clEnqueueReadBuffer", "bound hits");
+  const double ms = ClContext::event_ms(ev);
+  m.cl.record("render_naive", ms);
+  if (stats) {
+    stats->render_ms = ms;
+    stats->samples = 0;
+    for (cl_uint n : samples) stats->samples += n;
+    stats->bound_hits = bound_hits;
+  }
+  return img;
+}
+
+}  // namespace tvray

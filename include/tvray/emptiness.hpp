@@ -1,0 +1,24 @@
+#pragma once
+// Host-side cell emptiness (thesis 4.1): min/max per cell including the
+// one-voxel apron that trilinear interpolation reads, classified by the
+// transfer function. Used by `tvray info`; the device version of later
+// structures is tested against it.
+#include <vector>
+
+#include "tvray/transfer_function.hpp"
+#include "tvray/volume.hpp"
+
+namespace tvray {
+
+struct CellGrid {
+  Dims cells;        // ceil(dims / cell_size)
+  int cell_size = 8;
+  std::vector<float> min, max;  // per cell, over finite voxels; min > max if none
+};
+CellGrid cell_min_max(const Volume& volume, int cell_size);
+
+// Fraction of cells that no sample can make visible: the TF's maximum alpha
+// over the cell's normalised [min, max] is zero.
+double empty_cell_fraction(const CellGrid& grid, const TransferFunction& tf, const ValueRange& range);
+
+}  // namespace tvray

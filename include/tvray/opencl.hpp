@@ -1,0 +1,60 @@
+#pragma once
+// The OpenCL layer: device choice, program builds (embedded kernels or
+// kernels/ from disk), and profiled launches. Every failure becomes a
+// tvray::Error naming the OpenCL call and the error's name.
+#include <map>
+#include <string>
+#include <vector>
+
+#include <CL/opencl.hpp>
+
+namespace tvray {
+
+const char* cl_error_name(cl_int code);  // "CL_OUT_OF_RESOURCES"
+// Throws tvray::Error("<call> failed: <NAME> (<code>)[: detail]") if code != CL_SUCCESS.
+void cl_check(cl_int code, const char* call, const std::string& detail = {});
+
+struct DeviceInfo {
+  int index = 0;                  // global index over all platforms, as `tvray devices` lists it
+  std::string platform, name, vendor, version, type;
+  uint64_t global_mem = 0, max_alloc = 0;
+  bool image_support = false;
+  uint32_t compute_units = 0;
+};
+std::vector<DeviceInfo> list_devices();  // throws if there is no OpenCL platform
+
+class ClContext {
+ public:
+  // `selector`: "" (then $TVRAY_DEVICE, then the first GPU, then device 0),
+  // a global index, or a case-insensitive substring of "platform device".
+  explicit ClContext(const std::string& selector = "");
+
+  const DeviceInfo& info() const { return info_; }
+  cl::Context& context() { return context_; }
+  cl::CommandQueue& queue() { return queue_; }
+  cl::Device& device() { return device_; }
+  bool is_cpu() const { return is_cpu_; }
+
+  // Builds (and caches by name + options) a program from kernels/NAME: the
+  // embedded copy, or the file under $TVRAY_KERNEL_DIR if that is set. A
+  // failed build throws with the build log.
+  cl::Program& program(const std::string& file, const std::string& options = "");
+
+  // Milliseconds between an event's start and end (profiling queue).
+  static double event_ms(const cl::Event& ev);
+
+  // Launch bookkeeping: total ms and count per kernel name (pbrt style).
+  void record(const std::string& kernel, double ms);
+  const std::map<std::string, std::pair<double, int>>& launch_times() const { return launches_; }
+
+ private:
+  DeviceInfo info_;
+  cl::Device device_;
+  cl::Context context_;
+  cl::CommandQueue queue_;
+  bool is_cpu_ = false;
+  std::map<std::string, cl::Program> programs_;
+  std::map<std::string, std::pair<double, int>> launches_;
+};
+
+}  // namespace tvray

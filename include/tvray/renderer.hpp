@@ -1,0 +1,68 @@
+#pragma once
+// The device renderer: uploads one time step, renders images of it.
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "tvray/camera.hpp"
+#include "tvray/image_io.hpp"
+#include "tvray/opencl.hpp"
+#include "tvray/transfer_function.hpp"
+#include "tvray/volume.hpp"
+
+namespace tvray {
+
+enum class SamplerKind { Auto, Image, Buffer };
+SamplerKind parse_sampler(const std::string& name);  // auto|image|buffer
+const char* sampler_name(SamplerKind kind);
+
+struct RenderSettings {
+  int width = 512, height = 512;
+  double step = 0.0;           // 0: data range / (5 * points per axis) = 2 / (5 * max dim)
+  double opacity_unit = 0.0;   // distance the TF's alpha refers to; 0: the default step
+  double ert_threshold = 0.95;
+  double density = 1.0;        // opacity scale (thesis 5.4)
+  double tf_scale = 1.0, tf_offset = 0.0;  // transfer scale/offset (thesis 5.4)
+  ValueRange range;            // the series' value range mapped onto the TF
+  int max_samples = 0;         // per-ray bound; 0: derived from the box diagonal
+};
+
+// Geometry of a volume in world space: centred at the origin, longest
+// physical side spanning [-1, 1] (thesis 3.2.1).
+struct VolumeBox {
+  double min[3], max[3];
+};
+VolumeBox volume_box(const Dims& dims, const std::array<double, 3>& spacing);
+double default_step(const Dims& dims);  // 2 / (5 * max(dims))
+
+// Throws tvray::Error naming `source` and both sizes if `bytes` exceeds the
+// device's largest single allocation.
+void check_fits_device(const DeviceInfo& device, uint64_t bytes, const std::string& source);
+
+struct FrameStats {
+  double upload_ms = 0, render_ms = 0;
+  uint64_t samples = 0;
+  uint64_t bound_hits = 0;  // rays stopped by the per-ray sample bound (should be 0)
+};
+
+class Renderer {
+ public:
+  Renderer(ClContext& cl, SamplerKind sampler = SamplerKind::Auto);
+  ~Renderer();
+  SamplerKind sampler() const;
+  // Uploads a step (replaces the previous one); returns upload ms (events).
+  double upload(const Volume& volume);
+  void set_transfer_function(const TransferFunction& tf);
+  Image render(const Camera& camera, const RenderSettings& settings, FrameStats* stats = nullptr);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The double-precision host reference: same model, same lattice, same
+// compositing loop (kernels/tvray_composite_loop.h instantiated with double).
+Image render_reference(const Volume& volume, const TransferFunction& tf, const Camera& camera,
+                       const RenderSettings& settings, uint64_t* samples = nullptr);
+
+}  // namespace tvray

@@ -1,0 +1,19 @@
+/* Writes sizeof/offsetof of the shared structs as the device compiler lays
+ * them out; tests/test_render.cpp compares them with the host compiler's. */
+#include "tvray_render_params.h"
+
+#define TVRAY_OFFSET(type, field) ((uint)(size_t)&(((type*)0)->field))
+
+__kernel void layout_probe(__global uint* out) {
+  out[0] = (uint)sizeof(tvray_render_params);
+  out[1] = TVRAY_OFFSET(tvray_render_params, eye);
+  out[2] = TVRAY_OFFSET(tvray_render_params, forward);
+  out[3] = TVRAY_OFFSET(tvray_render_params, box_min);
+  out[4] = TVRAY_OFFSET(tvray_render_params, voxels_per_unit);
+  out[5] = TVRAY_OFFSET(tvray_render_params, step);
+  out[6] = TVRAY_OFFSET(tvray_render_params, value_offset);
+  out[7] = TVRAY_OFFSET(tvray_render_params, dims);
+  out[8] = TVRAY_OFFSET(tvray_render_params, width);
+  out[9] = TVRAY_OFFSET(tvray_render_params, max_samples);
+  out[10] = TVRAY_OFFSET(tvray_render_params, pad);
+}

@@ -1,0 +1,28 @@
+/* Lets one header compile as OpenCL C, C and C++ (as NanoVDB's CNanoVDB.h does).
+ * Shared headers use only these names for qualifiers and fixed-width types. */
+#ifndef TVRAY_COMPAT_H
+#define TVRAY_COMPAT_H
+
+#ifdef __OPENCL_VERSION__
+typedef uint tvray_u32;
+typedef int tvray_i32;
+typedef ushort tvray_u16;
+typedef uchar tvray_u8;
+#define TVRAY_INLINE inline
+#define TVRAY_GLOBAL __global
+#define TVRAY_CONSTANT __constant
+#define TVRAY_PRIVATE __private
+#else
+#include <stdint.h>
+#include <math.h>
+typedef uint32_t tvray_u32;
+typedef int32_t tvray_i32;
+typedef uint16_t tvray_u16;
+typedef uint8_t tvray_u8;
+#define TVRAY_INLINE static inline
+#define TVRAY_GLOBAL
+#define TVRAY_CONSTANT
+#define TVRAY_PRIVATE
+#endif
+
+#endif /* TVRAY_COMPAT_H */

@@ -1,0 +1,37 @@
+/* The one compositing loop: samples the fixed lattice inside [t_begin, t_end)
+ * and blends front to back. The naive renderer calls it once per ray with the
+ * whole box; empty-space skippers call it once per non-empty interval.
+ *
+ * The includer defines, before including:
+ *   TVRAY_REAL (and tvray_render_math.h, tvray_shade.h), TVRAY_VOLUME_PARAM / TVRAY_VOLUME_ARG (the volume argument), and
+ *   TVRAY_REAL tvray_sample(TVRAY_VOLUME_PARAM, const tvray_shade* s, tvray_vec3 voxel_coord)
+ * which returns the trilinear sample (NaN where the stencil touches a NaN voxel).
+ * kernels/tvray_sampler.h does this for the device, host/core/reference_renderer.cpp
+ * for the double-precision reference. No include guard, as for tvray_render_math.h. */
+
+enum { TVRAY_RAY_OPEN = 0, TVRAY_RAY_TERMINATED = 1, TVRAY_RAY_BOUND_HIT = 2 };
+
+/* Composites samples k with t_begin <= t_k < t_end. Returns TVRAY_RAY_TERMINATED
+ * once the opacity reaches the early-termination threshold, TVRAY_RAY_BOUND_HIT
+ * if the per-ray sample bound stops it (counted by the caller), else OPEN. */
+TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_CONSTANT float* tf,
+                                          const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
+                                          TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
+                                          TVRAY_PRIVATE tvray_rgba* acc, TVRAY_PRIVATE int* samples) {
+  for (int k = tvray_lattice_first(t_entry, s->step, t_begin);; ++k) {
+    TVRAY_REAL t = tvray_lattice_t(t_entry, s->step, k);
+    if (!(t < t_end)) return TVRAY_RAY_OPEN;
+    if (*samples >= s->max_samples) return TVRAY_RAY_BOUND_HIT;
+    ++*samples;
+    tvray_vec3 c = tvray_voxel_coord(tvray_madd(o, t, d), s->box_min, s->voxels_per_unit);
+    TVRAY_REAL v = tvray_sample(TVRAY_VOLUME_ARG, s, c);
+    TVRAY_REAL u = tvray_tf_coord(v, s->value_scale, s->value_offset, s->tf_offset, s->tf_scale);
+    if (!(u == u)) continue; /* non-finite voxels are transparent */
+    tvray_rgba col = tvray_tf_lookup(tf, s->tf_size, u);
+    TVRAY_REAL alpha = tvray_correct_opacity(col.a, s->density, s->opacity_exponent);
+    if (alpha > (TVRAY_REAL)0) {
+      tvray_composite(acc, col, alpha);
+      if (acc->a >= s->ert_threshold) return TVRAY_RAY_TERMINATED;
+    }
+  }
+}

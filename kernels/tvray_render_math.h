@@ -1,0 +1,172 @@
+/* Ray casting math shared by the OpenCL kernels (float) and the C++ reference
+ * renderer and tests (float and double): ray generation, robust ray-box test,
+ * the fixed sample lattice, trilinear weights, transfer-function lookup,
+ * opacity correction and front-to-back compositing (thesis eq. 3.12/3.13).
+ *
+ * Written generically over TVRAY_REAL, which the includer defines (OpenCL:
+ * float). No include guard on purpose: C++ includes it once per precision,
+ * each time inside its own namespace (see host/core/render_math.hpp). */
+#include "tvray_compat.h"
+
+#ifndef TVRAY_REAL
+#error "define TVRAY_REAL before including tvray_render_math.h"
+#endif
+
+typedef struct tvray_vec3 {
+  TVRAY_REAL x, y, z;
+} tvray_vec3;
+
+typedef struct tvray_rgba {
+  TVRAY_REAL r, g, b, a;
+} tvray_rgba;
+
+TVRAY_INLINE tvray_vec3 tvray_make_vec3(TVRAY_REAL x, TVRAY_REAL y, TVRAY_REAL z) {
+  tvray_vec3 v;
+  v.x = x;
+  v.y = y;
+  v.z = z;
+  return v;
+}
+
+/* a + s * b, the one vector operation the lattice needs. */
+TVRAY_INLINE tvray_vec3 tvray_madd(tvray_vec3 a, TVRAY_REAL s, tvray_vec3 b) {
+  return tvray_make_vec3(a.x + s * b.x, a.y + s * b.y, a.z + s * b.z);
+}
+
+TVRAY_INLINE TVRAY_REAL tvray_axis(tvray_vec3 v, int axis) {
+  return axis == 0 ? v.x : (axis == 1 ? v.y : v.z);
+}
+
+/* The ray through the centre of pixel (px, py), row 0 at the top. right and
+ * up are pre-scaled by the view's half extents (see tvray::CameraFrame). The
+ * direction is not normalised for perspective rays; t is in units of |dir|,
+ * so the lattice step is scaled by 1/|dir| by the caller (tvray_ray_step). */
+TVRAY_INLINE void tvray_camera_ray(tvray_vec3 eye, tvray_vec3 forward, tvray_vec3 right, tvray_vec3 up,
+                                   int orthographic, int px, int py, int width, int height,
+                                   TVRAY_PRIVATE tvray_vec3* origin, TVRAY_PRIVATE tvray_vec3* dir) {
+  TVRAY_REAL sx = ((TVRAY_REAL)2 * ((TVRAY_REAL)px + (TVRAY_REAL)0.5)) / (TVRAY_REAL)width - (TVRAY_REAL)1;
+  TVRAY_REAL sy = (TVRAY_REAL)1 - ((TVRAY_REAL)2 * ((TVRAY_REAL)py + (TVRAY_REAL)0.5)) / (TVRAY_REAL)height;
+  tvray_vec3 offset = tvray_madd(tvray_madd(tvray_make_vec3(0, 0, 0), sx, right), sy, up);
+  if (orthographic) {
+    *origin = tvray_madd(eye, (TVRAY_REAL)1, offset);
+    *dir = forward;
+  } else {
+    *origin = eye;
+    *dir = tvray_madd(forward, (TVRAY_REAL)1, offset);
+  }
+  /* Normalise so that t is a distance and the lattice step is in world units. */
+  TVRAY_REAL len = sqrt(dir->x * dir->x + dir->y * dir->y + dir->z * dir->z);
+  dir->x /= len;
+  dir->y /= len;
+  dir->z /= len;
+}
+
+/* Slab test of the ray against [bmin, bmax], IEEE-robust: a zero (or -0)
+ * direction component is handled by a branch instead of 1/0 arithmetic, so
+ * an origin lying on a slab plane never produces 0*inf = NaN. Returns 1 and
+ * the parameter interval [t0, t1] (t0 may be negative) if the ray's line
+ * meets the box with t1 >= 0. */
+TVRAY_INLINE int tvray_intersect_box(tvray_vec3 o, tvray_vec3 d, tvray_vec3 bmin, tvray_vec3 bmax,
+                                     TVRAY_PRIVATE TVRAY_REAL* t0, TVRAY_PRIVATE TVRAY_REAL* t1) {
+  TVRAY_REAL lo = -INFINITY, hi = INFINITY;
+  for (int axis = 0; axis < 3; ++axis) {
+    TVRAY_REAL oa = tvray_axis(o, axis), da = tvray_axis(d, axis);
+    TVRAY_REAL mn = tvray_axis(bmin, axis), mx = tvray_axis(bmax, axis);
+    if (da == (TVRAY_REAL)0) {
+      if (oa < mn || oa > mx) return 0;
+      continue;
+    }
+    TVRAY_REAL inv = (TVRAY_REAL)1 / da;
+    TVRAY_REAL ta = (mn - oa) * inv, tb = (mx - oa) * inv;
+    lo = fmax(lo, fmin(ta, tb));
+    hi = fmin(hi, fmax(ta, tb));
+  }
+  *t0 = lo;
+  *t1 = hi;
+  return lo <= hi && hi >= (TVRAY_REAL)0;
+}
+
+/* Sample k of a ray lies at t_entry + (k + 1/2) * step: computed from the
+ * entry and k, never by accumulation, so any traversal that resumes mid-ray
+ * lands on exactly the same samples (bitwise identical images). */
+TVRAY_INLINE TVRAY_REAL tvray_lattice_t(TVRAY_REAL t_entry, TVRAY_REAL step, int k) {
+  return t_entry + ((TVRAY_REAL)k + (TVRAY_REAL)0.5) * step;
+}
+
+/* First lattice index whose sample lies at or after t (for resuming). */
+TVRAY_INLINE int tvray_lattice_first(TVRAY_REAL t_entry, TVRAY_REAL step, TVRAY_REAL t) {
+  TVRAY_REAL kf = ceil((t - t_entry) / step - (TVRAY_REAL)0.5);
+  int k = kf > (TVRAY_REAL)0 ? (int)kf : 0;
+  /* Correct the rounding of the division so the rule holds exactly. */
+  while (k > 0 && tvray_lattice_t(t_entry, step, k - 1) >= t) --k;
+  while (tvray_lattice_t(t_entry, step, k) < t) ++k;
+  return k;
+}
+
+/* Continuous voxel coordinate of world point p: voxel i covers [i, i+1) and
+ * its centre is at i + 1/2. */
+TVRAY_INLINE tvray_vec3 tvray_voxel_coord(tvray_vec3 p, tvray_vec3 box_min, tvray_vec3 voxels_per_unit) {
+  return tvray_make_vec3((p.x - box_min.x) * voxels_per_unit.x, (p.y - box_min.y) * voxels_per_unit.y,
+                         (p.z - box_min.z) * voxels_per_unit.z);
+}
+
+/* Trilinear stencil along one axis with clamp-to-edge: the two voxel indices
+ * and the weight of the upper one. */
+TVRAY_INLINE void tvray_trilinear_axis(TVRAY_REAL c, int n, TVRAY_PRIVATE int* i0, TVRAY_PRIVATE int* i1,
+                                       TVRAY_PRIVATE TVRAY_REAL* w) {
+  TVRAY_REAL f = c - (TVRAY_REAL)0.5;
+  TVRAY_REAL fl = floor(f);
+  int i = (int)fl;
+  *w = f - fl;
+  *i0 = i < 0 ? 0 : (i > n - 1 ? n - 1 : i);
+  *i1 = i + 1 < 0 ? 0 : (i + 1 > n - 1 ? n - 1 : i + 1);
+}
+
+TVRAY_INLINE TVRAY_REAL tvray_lerp(TVRAY_REAL a, TVRAY_REAL b, TVRAY_REAL w) {
+  return a + w * (b - a);
+}
+
+/* Trilinear blend of the 8 stencil values, v[z][y][x] flattened as 4z+2y+x. */
+TVRAY_INLINE TVRAY_REAL tvray_trilerp(const TVRAY_PRIVATE TVRAY_REAL* v, TVRAY_REAL wx, TVRAY_REAL wy, TVRAY_REAL wz) {
+  TVRAY_REAL y0 = tvray_lerp(tvray_lerp(v[0], v[1], wx), tvray_lerp(v[2], v[3], wx), wy);
+  TVRAY_REAL y1 = tvray_lerp(tvray_lerp(v[4], v[5], wx), tvray_lerp(v[6], v[7], wx), wy);
+  return tvray_lerp(y0, y1, wz);
+}
+
+/* Linear lookup in an RGBA table of n entries spanning u in [0, 1]. */
+TVRAY_INLINE tvray_rgba tvray_tf_lookup(const TVRAY_CONSTANT float* table, int n, TVRAY_REAL u) {
+  TVRAY_REAL x = fmin(fmax(u, (TVRAY_REAL)0), (TVRAY_REAL)1) * (TVRAY_REAL)(n - 1);
+  TVRAY_REAL fl = floor(x);
+  int i0 = (int)fl;
+  int i1 = i0 + 1 < n ? i0 + 1 : n - 1;
+  TVRAY_REAL w = x - fl;
+  tvray_rgba c;
+  c.r = tvray_lerp((TVRAY_REAL)table[4 * i0 + 0], (TVRAY_REAL)table[4 * i1 + 0], w);
+  c.g = tvray_lerp((TVRAY_REAL)table[4 * i0 + 1], (TVRAY_REAL)table[4 * i1 + 1], w);
+  c.b = tvray_lerp((TVRAY_REAL)table[4 * i0 + 2], (TVRAY_REAL)table[4 * i1 + 2], w);
+  c.a = tvray_lerp((TVRAY_REAL)table[4 * i0 + 3], (TVRAY_REAL)table[4 * i1 + 3], w);
+  return c;
+}
+
+/* Opacity scaled by the density and corrected for the step size:
+ * alpha' = 1 - (1 - alpha)^(step / opacity_unit). */
+TVRAY_INLINE TVRAY_REAL tvray_correct_opacity(TVRAY_REAL alpha, TVRAY_REAL density, TVRAY_REAL exponent) {
+  TVRAY_REAL a = fmin(fmax(alpha * density, (TVRAY_REAL)0), (TVRAY_REAL)1);
+  if (exponent == (TVRAY_REAL)1 || a == (TVRAY_REAL)0 || a == (TVRAY_REAL)1) return a;
+  return (TVRAY_REAL)1 - pow((TVRAY_REAL)1 - a, exponent);
+}
+
+/* Transfer-function coordinate of a sampler value; NaN stays NaN. */
+TVRAY_INLINE TVRAY_REAL tvray_tf_coord(TVRAY_REAL sample, TVRAY_REAL value_scale, TVRAY_REAL value_offset,
+                                       TVRAY_REAL tf_offset, TVRAY_REAL tf_scale) {
+  return (sample * value_scale + value_offset - tf_offset) * tf_scale;
+}
+
+/* Front-to-back emission-absorption, thesis eq. 3.12/3.13. */
+TVRAY_INLINE void tvray_composite(TVRAY_PRIVATE tvray_rgba* acc, tvray_rgba c, TVRAY_REAL alpha) {
+  TVRAY_REAL w = ((TVRAY_REAL)1 - acc->a) * alpha;
+  acc->r += w * c.r;
+  acc->g += w * c.g;
+  acc->b += w * c.b;
+  acc->a += w;
+}

@@ -1,0 +1,50 @@
+/* The device sampler: one interface, two paths, chosen at program build time.
+ *   TVRAY_SAMPLER_IMAGE:  image3d_t with a linear, clamp-to-edge sampler in
+ *                         unnormalised coordinates (voxel centres at i + 0.5,
+ *                         as OpenCL's linear filter defines them).
+ *   otherwise (buffer):   manual trilinear reads from a buffer of TVRAY_VOXEL_T
+ *                         (uchar, ushort, short or float), the data kept at its
+ *                         own width. Several times faster on PoCL.
+ * Both return the raw sampler value; value_scale/value_offset in the shade map
+ * it to the transfer function's range (the image path returns unorm/snorm
+ * values for integer data). */
+#ifdef TVRAY_SAMPLER_IMAGE
+
+#define TVRAY_VOLUME_PARAM __read_only image3d_t volume
+#define TVRAY_VOLUME_ARG volume
+
+__constant sampler_t tvray_linear_sampler = CLK_NORMALIZED_COORDS_FALSE | CLK_ADDRESS_CLAMP_TO_EDGE | CLK_FILTER_LINEAR;
+
+TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade* s, tvray_vec3 c) {
+  return read_imagef(volume, tvray_linear_sampler, (float4)(c.x, c.y, c.z, 0.0f)).x;
+}
+
+#else
+
+#ifndef TVRAY_VOXEL_T
+#error "define TVRAY_VOXEL_T (uchar, ushort, short or float) for the buffer sampler"
+#endif
+#define TVRAY_VOLUME_PARAM __global const TVRAY_VOXEL_T* volume
+#define TVRAY_VOLUME_ARG volume
+
+TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade* s, tvray_vec3 c) {
+  int x0, x1, y0, y1, z0, z1;
+  float wx, wy, wz;
+  tvray_trilinear_axis(c.x, s->nx, &x0, &x1, &wx);
+  tvray_trilinear_axis(c.y, s->ny, &y0, &y1, &wy);
+  tvray_trilinear_axis(c.z, s->nz, &z0, &z1, &wz);
+  size_t sx = 1, sy = (size_t)s->nx, sz = (size_t)s->nx * (size_t)s->ny;
+  size_t r00 = y0 * sy + z0 * sz, r10 = y1 * sy + z0 * sz, r01 = y0 * sy + z1 * sz, r11 = y1 * sy + z1 * sz;
+  float v[8];
+  v[0] = (float)volume[r00 + x0 * sx];
+  v[1] = (float)volume[r00 + x1 * sx];
+  v[2] = (float)volume[r10 + x0 * sx];
+  v[3] = (float)volume[r10 + x1 * sx];
+  v[4] = (float)volume[r01 + x0 * sx];
+  v[5] = (float)volume[r01 + x1 * sx];
+  v[6] = (float)volume[r11 + x0 * sx];
+  v[7] = (float)volume[r11 + x1 * sx];
+  return tvray_trilerp(v, wx, wy, wz);
+}
+
+#endif

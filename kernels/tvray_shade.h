@@ -1,0 +1,33 @@
+/* Per-launch constants of the compositing loop, in the loop's precision.
+ * Unguarded and generic over TVRAY_REAL like tvray_render_math.h. */
+
+typedef struct tvray_shade {
+  tvray_vec3 box_min;
+  tvray_vec3 voxels_per_unit;
+  TVRAY_REAL step, ert_threshold, opacity_exponent, density;
+  TVRAY_REAL tf_scale, tf_offset, value_scale, value_offset;
+  int nx, ny, nz, tf_size, max_samples;
+} tvray_shade;
+
+#ifdef TVRAY_RENDER_PARAMS_H
+/* The device's shade, unpacked from the launch parameters. */
+TVRAY_INLINE tvray_shade tvray_shade_from_params(const TVRAY_PRIVATE tvray_render_params* p) {
+  tvray_shade s;
+  s.box_min = tvray_make_vec3(p->box_min[0], p->box_min[1], p->box_min[2]);
+  s.voxels_per_unit = tvray_make_vec3(p->voxels_per_unit[0], p->voxels_per_unit[1], p->voxels_per_unit[2]);
+  s.step = p->step;
+  s.ert_threshold = p->ert_threshold;
+  s.opacity_exponent = p->opacity_exponent;
+  s.density = p->density;
+  s.tf_scale = p->tf_scale;
+  s.tf_offset = p->tf_offset;
+  s.value_scale = p->value_scale;
+  s.value_offset = p->value_offset;
+  s.nx = p->dims[0];
+  s.ny = p->dims[1];
+  s.nz = p->dims[2];
+  s.tf_size = p->tf_size;
+  s.max_samples = p->max_samples;
+  return s;
+}
+#endif

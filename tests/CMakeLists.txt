@@ -1,0 +1,27 @@
+find_package(Catch2 REQUIRED)
+
+# One Catch2 main shared by all test programs; it prints the device and seed.
+add_library(tvray_test_main OBJECT test_main.cpp)
+target_link_libraries(tvray_test_main PUBLIC Catch2::Catch2 tvray_core)
+
+# Every tests/test_*.cpp is its own program and ctest, with its own PoCL
+# kernel cache so that parallel ctest runs do not race on it.
+file(GLOB TVRAY_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+list(REMOVE_ITEM TVRAY_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)
+foreach(src IN LISTS TVRAY_TEST_SOURCES)
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src} $<TARGET_OBJECTS:tvray_test_main>)
+  target_link_libraries(${name} PRIVATE tvray_image Catch2::Catch2 tvray_warnings)
+  target_compile_definitions(${name} PRIVATE
+    TVRAY_BINARY="$<TARGET_FILE:tvray>"
+    TVRAY_TEST_TMP="${CMAKE_BINARY_DIR}/test-tmp/${name}"
+    TVRAY_TEST_FAILURES="${CMAKE_BINARY_DIR}/test-failures")
+  if(name STREQUAL "test_cli")
+    add_dependencies(${name} tvray)
+  endif()
+  file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/test-tmp/${name})
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES
+    ENVIRONMENT "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache/${name}"
+    TIMEOUT 1500)
+endforeach()

@@ -1,0 +1,94 @@
+#pragma once
+// Analytic volumes, a simple transfer function and image comparison for the
+// renderer tests. On failure, compare_images writes the device image, the
+// reference and a difference image under build/test-failures/ (OSPRay style).
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include "tvray/image_io.hpp"
+#include "tvray/renderer.hpp"
+
+namespace tvray::test {
+
+template <typename T>
+Volume make_volume(Dims dims, VoxelType type, const std::function<double(double, double, double)>& f) {
+  Volume v;
+  v.dims = dims;
+  v.type = type;
+  v.source = "analytic";
+  v.bytes.resize(dims.count() * sizeof(T));
+  T* p = reinterpret_cast<T*>(v.bytes.data());
+  for (uint32_t z = 0; z < dims.z; ++z)
+    for (uint32_t y = 0; y < dims.y; ++y)
+      for (uint32_t x = 0; x < dims.x; ++x) {
+        // Normalised voxel-centre coordinates in [0, 1].
+        double u = (x + 0.5) / dims.x, w = (y + 0.5) / dims.y, s = (z + 0.5) / dims.z;
+        *p++ = T(f(u, w, s));
+      }
+  return v;
+}
+
+// Straight colour ramp with opacity alpha_max * u (linear, so analytic sums are simple).
+inline TransferFunction ramp_tf(float alpha_max) {
+  TransferFunction tf;
+  tf.name = "test-ramp";
+  tf.table.resize(TransferFunction::kTableSize);
+  for (int i = 0; i < TransferFunction::kTableSize; ++i) {
+    float u = float(i) / (TransferFunction::kTableSize - 1);
+    tf.table[i] = {u, 0.5f, 1.0f - u, alpha_max * u};
+  }
+  return tf;
+}
+
+inline TransferFunction constant_tf(float r, float g, float b, float a) {
+  TransferFunction tf;
+  tf.name = "test-constant";
+  tf.table.assign(TransferFunction::kTableSize, {r, g, b, a});
+  return tf;
+}
+
+struct ImageError {
+  double max_abs = 0, rmse = 0;
+  double fraction_above = 0;  // of pixels with any channel above `tolerance`
+};
+
+inline ImageError image_error(const Image& a, const Image& b, double tolerance) {
+  ImageError e;
+  double sum = 0;
+  size_t above = 0, pixels = size_t(a.width) * a.height;
+  for (size_t p = 0; p < pixels; ++p) {
+    bool over = false;
+    for (int c = 0; c < 4; ++c) {
+      double d = std::fabs(double(a.rgba[p * 4 + c]) - double(b.rgba[p * 4 + c]));
+      if (!(d == d)) d = 1e9;  // NaN counts as a failure
+      e.max_abs = std::max(e.max_abs, d);
+      sum += d * d;
+      over = over || d > tolerance;
+    }
+    above += over;
+  }
+  e.rmse = std::sqrt(sum / double(pixels * 4));
+  e.fraction_above = double(above) / double(pixels);
+  return e;
+}
+
+inline void save_failure(const std::string& name, const Image& got, const Image& want) {
+  namespace fs = std::filesystem;
+  fs::create_directories(TVRAY_TEST_FAILURES);
+  const float black[3] = {0, 0, 0};
+  Image diff = got;
+  for (size_t i = 0; i < diff.rgba.size(); ++i) diff.rgba[i] = std::fabs(got.rgba[i] - want.rgba[i]) * 10.0f;
+  for (size_t i = 3; i < diff.rgba.size(); i += 4) diff.rgba[i] = 1.0f;
+  const std::string ext = image_format_supported("png") ? ".png" : ".raw";
+  const std::string base = std::string(TVRAY_TEST_FAILURES) + "/" + name;
+  write_image(got, base + "_result" + ext, black);
+  write_image(want, base + "_baseline" + ext, black);
+  write_image(diff, base + "_diff_x10" + ext, black);
+  std::printf("image test '%s' failed: wrote %s_{result,baseline,diff_x10}%s\n", name.c_str(), base.c_str(),
+              ext.c_str());
+}
+
+}  // namespace tvray::test

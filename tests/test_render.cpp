@@ -1,0 +1,280 @@
+// The device renderer against the double-precision reference renderer, and
+// the shared ray-casting math against closed forms.
+#include <catch2/catch.hpp>
+
+#include <cstring>
+#include <random>
+
+#include "host/core/render_math.hpp"
+#include "render_test_util.hpp"
+#include "tvray/error.hpp"
+
+using namespace tvray;
+using namespace tvray::test;
+
+namespace {
+
+ClContext& device() {
+  static ClContext ctx;  // $TVRAY_DEVICE or the first GPU, else device 0 (PoCL in CI)
+  return ctx;
+}
+
+struct NamedCamera {
+  const char* name;
+  Camera cam;
+};
+
+std::vector<NamedCamera> test_cameras() {
+  std::vector<NamedCamera> cams;
+  cams.push_back({"orbit-persp", Camera::orbit(30, 20, 3.5)});
+  cams.push_back({"axis-x-ortho", Camera::orbit(0, 0, 3, 30, true)});  // direction (-1, 0, 0): zero components
+  cams.push_back({"top-persp", Camera::orbit(45, 89, 3.2)});
+  Camera inside;
+  inside.eye = {0.2, 0.1, 0.05};
+  inside.target = {1.0, 0.3, 0.2};
+  inside.fov_deg = 70;
+  cams.push_back({"inside", inside});
+  Camera face;  // orthographic rays lying in the box's face plane y = +max
+  face.eye = {3, 1.0, 0};
+  face.target = {0, 1.0, 0};
+  face.orthographic = true;
+  face.parallel_scale = 1.2;
+  cams.push_back({"face-plane-ortho", face});
+  return cams;
+}
+
+struct NamedVolume {
+  const char* name;
+  Volume vol;
+};
+
+std::vector<NamedVolume> test_volumes() {
+  std::vector<NamedVolume> v;
+  v.push_back({"constant", make_volume<uint8_t>({32, 32, 32}, VoxelType::UInt8, [](double, double, double) { return 128; })});
+  v.push_back({"ramp-f32", make_volume<float>({32, 32, 32}, VoxelType::Float32,
+                                              [](double x, double, double) { return -3.0 + 10.0 * x; })});
+  v.push_back({"shell-u16", make_volume<uint16_t>({32, 32, 32}, VoxelType::UInt16, [](double x, double y, double z) {
+                 double r = std::sqrt((x - .5) * (x - .5) + (y - .5) * (y - .5) + (z - .5) * (z - .5));
+                 return std::fabs(r - 0.35) < 0.06 ? 60000 : 0;
+               })});
+  v.push_back({"single-voxel", make_volume<uint8_t>({17, 17, 17}, VoxelType::UInt8, [](double x, double y, double z) {
+                 return (std::fabs(x - .5) < .03 && std::fabs(y - .5) < .03 && std::fabs(z - .5) < .03) ? 255 : 0;
+               })});
+  v.push_back({"checker-i16", make_volume<int16_t>({32, 32, 32}, VoxelType::Int16, [](double x, double y, double z) {
+                 int c = int(x * 8) + int(y * 8) + int(z * 8);
+                 return (c & 1) ? 1000 : -1000;
+               })});
+  Volume aniso = make_volume<float>({24, 16, 40}, VoxelType::Float32,
+                                    [](double x, double y, double z) { return std::sin(6 * x) * std::cos(5 * y) + z; });
+  aniso.spacing = {1.0, 1.5, 0.5};
+  v.push_back({"aniso-f32", aniso});
+  return v;
+}
+
+}  // namespace
+
+TEST_CASE("shared structs have the same layout on host and device", "[layout]") {
+  cl_int err = CL_SUCCESS;
+  cl::Kernel k(device().program("layout_probe.cl"), "layout_probe", &err);
+  REQUIRE(err == CL_SUCCESS);
+  cl::Buffer out(device().context(), CL_MEM_WRITE_ONLY, 16 * sizeof(cl_uint));
+  k.setArg(0, out);
+  REQUIRE(device().queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(1)) == CL_SUCCESS);
+  std::vector<cl_uint> got(16);
+  REQUIRE(device().queue().enqueueReadBuffer(out, CL_TRUE, 0, 16 * sizeof(cl_uint), got.data()) == CL_SUCCESS);
+  CHECK(got[0] == sizeof(tvray_render_params));
+  CHECK(got[1] == offsetof(tvray_render_params, eye));
+  CHECK(got[2] == offsetof(tvray_render_params, forward));
+  CHECK(got[3] == offsetof(tvray_render_params, box_min));
+  CHECK(got[4] == offsetof(tvray_render_params, voxels_per_unit));
+  CHECK(got[5] == offsetof(tvray_render_params, step));
+  CHECK(got[6] == offsetof(tvray_render_params, value_offset));
+  CHECK(got[7] == offsetof(tvray_render_params, dims));
+  CHECK(got[8] == offsetof(tvray_render_params, width));
+  CHECK(got[9] == offsetof(tvray_render_params, max_samples));
+  CHECK(got[10] == offsetof(tvray_render_params, pad));
+  CHECK(sizeof(tvray_render_params) == 160);
+}
+
+TEST_CASE("ray-box test is IEEE-robust for zero directions and origins on slab planes", "[math][hard]") {
+  using namespace tvray::f32;
+  const tvray_vec3 bmin = tvray_make_vec3(-1, -0.5f, -1), bmax = tvray_make_vec3(1, 0.5f, 1);
+  float t0 = 0, t1 = 0;
+  // Origin on the plane y = bmax.y, direction with +0 and -0 components.
+  for (float zero : {0.0f, -0.0f}) {
+    REQUIRE(tvray_intersect_box(tvray_make_vec3(-3, 0.5f, 0), tvray_make_vec3(1, zero, zero), bmin, bmax, &t0, &t1));
+    CHECK(t0 == 2.0f);
+    CHECK(t1 == 4.0f);
+    // Just outside the plane: a miss, not NaN.
+    CHECK_FALSE(tvray_intersect_box(tvray_make_vec3(-3, 0.5000001f, 0), tvray_make_vec3(1, zero, zero), bmin, bmax,
+                                    &t0, &t1));
+  }
+  // Origin inside: t0 < 0 < t1.
+  REQUIRE(tvray_intersect_box(tvray_make_vec3(0, 0, 0), tvray_make_vec3(0, 0, -1), bmin, bmax, &t0, &t1));
+  CHECK(t0 == -1.0f);
+  CHECK(t1 == 1.0f);
+  // Box behind the ray: no hit.
+  CHECK_FALSE(tvray_intersect_box(tvray_make_vec3(0, 0, 3), tvray_make_vec3(0, 0, 1), bmin, bmax, &t0, &t1));
+  // Origin on the min corner, moving out along -x: only the corner point.
+  REQUIRE(tvray_intersect_box(tvray_make_vec3(-1, -0.5f, -1), tvray_make_vec3(-1, 0, 0), bmin, bmax, &t0, &t1));
+  CHECK(t0 == -2.0f);
+  CHECK(t1 == 0.0f);
+}
+
+TEST_CASE("lattice_first finds the first sample at or after t, exactly", "[math][lattice]") {
+  std::mt19937 rng(1234);
+  std::uniform_real_distribution<float> entry(-2.f, 2.f), stepd(1e-4f, 0.05f), off(0.f, 3.f);
+  for (int i = 0; i < 20000; ++i) {
+    const float t_entry = entry(rng), step = stepd(rng), t = t_entry + off(rng);
+    const int k = tvray::f32::tvray_lattice_first(t_entry, step, t);
+    INFO("t_entry " << t_entry << " step " << step << " t " << t << " k " << k);
+    REQUIRE(tvray::f32::tvray_lattice_t(t_entry, step, k) >= t);
+    if (k > 0) REQUIRE(tvray::f32::tvray_lattice_t(t_entry, step, k - 1) < t);
+  }
+}
+
+TEST_CASE("reference renderer matches the closed form on a constant volume", "[reference][analytic]") {
+  // Constant value, constant TF alpha a: after n samples A = 1 - (1-a)^n and
+  // C = rgb * A, until A first reaches the ERT threshold. The centre ray of an
+  // axis-aligned orthographic view crosses the full box, length 2.
+  const Volume vol = make_volume<uint8_t>({20, 20, 20}, VoxelType::UInt8, [](double, double, double) { return 7; });
+  for (double a : {0.001, 0.01, 0.2}) {
+    for (double ert : {0.95, 1.0}) {
+      const TransferFunction tf = constant_tf(0.25f, 0.5f, 1.0f, float(a));
+      RenderSettings st;
+      st.width = st.height = 3;
+      st.ert_threshold = ert;
+      st.range = {0, 10};
+      uint64_t samples = 0;
+      Image img = render_reference(vol, tf, Camera::orbit(0, 0, 3, 30, true), st, &samples);
+      const double step = default_step(vol.dims);
+      int n_box = 0;
+      while ((n_box + 0.5) * step < 2.0) ++n_box;
+      int n = 0;
+      double A = 0;
+      while (n < n_box && A < ert) {
+        A = 1 - std::pow(1 - double(float(a)), n + 1);
+        ++n;
+      }
+      const float* c = &img.rgba[(1 * 3 + 1) * 4];
+      INFO("alpha " << a << " ert " << ert << " n " << n);
+      CHECK(c[3] == Approx(A).epsilon(1e-6));
+      CHECK(c[0] == Approx(0.25 * A).epsilon(1e-6));
+      CHECK(c[2] == Approx(1.0 * A).epsilon(1e-6));
+      CHECK(samples >= uint64_t(n));
+    }
+  }
+}
+
+TEST_CASE("opacity correction keeps a constant volume's opacity when the step changes", "[reference][analytic]") {
+  const Volume vol = make_volume<uint8_t>({16, 16, 16}, VoxelType::UInt8, [](double, double, double) { return 1; });
+  const TransferFunction tf = constant_tf(1, 1, 1, 0.02f);
+  RenderSettings st;
+  st.width = st.height = 1;
+  st.ert_threshold = 1.0;
+  st.range = {0, 2};
+  const double base = default_step(vol.dims);
+  // Steps that divide the path length 2 exactly, so sample counts are exact.
+  st.step = 2.0 / 40;
+  st.opacity_unit = 2.0 / 40;
+  const float a40 = render_reference(vol, tf, Camera::orbit(0, 0, 3, 30, true), st).rgba[3];
+  st.step = 2.0 / 160;
+  const float a160 = render_reference(vol, tf, Camera::orbit(0, 0, 3, 30, true), st).rgba[3];
+  CHECK(a160 == Approx(a40).epsilon(1e-5));
+  CHECK(a40 == Approx(1 - std::pow(1 - 0.02, 40)).epsilon(1e-5));
+  (void)base;
+}
+
+TEST_CASE("device renderer matches the reference renderer", "[device][reference]") {
+  // Error bound, and why: the device works in float, the reference in double.
+  // (1) Positions and weights differ by ~1e-7 relative, which moves a sample's
+  //     value by at most |gradient| * 1e-5 voxels: invisible after the TF.
+  // (2) A sample that lies within float rounding of the box exit, or an
+  //     opacity within rounding of the ERT threshold, can be taken by one
+  //     side and not the other: that changes the pixel by at most one
+  //     sample's opacity-weighted colour, i.e. <= alpha_max = 0.2 here.
+  // (3) PoCL's image sampler filters in float like the buffer path.
+  // So: max abs <= alpha_max, and such pixels are rare (<= 2%); RMSE <= 5e-3.
+  const float alpha_max = 0.2f;
+  const TransferFunction tf = ramp_tf(alpha_max);
+  std::vector<SamplerKind> samplers = {SamplerKind::Buffer};
+  if (device().info().image_support) samplers.push_back(SamplerKind::Image);
+  for (auto& nv : test_volumes()) {
+    for (SamplerKind sk : samplers) {
+      Renderer r(device(), sk);
+      r.upload(nv.vol);
+      r.set_transfer_function(tf);
+      for (auto& nc : test_cameras()) {
+        RenderSettings st;
+        st.width = 48;
+        st.height = 40;
+        st.range = nv.vol.finite_range();
+        FrameStats fs;
+        Image got = r.render(nc.cam, st, &fs);
+        uint64_t ref_samples = 0;
+        Image want = render_reference(nv.vol, tf, nc.cam, st, &ref_samples);
+        ImageError e = image_error(got, want, 2e-3);
+        const std::string name = std::string(nv.name) + "_" + sampler_name(sk) + "_" + nc.name;
+        INFO(name << ": max abs " << e.max_abs << " rmse " << e.rmse << " fraction above 2e-3 " << e.fraction_above
+                  << " samples " << fs.samples << " vs " << ref_samples);
+        const bool ok = e.max_abs <= alpha_max && e.fraction_above <= 0.02 && e.rmse <= 5e-3;
+        if (!ok) save_failure(name, got, want);
+        CHECK(ok);
+        CHECK(fs.bound_hits == 0);
+        // Sample counts differ only by samples within rounding of an exit.
+        CHECK(std::fabs(double(fs.samples) - double(ref_samples)) <= 0.01 * double(ref_samples) + 8);
+      }
+    }
+  }
+}
+
+TEST_CASE("anisotropic spacing and non-cubic dims render with the right shape", "[device][shape]") {
+  // A full constant 16x16x32 volume seen orthographically along -x: its
+  // silhouette is the y-z rectangle [-0.5,0.5] x [-1,1]; with spacing
+  // (1, 1, 0.25) the box becomes [-1,1] in y and [-0.5,0.5] in z.
+  const TransferFunction tf = constant_tf(1, 1, 1, 0.5f);
+  for (auto spacing : {std::array<double, 3>{1, 1, 1}, std::array<double, 3>{1, 1, 0.25}}) {
+    Volume vol = make_volume<uint8_t>({16, 16, 32}, VoxelType::UInt8, [](double, double, double) { return 1; });
+    vol.spacing = spacing;
+    const VolumeBox box = volume_box(vol.dims, vol.spacing);
+    Renderer r(device(), SamplerKind::Buffer);
+    r.upload(vol);
+    r.set_transfer_function(tf);
+    RenderSettings st;
+    st.width = st.height = 100;
+    st.range = {0, 1};
+    Camera cam = Camera::orbit(0, 0, 4, 30, true);
+    cam.parallel_scale = 1.25;  // image spans [-1.25, 1.25] in y (left-right) and z (up-down)
+    Image img = r.render(cam, st);
+    int cols = 0, rows = 0;
+    for (int x = 0; x < 100; ++x) cols += img.rgba[(50 * 100 + x) * 4 + 3] > 0.1f;
+    for (int y = 0; y < 100; ++y) rows += img.rgba[(y * 100 + 50) * 4 + 3] > 0.1f;
+    INFO("spacing z " << spacing[2] << " cols " << cols << " rows " << rows);
+    CHECK(std::abs(cols - int(std::lround((box.max[1] - box.min[1]) / 2.5 * 100))) <= 1);
+    CHECK(std::abs(rows - int(std::lround((box.max[2] - box.min[2]) / 2.5 * 100))) <= 1);
+  }
+}
+
+TEST_CASE("non-finite voxels are transparent", "[device][nan]") {
+  Volume vol = make_volume<float>({8, 8, 8}, VoxelType::Float32, [](double, double, double) { return 1.0; });
+  float* p = reinterpret_cast<float*>(vol.bytes.data());
+  for (int i = 0; i < 512; ++i) p[i] = std::numeric_limits<float>::quiet_NaN();
+  vol.nonfinite_count = 512;
+  Renderer r(device(), SamplerKind::Buffer);
+  r.upload(vol);
+  r.set_transfer_function(constant_tf(1, 1, 1, 0.5f));
+  RenderSettings st;
+  st.width = st.height = 8;
+  st.range = {0, 2};
+  Image img = r.render(Camera::orbit(10, 10, 3), st);
+  for (float c : img.rgba) REQUIRE(c == 0.0f);
+}
+
+TEST_CASE("a volume larger than the device's maximum allocation is refused with both sizes", "[device][bad-input]") {
+  DeviceInfo d;
+  d.name = "tiny";
+  d.max_alloc = 1000;
+  REQUIRE_THROWS_WITH(check_fits_device(d, 5000, "big.raw"),
+                      Catch::Contains("big.raw") && Catch::Contains("5000") && Catch::Contains("1000"));
+  REQUIRE_NOTHROW(check_fits_device(d, 1000, "ok.raw"));
+}
