@@ -278,3 +278,16 @@ TEST_CASE("a volume larger than the device's maximum allocation is refused with 
                       Catch::Contains("big.raw") && Catch::Contains("5000") && Catch::Contains("1000"));
   REQUIRE_NOTHROW(check_fits_device(d, 1000, "ok.raw"));
 }
+
+TEST_CASE("every kernel program builds on this device", "[device][build]") {
+  for (const char* t : {"uchar", "ushort", "short", "float"})
+    CHECK_NOTHROW(device().program("render_naive.cl", std::string("-cl-std=CL1.2 -DTVRAY_VOXEL_T=") + t));
+  if (device().info().image_support)
+    CHECK_NOTHROW(device().program("render_naive.cl", "-cl-std=CL1.2 -DTVRAY_SAMPLER_IMAGE"));
+  CHECK_NOTHROW(device().program("layout_probe.cl"));
+  // The buffer path without a voxel type is a build error whose message
+  // names the call, the error and the file, and carries the build log.
+  REQUIRE_THROWS_WITH(device().program("render_naive.cl", "-cl-std=CL1.2"),
+                      Catch::Contains("clBuildProgram failed: CL_BUILD_PROGRAM_FAILURE") &&
+                          Catch::Contains("render_naive.cl") && Catch::Contains("TVRAY_VOXEL_T"));
+}

@@ -1,5 +1,7 @@
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 
 #include "host/core/render_setup.hpp"
@@ -241,7 +243,11 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   cl_check(k.setArg(arg++, m.bound_buffer), "clSetKernelArg", "bound hits");
 
   // 2-D work-groups of neighbouring pixels keep their rays coherent.
-  const size_t lx = 16, ly = m.cl.is_cpu() ? 16 : 8;
+  size_t lx = m.cl.is_cpu() ? 32 : 16, ly = m.cl.is_cpu() ? 4 : 8;
+  if (const char* env = std::getenv("TVRAY_LOCAL_SIZE")) {  // developer override for measuring, "WxH"
+    unsigned a = 0, b = 0;
+    if (std::sscanf(env, "%ux%u", &a, &b) == 2 && a > 0 && b > 0) lx = a, ly = b;
+  }
   const cl::NDRange global((settings.width + lx - 1) / lx * lx, (settings.height + ly - 1) / ly * ly);
   cl::Event ev;
   err = m.cl.queue().enqueueNDRangeKernel(k, cl::NullRange, global, cl::NDRange(lx, ly), nullptr, &ev);

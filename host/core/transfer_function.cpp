@@ -456,8 +456,8 @@ const std::vector<Preset>& presets() {
         1, 1, 0.95, 0.7},
        {0, 0, 0.5, 0,       //
         0.15, 0, 0.5, 0,    //
-        0.5, 0.35, 0.5, 0,  //
-        1, 0.8, 0.5, 0}},
+        0.5, 0.04, 0.5, 0,  //
+        1, 0.25, 0.5, 0}},
       {"ocean", "RGB",
        // Ocean data where 0 is land: transparent at 0, blue to red with
        // moderate opacity above.
