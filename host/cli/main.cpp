@@ -17,7 +17,7 @@
 
 #include "tvray/emptiness.hpp"
 #include "tvray/error.hpp"
-#include "tvray/generate.hpp"
+#include "host/cli/commands.hpp"
 #include "tvray/image_io.hpp"
 #include "tvray/renderer.hpp"
 
@@ -361,29 +361,6 @@ int run_bench(const BenchOptions& o) {
   return 0;
 }
 
-int run_generate(const std::string& name, const std::string& dims_text, int steps, uint32_t seed,
-                 const std::string& out) {
-  if (name != "blobs") throw Error("generate: unknown data set '" + name + "' (available: blobs)");
-  if (steps < 1) throw Error("generate: --steps must be >= 1");
-  BlobsParams p;
-  p.dims = parse_dims(dims_text, "--dims");
-  p.steps = steps;
-  p.seed = seed;
-  const bool per_step_files = out.find('%') != std::string::npos || out.find('#') != std::string::npos;
-  ensure_output_folder(expand_output_pattern(out, 0, false));
-  std::vector<Volume> all;
-  for (int t = 0; t < steps; ++t) {
-    Volume v = generate_blobs_step(p, t);
-    if (per_step_files)
-      write_raw_with_sidecar({v}, expand_output_pattern(out, t, true));
-    else
-      all.push_back(std::move(v));
-  }
-  if (!per_step_files) write_raw_with_sidecar(all, out);
-  std::fprintf(stderr, "tvray: wrote %s (%s x %d steps, uint8)\n", out.c_str(), to_string(p.dims).c_str(), steps);
-  return 0;
-}
-
 }  // namespace
 }  // namespace tvray
 
@@ -446,17 +423,7 @@ int main(int argc, char** argv) {
   info->add_flag("--json", info_json, "Print one JSON object");
   info->footer("Example:\n  tvray info data/generated/blobs_96x96x96x8_uint8.raw --tf blobs");
 
-  std::string gen_name, gen_dims = "96,96,96", gen_out;
-  int gen_steps = 8;
-  uint32_t gen_seed = 1;
-  CLI::App* generate = app.add_subcommand("generate", "Write a generated time series (raw + JSON sidecar)");
-  generate->add_option("name", gen_name, "Data set: blobs (moving, growing soft blobs)")->required();
-  generate->add_option("--dims", gen_dims, "Dims X,Y,Z")->capture_default_str();
-  generate->add_option("--steps", gen_steps, "Time steps")->capture_default_str();
-  generate->add_option("--seed", gen_seed, "Random seed (same seed, same bytes)")->capture_default_str();
-  generate->add_option("--out", gen_out, "One .raw file for all steps, or a pattern (step_%03d.raw) for one per step")
-      ->required();
-  generate->footer("Example:\n  tvray generate blobs --dims 96,96,96 --steps 8 --out data/generated/blobs_96x96x96x8_uint8.raw");
+  GenerateCommand generate_cmd(app);
 
   BenchOptions bo;
   CLI::App* bench = app.add_subcommand("bench", "Benchmark the renderer on one volume (medians of repeated runs)");
@@ -483,7 +450,7 @@ int main(int argc, char** argv) {
     if (devices->parsed()) return run_devices();
     if (info->parsed()) return run_info(io, info_tf, info_cell, info_json);
     if (bench->parsed()) return run_bench(bo);
-    if (generate->parsed()) return run_generate(gen_name, gen_dims, gen_steps, gen_seed, gen_out);
+    if (generate_cmd.parsed()) return generate_cmd.run();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tvray: error: %s\n", e.what());
     return 1;
