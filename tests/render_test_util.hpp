@@ -2,6 +2,7 @@
 // Analytic volumes, a simple transfer function and image comparison for the
 // renderer tests. On failure, compare_images writes the device image, the
 // reference and a difference image under build/test-failures/ (OSPRay style).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -51,26 +52,28 @@ inline TransferFunction constant_tf(float r, float g, float b, float a) {
 }
 
 struct ImageError {
-  double max_abs = 0, rmse = 0;
+  double max_abs[4] = {0, 0, 0, 0}, rmse[4] = {0, 0, 0, 0};  // per channel R, G, B, A
   double fraction_above = 0;  // of pixels with any channel above `tolerance`
+  double worst_max_abs() const { return std::max({max_abs[0], max_abs[1], max_abs[2], max_abs[3]}); }
+  double worst_rmse() const { return std::max({rmse[0], rmse[1], rmse[2], rmse[3]}); }
 };
 
 inline ImageError image_error(const Image& a, const Image& b, double tolerance) {
   ImageError e;
-  double sum = 0;
+  double sum[4] = {0, 0, 0, 0};
   size_t above = 0, pixels = size_t(a.width) * a.height;
   for (size_t p = 0; p < pixels; ++p) {
     bool over = false;
     for (int c = 0; c < 4; ++c) {
       double d = std::fabs(double(a.rgba[p * 4 + c]) - double(b.rgba[p * 4 + c]));
       if (!(d == d)) d = 1e9;  // NaN counts as a failure
-      e.max_abs = std::max(e.max_abs, d);
-      sum += d * d;
+      e.max_abs[c] = std::max(e.max_abs[c], d);
+      sum[c] += d * d;
       over = over || d > tolerance;
     }
     above += over;
   }
-  e.rmse = std::sqrt(sum / double(pixels * 4));
+  for (int c = 0; c < 4; ++c) e.rmse[c] = std::sqrt(sum[c] / double(pixels));
   e.fraction_above = double(above) / double(pixels);
   return e;
 }

@@ -193,10 +193,16 @@ TEST_CASE("device renderer matches the reference renderer", "[device][reference]
   //     opacity within rounding of the ERT threshold, can be taken by one
   //     side and not the other: that changes the pixel by at most one
   //     sample's opacity-weighted colour, i.e. <= alpha_max = 0.2 here.
-  // (3) PoCL's image sampler filters in float like the buffer path.
-  // So: max abs <= alpha_max, and such pixels are rare (<= 2%); RMSE <= 5e-3.
+  // (3) Image samplers may filter with reduced precision: OpenCL leaves the
+  //     linear filter's precision to the device, and GPUs use fixed-point
+  //     weights (8 fractional bits on NVIDIA), an error of up to 2^-9 of the
+  //     value jump between neighbouring voxels per sample.
+  // So per channel: max abs <= alpha_max (the one-sample case of (2)), such
+  // pixels are rare, and the RMSE stays near float rounding: buffer <= 1e-4
+  // (PoCL measures ~6e-7), image <= 2e-3 (PoCL measures ~3e-4).
   const float alpha_max = 0.2f;
   const TransferFunction tf = ramp_tf(alpha_max);
+  double worst_max_abs[2] = {0, 0}, worst_rmse[2] = {0, 0}, worst_fraction[2] = {0, 0};  // buffer, image
   std::vector<SamplerKind> samplers = {SamplerKind::Buffer};
   if (device().info().image_support) samplers.push_back(SamplerKind::Image);
   for (auto& nv : test_volumes()) {
@@ -215,9 +221,18 @@ TEST_CASE("device renderer matches the reference renderer", "[device][reference]
         Image want = render_reference(nv.vol, tf, nc.cam, st, &ref_samples);
         ImageError e = image_error(got, want, 2e-3);
         const std::string name = std::string(nv.name) + "_" + sampler_name(sk) + "_" + nc.name;
-        INFO(name << ": max abs " << e.max_abs << " rmse " << e.rmse << " fraction above 2e-3 " << e.fraction_above
-                  << " samples " << fs.samples << " vs " << ref_samples);
-        const bool ok = e.max_abs <= alpha_max && e.fraction_above <= 0.02 && e.rmse <= 5e-3;
+        INFO(name << ": max abs RGBA " << e.max_abs[0] << " " << e.max_abs[1] << " " << e.max_abs[2] << " "
+                  << e.max_abs[3] << ", rmse RGBA " << e.rmse[0] << " " << e.rmse[1] << " " << e.rmse[2] << " "
+                  << e.rmse[3] << ", fraction above 2e-3 " << e.fraction_above << ", samples " << fs.samples
+                  << " vs " << ref_samples);
+        const int si = sk == SamplerKind::Image;
+        worst_max_abs[si] = std::max(worst_max_abs[si], e.worst_max_abs());
+        worst_rmse[si] = std::max(worst_rmse[si], e.worst_rmse());
+        worst_fraction[si] = std::max(worst_fraction[si], e.fraction_above);
+        const double rmse_bound = sk == SamplerKind::Image ? 2e-3 : 1e-4;
+        const double fraction_bound = sk == SamplerKind::Image ? 0.02 : 0.005;
+        const bool ok = e.worst_max_abs() <= alpha_max && e.fraction_above <= fraction_bound &&
+                        e.worst_rmse() <= rmse_bound;
         if (!ok) save_failure(name, got, want);
         CHECK(ok);
         CHECK(fs.bound_hits == 0);
@@ -226,6 +241,11 @@ TEST_CASE("device renderer matches the reference renderer", "[device][reference]
       }
     }
   }
+  for (int si = 0; si < int(samplers.size()); ++si)
+    std::printf("device vs reference on %s, %s sampler: worst max abs %.3g, worst RMSE %.3g, worst fraction of "
+                "pixels > 2e-3 %.3g\n",
+                device().info().name.c_str(), si ? "image" : "buffer", worst_max_abs[si], worst_rmse[si],
+                worst_fraction[si]);
 }
 
 TEST_CASE("anisotropic spacing and non-cubic dims render with the right shape", "[device][shape]") {

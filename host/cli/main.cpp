@@ -239,16 +239,25 @@ int run_info(const SeriesOptions& so, const std::string& tf_name, int cell_size,
   const TransferFunction tf = TransferFunction::load(tf_name);
   const ValueRange range = series.scan_range();
   json steps = json::array();
+  std::vector<uint8_t> previous;
   for (int i = 0; i < series.step_count(); ++i) {
     Volume v = series.load(i);
-    CellGrid grid = cell_min_max(v, cell_size);
-    ValueRange r = v.finite_range();
+    const CellGrid grid = cell_min_max(v, cell_size);
+    const std::vector<uint8_t> occupied = occupied_cells(grid, tf, range);
+    uint64_t occupied_count = 0;
+    for (uint8_t o : occupied) occupied_count += o;
+    const ValueRange r = v.finite_range();
     steps.push_back({{"step", series.time_index(i)},
                      {"file", series.step_file(i)},
                      {"min", r.lo},
                      {"max", r.hi},
                      {"nonfinite", v.nonfinite_count},
-                     {"empty_fraction", empty_cell_fraction(grid, tf, range)}});
+                     {"empty_fraction", 1.0 - double(occupied_count) / double(occupied.size())},
+                     {"occupied_cells", occupied_count},
+                     // The first step has no previous one: nothing counts as newly isolated.
+                     {"isolated_new_cells", previous.empty() ? 0 : isolated_new_cells(previous, occupied, grid.cells)},
+                     {"components", connected_components(occupied, grid.cells)}});
+    previous = occupied;
   }
   const auto& sp = series.spacing();
   if (as_json) {
@@ -267,10 +276,15 @@ int run_info(const SeriesOptions& so, const std::string& tf_name, int cell_size,
   std::printf("%s\n  dims %s, %s, spacing %g,%g,%g, %d step(s), range %g..%g\n", so.input.c_str(),
               to_string(series.dims()).c_str(), voxel_type_name(series.type()), sp[0], sp[1], sp[2],
               series.step_count(), range.lo, range.hi);
-  std::printf("  empty cells at cell size %d under TF '%s':\n", cell_size, tf.name.c_str());
+  std::printf("  cells of %d^3 voxels (%s) under TF '%s':\n", cell_size, to_string(
+      Dims{(series.dims().x + cell_size - 1) / cell_size, (series.dims().y + cell_size - 1) / cell_size,
+           (series.dims().z + cell_size - 1) / cell_size}).c_str(), tf.name.c_str());
   for (auto& s : steps)
-    std::printf("    step %4d: %6.2f%% empty, values %g..%g%s\n", s["step"].get<int>(),
-                100.0 * s["empty_fraction"].get<double>(), s["min"].get<double>(), s["max"].get<double>(),
+    std::printf("    step %4d: %6.2f%% empty, %llu occupied, %llu isolated new, %d component(s), values %g..%g%s\n",
+                s["step"].get<int>(), 100.0 * s["empty_fraction"].get<double>(),
+                (unsigned long long)s["occupied_cells"].get<uint64_t>(),
+                (unsigned long long)s["isolated_new_cells"].get<uint64_t>(), s["components"].get<int>(),
+                s["min"].get<double>(), s["max"].get<double>(),
                 s["nonfinite"].get<uint64_t>() ? (", " + std::to_string(s["nonfinite"].get<uint64_t>()) +
                                                   " non-finite").c_str()
                                                : "");

@@ -40,19 +40,77 @@ CellGrid cell_min_max(const Volume& volume, int cell_size) {
   return g;
 }
 
+std::vector<uint8_t> occupied_cells(const CellGrid& grid, const TransferFunction& tf, const ValueRange& range) {
+  const double span = range.hi > range.lo ? range.hi - range.lo : 1.0;
+  std::vector<uint8_t> occ(grid.min.size(), 0);
+  for (size_t c = 0; c < grid.min.size(); ++c) {
+    if (grid.min[c] > grid.max[c]) continue;  // only non-finite voxels: transparent
+    const float u0 = float((grid.min[c] - range.lo) / span), u1 = float((grid.max[c] - range.lo) / span);
+    occ[c] = tf.max_alpha(u0, u1) > 0.0f;
+  }
+  return occ;
+}
+
 double empty_cell_fraction(const CellGrid& grid, const TransferFunction& tf, const ValueRange& range) {
   if (grid.min.empty()) return 1.0;
-  const double span = range.hi > range.lo ? range.hi - range.lo : 1.0;
+  const auto occ = occupied_cells(grid, tf, range);
   size_t empty = 0;
-  for (size_t c = 0; c < grid.min.size(); ++c) {
-    if (grid.min[c] > grid.max[c]) {
-      ++empty;  // only non-finite voxels: transparent
-      continue;
+  for (uint8_t o : occ) empty += !o;
+  return double(empty) / double(occ.size());
+}
+
+namespace {
+
+// Calls f(neighbour index) for the cell and its 26 neighbours inside the grid.
+template <typename F>
+void for_each_neighbour(const Dims& d, uint32_t x, uint32_t y, uint32_t z, F&& f) {
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int64_t nx = int64_t(x) + dx, ny = int64_t(y) + dy, nz = int64_t(z) + dz;
+        if (nx < 0 || ny < 0 || nz < 0 || nx >= d.x || ny >= d.y || nz >= d.z) continue;
+        f((size_t(nz) * d.y + size_t(ny)) * d.x + size_t(nx));
+      }
+}
+
+}  // namespace
+
+uint64_t isolated_new_cells(const std::vector<uint8_t>& before, const std::vector<uint8_t>& now, const Dims& cells) {
+  uint64_t count = 0;
+  for (uint32_t z = 0; z < cells.z; ++z)
+    for (uint32_t y = 0; y < cells.y; ++y)
+      for (uint32_t x = 0; x < cells.x; ++x) {
+        const size_t c = (size_t(z) * cells.y + y) * cells.x + x;
+        if (!now[c]) continue;
+        bool near_old = false;
+        for_each_neighbour(cells, x, y, z, [&](size_t n) { near_old = near_old || before[n]; });
+        count += !near_old;
+      }
+  return count;
+}
+
+int connected_components(const std::vector<uint8_t>& occupied, const Dims& cells) {
+  std::vector<uint8_t> seen(occupied.size(), 0);
+  std::vector<size_t> stack;
+  int components = 0;
+  for (size_t start = 0; start < occupied.size(); ++start) {
+    if (!occupied[start] || seen[start]) continue;
+    ++components;
+    seen[start] = 1;
+    stack.push_back(start);
+    while (!stack.empty()) {
+      const size_t c = stack.back();
+      stack.pop_back();
+      const uint32_t x = uint32_t(c % cells.x), y = uint32_t((c / cells.x) % cells.y), z = uint32_t(c / (size_t(cells.x) * cells.y));
+      for_each_neighbour(cells, x, y, z, [&](size_t n) {
+        if (occupied[n] && !seen[n]) {
+          seen[n] = 1;
+          stack.push_back(n);
+        }
+      });
     }
-    const float u0 = float((grid.min[c] - range.lo) / span), u1 = float((grid.max[c] - range.lo) / span);
-    if (tf.max_alpha(u0, u1) <= 0.0f) ++empty;
   }
-  return double(empty) / double(grid.min.size());
+  return components;
 }
 
 }  // namespace tvray
