@@ -21,11 +21,11 @@ __kernel void render_naive(const tvray_render_params p, TVRAY_VOLUME_PARAM, __co
                    tvray_make_vec3(p.up[0], p.up[1], p.up[2]), p.orthographic, px, py, p.width, p.height, &o, &d);
 
   tvray_rgba acc = {0.0f, 0.0f, 0.0f, 0.0f};
-  int samples = 0;
+  int samples = 0, k_next = 0;
   float t0, t1;
   if (tvray_intersect_box(o, d, s.box_min, tvray_make_vec3(p.box_max[0], p.box_max[1], p.box_max[2]), &t0, &t1)) {
     float t_entry = fmax(t0, 0.0f);
-    if (tvray_composite_interval(TVRAY_VOLUME_ARG, tf, &s, o, d, t_entry, t_entry, t1, &acc, &samples) ==
+    if (tvray_composite_interval(TVRAY_VOLUME_ARG, tf, &s, o, d, t_entry, t_entry, t1, &k_next, &acc, &samples) ==
         TVRAY_RAY_BOUND_HIT)
       atomic_inc(bound_hits);
   }

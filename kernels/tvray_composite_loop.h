@@ -11,18 +11,28 @@
 
 enum { TVRAY_RAY_OPEN = 0, TVRAY_RAY_TERMINATED = 1, TVRAY_RAY_BOUND_HIT = 2 };
 
-/* Composites samples k with t_begin <= t_k < t_end. Returns TVRAY_RAY_TERMINATED
- * once the opacity reaches the early-termination threshold, TVRAY_RAY_BOUND_HIT
- * if the per-ray sample bound stops it (counted by the caller), else OPEN. */
+/* Composites lattice samples k >= *k_next with t_begin <= t_k < t_end and
+ * leaves *k_next at the first sample not taken. Keeping k across calls means
+ * a skipper may widen its intervals by a safety margin (a sample that lies in
+ * empty space has alpha 0 and changes nothing) without ever compositing one
+ * sample twice, so its image stays bitwise identical to the naive one.
+ * Returns TVRAY_RAY_TERMINATED once the opacity reaches the early-termination
+ * threshold, TVRAY_RAY_BOUND_HIT if the per-ray sample bound stops it
+ * (counted by the caller), else TVRAY_RAY_OPEN. */
 TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_CONSTANT float* tf,
                                           const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
                                           TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
-                                          TVRAY_PRIVATE tvray_rgba* acc, TVRAY_PRIVATE int* samples) {
-  for (int k = tvray_lattice_first(t_entry, s->step, t_begin);; ++k) {
+                                          TVRAY_PRIVATE int* k_next, TVRAY_PRIVATE tvray_rgba* acc,
+                                          TVRAY_PRIVATE int* samples) {
+  int k = tvray_lattice_first(t_entry, s->step, t_begin);
+  if (k < *k_next) k = *k_next;
+  for (;; ++k) {
     TVRAY_REAL t = tvray_lattice_t(t_entry, s->step, k);
+    *k_next = k;
     if (!(t < t_end)) return TVRAY_RAY_OPEN;
     if (*samples >= s->max_samples) return TVRAY_RAY_BOUND_HIT;
     ++*samples;
+    *k_next = k + 1;
     tvray_vec3 c = tvray_voxel_coord(tvray_madd(o, t, d), s->box_min, s->voxels_per_unit);
     TVRAY_REAL v = tvray_sample(TVRAY_VOLUME_ARG, s, c);
     TVRAY_REAL u = tvray_tf_coord(v, s->value_scale, s->value_offset, s->tf_offset, s->tf_scale);

@@ -311,3 +311,74 @@ TEST_CASE("every kernel program builds on this device", "[device][build]") {
                       Catch::Contains("clBuildProgram failed: CL_BUILD_PROGRAM_FAILURE") &&
                           Catch::Contains("render_naive.cl") && Catch::Contains("TVRAY_VOXEL_T"));
 }
+
+namespace split_test {
+// The compositing loop instantiated in float over a host array, to check
+// what skippers rely on: splitting a ray into overlapping intervals gives a
+// bitwise identical result to one interval.
+using namespace tvray::f32;
+struct ArrayVolume {
+  std::vector<float> v;
+};
+#define TVRAY_VOLUME_PARAM const ArrayVolume* volume
+#define TVRAY_VOLUME_ARG volume
+static inline float tvray_sample(TVRAY_VOLUME_PARAM, const tvray_shade* s, tvray_vec3 c) {
+  int x0, x1;
+  float w;
+  tvray_trilinear_axis(c.x, s->nx, &x0, &x1, &w);
+  return tvray_lerp(volume->v[x0], volume->v[x1], w);
+}
+#define TVRAY_REAL float
+#include "kernels/tvray_composite_loop.h"
+#undef TVRAY_REAL
+#undef TVRAY_VOLUME_PARAM
+#undef TVRAY_VOLUME_ARG
+}  // namespace split_test
+
+TEST_CASE("overlapping intervals never composite a sample twice", "[math][lattice][exact]") {
+  using namespace split_test;
+  std::mt19937 rng(99);
+  std::uniform_real_distribution<float> val(0.f, 1.f), cut(0.f, 2.f), margin(0.f, 0.05f);
+  ArrayVolume vol;
+  for (int i = 0; i < 64; ++i) vol.v.push_back(i % 7 < 3 ? 0.f : val(rng));
+  const TransferFunction tf = ramp_tf(0.15f);
+  tvray_shade s{};
+  s.box_min = tvray_make_vec3(-1, -1, -1);
+  s.voxels_per_unit = tvray_make_vec3(32, 32, 32);
+  s.step = 2.0f / 320;
+  s.ert_threshold = 0.999f;
+  s.opacity_exponent = 1;
+  s.density = 1;
+  s.tf_scale = 1;
+  s.value_scale = 1;
+  s.nx = 64;
+  s.ny = s.nz = 1;
+  s.tf_size = int(tf.table.size());
+  s.max_samples = 100000;
+  const tvray_vec3 o = tvray_make_vec3(-1.3f, 0, 0), d = tvray_make_vec3(1, 0, 0);
+  const float t_entry = 0.3f, t_exit = 2.3f;
+  tvray_rgba whole = {0, 0, 0, 0};
+  int k = 0, n_whole = 0;
+  tvray_composite_interval(&vol, tf.table.front().data(), &s, o, d, t_entry, t_entry, t_exit, &k, &whole, &n_whole);
+  for (int trial = 0; trial < 500; ++trial) {
+    std::vector<float> cuts = {cut(rng), cut(rng), cut(rng), cut(rng)};
+    std::sort(cuts.begin(), cuts.end());
+    tvray_rgba acc = {0, 0, 0, 0};
+    int kk = 0, n = 0;
+    float begin = t_entry;
+    int state = TVRAY_RAY_OPEN;
+    for (float c : cuts) {
+      const float end = t_entry + c, m = margin(rng);
+      // Widen both ends by a margin, as a skipper does around its boundaries.
+      state = tvray_composite_interval(&vol, tf.table.front().data(), &s, o, d, t_entry, begin - m, end + m, &kk, &acc,
+                                       &n);
+      if (state != TVRAY_RAY_OPEN) break;  // a terminated ray takes no more samples
+      begin = end;
+    }
+    if (state == TVRAY_RAY_OPEN)
+      tvray_composite_interval(&vol, tf.table.front().data(), &s, o, d, t_entry, begin, t_exit, &kk, &acc, &n);
+    INFO("trial " << trial);
+    REQUIRE(std::memcmp(&acc, &whole, sizeof acc) == 0);
+    REQUIRE(n == n_whole);
+  }
+}

@@ -77,11 +77,11 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
         tvray_camera_ray(v3(rs.frame.eye), v3(rs.frame.forward), v3(rs.frame.right), v3(rs.frame.up),
                          rs.frame.orthographic, px, py, img.width, img.height, &o, &d);
         tvray_rgba acc = {0, 0, 0, 0};
-        int samples = 0;
+        int samples = 0, k_next = 0;
         double t0, t1;
         if (tvray_intersect_box(o, d, s.box_min, bmax, &t0, &t1)) {
           double t_entry = std::fmax(t0, 0.0);
-          tvray_composite_interval(&hv, table, &s, o, d, t_entry, t_entry, t1, &acc, &samples);
+          tvray_composite_interval(&hv, table, &s, o, d, t_entry, t_entry, t1, &k_next, &acc, &samples);
         }
         float* out = &img.rgba[(size_t(py) * img.width + px) * 4];
         out[0] = float(acc.r);
