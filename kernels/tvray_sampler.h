@@ -4,7 +4,8 @@
  *                         as OpenCL's linear filter defines them).
  *   otherwise (buffer):   manual trilinear reads from a buffer of TVRAY_VOXEL_T
  *                         (uchar, ushort, short or float), the data kept at its
- *                         own width. Several times faster on PoCL.
+ *                         own width, linear or (TVRAY_BRICKED) in 8^3 bricks.
+ *                         Faster than images on PoCL (measured).
  * Both return the raw sampler value; value_scale/value_offset in the shade map
  * it to the transfer function's range (the image path returns unorm/snorm
  * values for integer data). */
@@ -21,6 +22,8 @@ TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade*
 
 #else
 
+#include "tvray_layout.h"
+
 #ifndef TVRAY_VOXEL_T
 #error "define TVRAY_VOXEL_T (uchar, ushort, short or float) for the buffer sampler"
 #endif
@@ -33,17 +36,29 @@ TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade*
   tvray_trilinear_axis(c.x, s->nx, &x0, &x1, &wx);
   tvray_trilinear_axis(c.y, s->ny, &y0, &y1, &wy);
   tvray_trilinear_axis(c.z, s->nz, &z0, &z1, &wz);
-  size_t sx = 1, sy = (size_t)s->nx, sz = (size_t)s->nx * (size_t)s->ny;
-  size_t r00 = y0 * sy + z0 * sz, r10 = y1 * sy + z0 * sz, r01 = y0 * sy + z1 * sz, r11 = y1 * sy + z1 * sz;
   float v[8];
-  v[0] = (float)volume[r00 + x0 * sx];
-  v[1] = (float)volume[r00 + x1 * sx];
-  v[2] = (float)volume[r10 + x0 * sx];
-  v[3] = (float)volume[r10 + x1 * sx];
-  v[4] = (float)volume[r01 + x0 * sx];
-  v[5] = (float)volume[r01 + x1 * sx];
-  v[6] = (float)volume[r11 + x0 * sx];
-  v[7] = (float)volume[r11 + x1 * sx];
+#ifdef TVRAY_BRICKED
+  const int bx = (s->nx + 7) >> 3, by = (s->ny + 7) >> 3;
+  v[0] = (float)volume[tvray_bricked_offset(x0, y0, z0, bx, by)];
+  v[1] = (float)volume[tvray_bricked_offset(x1, y0, z0, bx, by)];
+  v[2] = (float)volume[tvray_bricked_offset(x0, y1, z0, bx, by)];
+  v[3] = (float)volume[tvray_bricked_offset(x1, y1, z0, bx, by)];
+  v[4] = (float)volume[tvray_bricked_offset(x0, y0, z1, bx, by)];
+  v[5] = (float)volume[tvray_bricked_offset(x1, y0, z1, bx, by)];
+  v[6] = (float)volume[tvray_bricked_offset(x0, y1, z1, bx, by)];
+  v[7] = (float)volume[tvray_bricked_offset(x1, y1, z1, bx, by)];
+#else
+  size_t sy = (size_t)s->nx, sz = (size_t)s->nx * (size_t)s->ny;
+  size_t r00 = y0 * sy + z0 * sz, r10 = y1 * sy + z0 * sz, r01 = y0 * sy + z1 * sz, r11 = y1 * sy + z1 * sz;
+  v[0] = (float)volume[r00 + x0];
+  v[1] = (float)volume[r00 + x1];
+  v[2] = (float)volume[r10 + x0];
+  v[3] = (float)volume[r10 + x1];
+  v[4] = (float)volume[r01 + x0];
+  v[5] = (float)volume[r01 + x1];
+  v[6] = (float)volume[r11 + x0];
+  v[7] = (float)volume[r11 + x1];
+#endif
   return tvray_trilerp(v, wx, wy, wz);
 }
 

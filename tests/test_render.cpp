@@ -203,11 +203,12 @@ TEST_CASE("device renderer matches the reference renderer", "[device][reference]
   const float alpha_max = 0.2f;
   const TransferFunction tf = ramp_tf(alpha_max);
   double worst_max_abs[2] = {0, 0}, worst_rmse[2] = {0, 0}, worst_fraction[2] = {0, 0};  // buffer, image
-  std::vector<SamplerKind> samplers = {SamplerKind::Buffer};
-  if (device().info().image_support) samplers.push_back(SamplerKind::Image);
+  std::vector<std::pair<SamplerKind, VolumeLayout>> configs = {{SamplerKind::Buffer, VolumeLayout::Linear},
+                                                               {SamplerKind::Buffer, VolumeLayout::Bricked}};
+  if (device().info().image_support) configs.push_back({SamplerKind::Image, VolumeLayout::Linear});
   for (auto& nv : test_volumes()) {
-    for (SamplerKind sk : samplers) {
-      Renderer r(device(), sk);
+    for (auto [sk, layout] : configs) {
+      Renderer r(device(), sk, layout);
       r.upload(nv.vol);
       r.set_transfer_function(tf);
       for (auto& nc : test_cameras()) {
@@ -220,7 +221,8 @@ TEST_CASE("device renderer matches the reference renderer", "[device][reference]
         uint64_t ref_samples = 0;
         Image want = render_reference(nv.vol, tf, nc.cam, st, &ref_samples);
         ImageError e = image_error(got, want, 2e-3);
-        const std::string name = std::string(nv.name) + "_" + sampler_name(sk) + "_" + nc.name;
+        const std::string name =
+            std::string(nv.name) + "_" + sampler_name(sk) + "_" + layout_name(layout) + "_" + nc.name;
         INFO(name << ": max abs RGBA " << e.max_abs[0] << " " << e.max_abs[1] << " " << e.max_abs[2] << " "
                   << e.max_abs[3] << ", rmse RGBA " << e.rmse[0] << " " << e.rmse[1] << " " << e.rmse[2] << " "
                   << e.rmse[3] << ", fraction above 2e-3 " << e.fraction_above << ", samples " << fs.samples
@@ -241,7 +243,7 @@ TEST_CASE("device renderer matches the reference renderer", "[device][reference]
       }
     }
   }
-  for (int si = 0; si < int(samplers.size()); ++si)
+  for (int si = 0; si < 1 + int(device().info().image_support); ++si)
     std::printf("device vs reference on %s, %s sampler: worst max abs %.3g, worst RMSE %.3g, worst fraction of "
                 "pixels > 2e-3 %.3g\n",
                 device().info().name.c_str(), si ? "image" : "buffer", worst_max_abs[si], worst_rmse[si],
@@ -380,5 +382,27 @@ TEST_CASE("overlapping intervals never composite a sample twice", "[math][lattic
     INFO("trial " << trial);
     REQUIRE(std::memcmp(&acc, &whole, sizeof acc) == 0);
     REQUIRE(n == n_whole);
+  }
+}
+
+TEST_CASE("bricked and linear buffer layouts render bitwise identical images", "[device][layout][exact]") {
+  const TransferFunction tf = ramp_tf(0.2f);
+  for (auto& nv : test_volumes()) {
+    Renderer linear(device(), SamplerKind::Buffer, VolumeLayout::Linear);
+    Renderer bricked(device(), SamplerKind::Buffer, VolumeLayout::Bricked);
+    for (Renderer* r : {&linear, &bricked}) {
+      r->upload(nv.vol);
+      r->set_transfer_function(tf);
+    }
+    REQUIRE(bricked.layout() == VolumeLayout::Bricked);
+    for (auto& nc : test_cameras()) {
+      RenderSettings st;
+      st.width = 40;
+      st.height = 32;
+      st.range = nv.vol.finite_range();
+      const Image a = linear.render(nc.cam, st), b = bricked.render(nc.cam, st);
+      INFO(nv.name << " " << nc.name);
+      REQUIRE(std::memcmp(a.rgba.data(), b.rgba.data(), a.rgba.size() * sizeof(float)) == 0);
+    }
   }
 }

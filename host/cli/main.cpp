@@ -105,7 +105,7 @@ class Progress {
 
 struct RenderOptions {
   SeriesOptions series;
-  std::string device, sampler = "auto", range = "auto", tf = "grayscale", size = "512x512";
+  std::string device, sampler = "auto", layout = "linear", range = "auto", tf = "grayscale", size = "512x512";
   std::string camera_file, eye, target, up, out, stats, background = "0,0,0";
   double azimuth = 30, elevation = 20, distance = 0, fov = 30, orbit_step = 0;
   bool ortho = false, force = false, no_progress = false;
@@ -171,7 +171,7 @@ int run_render(RenderOptions& o, CLI::App* cmd) {
   o.settings.range = o.range == "auto" ? series.scan_range() : parse_range(o.range);
 
   ClContext cl(o.device);
-  Renderer renderer(cl, parse_sampler(o.sampler));
+  Renderer renderer(cl, parse_sampler(o.sampler), parse_layout(o.layout));
   renderer.set_transfer_function(tf);
 
   std::string stats_path = o.stats.empty() ? (fs::path(first_out).parent_path() / "stats.jsonl").string() : o.stats;
@@ -205,6 +205,7 @@ int run_render(RenderOptions& o, CLI::App* cmd) {
                 {"device", cl.info().name},
                 {"platform", cl.info().platform},
                 {"sampler", sampler_name(renderer.sampler())},
+                {"layout", layout_name(renderer.layout())},
                 {"width", img.width},
                 {"height", img.height},
                 {"upload_ms", st.upload_ms},
@@ -294,6 +295,7 @@ int run_info(const SeriesOptions& so, const std::string& tf_name, int cell_size,
 struct BenchOptions {
   SeriesOptions series;
   std::string device, tf = "grayscale", range = "auto", sizes = "512x512", samplers = "buffer,image", json_path;
+  std::string layouts = "linear,bricked";
   int repeat = 5, orbit = 4;
 };
 
@@ -318,11 +320,16 @@ int run_bench(const BenchOptions& o) {
   base.range = o.range == "auto" ? vol.finite_range() : parse_range(o.range);
   ClContext cl(o.device);
   json results = json::array();
-  std::printf("%-10s %-7s %-10s %12s %12s %14s\n", "structure", "sampler", "size", "render_ms", "samples", "samples/s");
+  std::printf("%-10s %-7s %-8s %-10s %12s %12s %14s\n", "structure", "sampler", "layout", "size", "render_ms",
+              "samples", "samples/s");
   for (const std::string& sname : split_list(o.samplers)) {
     const SamplerKind kind = parse_sampler(sname);
     if (kind == SamplerKind::Image && !cl.info().image_support) continue;
-    Renderer r(cl, kind);
+    // Layouts apply to buffers only; images are laid out by the driver.
+    const std::vector<std::string> layouts =
+        kind == SamplerKind::Image ? std::vector<std::string>{"linear"} : split_list(o.layouts);
+    for (const std::string& lname : layouts) {
+    Renderer r(cl, kind, parse_layout(lname));
     const double upload_ms = r.upload(vol);
     r.set_transfer_function(tf);
     for (const std::string& size : split_list(o.sizes)) {
@@ -346,11 +353,12 @@ int run_bench(const BenchOptions& o) {
       const double median = frame_ms[frame_ms.size() / 2];
       const double per_frame = double(samples) / o.orbit;
       const double rate = per_frame / (median * 1e-3);
-      std::printf("%-10s %-7s %-10s %12.2f %12.0f %14.4g\n", "naive", sampler_name(r.sampler()), size.c_str(), median,
-                  per_frame, rate);
+      std::printf("%-10s %-7s %-8s %-10s %12.2f %12.0f %14.4g\n", "naive", sampler_name(r.sampler()),
+                  layout_name(r.layout()), size.c_str(), median, per_frame, rate);
       results.push_back({{"structure", "naive"},
                          {"traversal", "none"},
                          {"sampler", sampler_name(r.sampler())},
+                         {"layout", layout_name(r.layout())},
                          {"width", st.width},
                          {"height", st.height},
                          {"render_ms", median},
@@ -358,6 +366,7 @@ int run_bench(const BenchOptions& o) {
                          {"samples", per_frame},
                          {"samples_per_s", rate},
                          {"upload_ms", upload_ms}});
+    }
     }
   }
   json doc = {{"input", o.series.input},
@@ -412,6 +421,7 @@ int main(int argc, char** argv) {
   render->add_option("--background", ro.background, "PNG background R,G,B in [0,1]")->capture_default_str();
   render->add_option("--sampler", ro.sampler, "auto|image|buffer (auto: image on GPUs, buffer on CPUs)")
       ->capture_default_str();
+  render->add_option("--layout", ro.layout, "Buffer layout: linear|bricked (8^3 bricks)")->capture_default_str();
   render->add_option("--device", ro.device, "OpenCL device index or name substring (or $TVRAY_DEVICE)");
   render->add_option("--stats", ro.stats, "JSON-lines stats file, '-' for stdout (default OUTDIR/stats.jsonl)");
   render->add_flag("--force", ro.force, "Overwrite existing images (default: keep them, so reruns resume)");
@@ -447,6 +457,7 @@ int main(int argc, char** argv) {
   bench->add_option("--sizes", bo.sizes, "Image sizes, comma separated")->capture_default_str();
   bench->add_option("--samplers", bo.samplers, "Samplers, comma separated (image skipped without image support)")
       ->capture_default_str();
+  bench->add_option("--layouts", bo.layouts, "Buffer layouts, comma separated: linear,bricked")->capture_default_str();
   bench->add_option("--repeat", bo.repeat, "Timed renders per camera after one warm-up")->capture_default_str();
   bench->add_option("--orbit", bo.orbit, "Number of cameras around the volume")->capture_default_str();
   bench->add_option("--device", bo.device, "OpenCL device index or name substring");

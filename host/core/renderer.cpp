@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "host/core/render_setup.hpp"
+#include "kernels/tvray_layout.h"
 #include "kernels/tvray_render_params.h"
 #include "tvray/error.hpp"
 #include "tvray/renderer.hpp"
@@ -29,7 +30,30 @@ const char* sampler_name(SamplerKind kind) {
   }
 }
 
+VolumeLayout parse_layout(const std::string& name) {
+  if (name == "linear") return VolumeLayout::Linear;
+  if (name == "bricked") return VolumeLayout::Bricked;
+  throw Error("--layout: unknown layout '" + name + "' (linear, bricked)");
+}
+
+const char* layout_name(VolumeLayout layout) { return layout == VolumeLayout::Bricked ? "bricked" : "linear"; }
+
 namespace {
+
+// The voxels of `vol` in 8^3 bricks (kernels/tvray_layout.h), padded with
+// copies of the edge voxels (never read: the sampler clamps indices).
+std::vector<uint8_t> to_bricked(const Volume& vol) {
+  const size_t vs = voxel_size(vol.type);
+  const int bx = int((vol.dims.x + 7) / 8), by = int((vol.dims.y + 7) / 8), bz = int((vol.dims.z + 7) / 8);
+  std::vector<uint8_t> out(size_t(bx) * by * bz * 512 * vs, 0);
+  for (uint32_t z = 0; z < vol.dims.z; ++z)
+    for (uint32_t y = 0; y < vol.dims.y; ++y) {
+      const uint8_t* row = vol.bytes.data() + (size_t(z) * vol.dims.y + y) * vol.dims.x * vs;
+      for (uint32_t x = 0; x < vol.dims.x; ++x)
+        std::memcpy(&out[tvray_bricked_offset(int(x), int(y), int(z), bx, by) * vs], row + size_t(x) * vs, vs);
+    }
+  return out;
+}
 
 const char* cl_voxel_type(VoxelType t) {
   switch (t) {
@@ -80,6 +104,8 @@ struct Renderer::Impl {
   ClContext& cl;
   SamplerKind requested;
   SamplerKind active = SamplerKind::Buffer;
+  VolumeLayout layout_requested;
+  VolumeLayout layout = VolumeLayout::Linear;
   Dims dims;
   VoxelType type = VoxelType::UInt8;
   std::array<double, 3> spacing{1, 1, 1};
@@ -91,14 +117,15 @@ struct Renderer::Impl {
   cl::Buffer image_buffer, samples_buffer, bound_buffer;
   size_t image_capacity = 0;
 
-  Impl(ClContext& c, SamplerKind s) : cl(c), requested(s) {}
+  Impl(ClContext& c, SamplerKind s, VolumeLayout l) : cl(c), requested(s), layout_requested(l) {}
 
   cl::Kernel kernel() {
     std::string opts = "-cl-std=CL1.2";
     if (active == SamplerKind::Image)
       opts += " -DTVRAY_SAMPLER_IMAGE";
     else
-      opts += std::string(" -DTVRAY_VOXEL_T=") + cl_voxel_type(type);
+      opts += std::string(" -DTVRAY_VOXEL_T=") + cl_voxel_type(type) +
+              (layout == VolumeLayout::Bricked ? " -DTVRAY_BRICKED" : "");
     cl_int err = CL_SUCCESS;
     cl::Kernel k(cl.program("render_naive.cl", opts), "render_naive", &err);
     cl_check(err, "clCreateKernel", "render_naive");
@@ -106,7 +133,8 @@ struct Renderer::Impl {
   }
 };
 
-Renderer::Renderer(ClContext& cl, SamplerKind sampler) : impl_(std::make_unique<Impl>(cl, sampler)) {
+Renderer::Renderer(ClContext& cl, SamplerKind sampler, VolumeLayout layout)
+    : impl_(std::make_unique<Impl>(cl, sampler, layout)) {
   if (sampler == SamplerKind::Image && !cl.info().image_support)
     throw Error("--sampler image: device '" + cl.info().name + "' has no image support");
 }
@@ -114,6 +142,7 @@ Renderer::Renderer(ClContext& cl, SamplerKind sampler) : impl_(std::make_unique<
 Renderer::~Renderer() = default;
 
 SamplerKind Renderer::sampler() const { return impl_->active; }
+VolumeLayout Renderer::layout() const { return impl_->layout; }
 
 double Renderer::upload(const Volume& volume) {
   Impl& m = *impl_;
@@ -124,6 +153,7 @@ double Renderer::upload(const Volume& volume) {
 
   // Images are faster on GPUs (texture units), buffers on PoCL (measured).
   m.active = m.requested;
+  m.layout = VolumeLayout::Linear;
   if (m.active == SamplerKind::Auto)
     m.active = (!m.cl.is_cpu() && m.cl.info().image_support) ? SamplerKind::Image : SamplerKind::Buffer;
   if (m.active == SamplerKind::Image) {
@@ -158,9 +188,17 @@ double Renderer::upload(const Volume& volume) {
     cl_check(err, "clEnqueueWriteImage", volume.source);
     m.volume_buffer = cl::Buffer();
   } else {
-    m.volume_buffer = cl::Buffer(m.cl.context(), CL_MEM_READ_ONLY, bytes, nullptr, &err);
-    cl_check(err, "clCreateBuffer", volume.source + " (" + human_bytes(bytes) + ")");
-    err = m.cl.queue().enqueueWriteBuffer(m.volume_buffer, CL_TRUE, 0, bytes, volume.bytes.data(), nullptr, &ev);
+    m.layout = m.layout_requested;
+    std::vector<uint8_t> bricked;
+    if (m.layout == VolumeLayout::Bricked) {
+      bricked = to_bricked(volume);
+      check_fits_device(m.cl.info(), bricked.size(), volume.source + " (bricked)");
+    }
+    const uint8_t* data = bricked.empty() ? volume.bytes.data() : bricked.data();
+    const size_t size = bricked.empty() ? bytes : bricked.size();
+    m.volume_buffer = cl::Buffer(m.cl.context(), CL_MEM_READ_ONLY, size, nullptr, &err);
+    cl_check(err, "clCreateBuffer", volume.source + " (" + human_bytes(size) + ")");
+    err = m.cl.queue().enqueueWriteBuffer(m.volume_buffer, CL_TRUE, 0, size, data, nullptr, &ev);
     cl_check(err, "clEnqueueWriteBuffer", volume.source);
     m.volume_image = cl::Image3D();
   }

@@ -16,6 +16,11 @@ enum class SamplerKind { Auto, Image, Buffer };
 SamplerKind parse_sampler(const std::string& name);  // auto|image|buffer
 const char* sampler_name(SamplerKind kind);
 
+// How the buffer sampler's volume lies in device memory (kernels/tvray_layout.h).
+enum class VolumeLayout { Linear, Bricked };
+VolumeLayout parse_layout(const std::string& name);  // linear|bricked
+const char* layout_name(VolumeLayout layout);
+
 struct RenderSettings {
   int width = 512, height = 512;
   double step = 0.0;           // 0: data range / (5 * points per axis) = 2 / (5 * max dim)
@@ -47,9 +52,11 @@ struct FrameStats {
 
 class Renderer {
  public:
-  Renderer(ClContext& cl, SamplerKind sampler = SamplerKind::Auto);
+  // The layout applies to the buffer sampler; images are laid out by the driver.
+  Renderer(ClContext& cl, SamplerKind sampler = SamplerKind::Auto, VolumeLayout layout = VolumeLayout::Linear);
   ~Renderer();
   SamplerKind sampler() const;
+  VolumeLayout layout() const;  // the layout in use (Linear for images)
   // Uploads a step (replaces the previous one); returns upload ms (events).
   double upload(const Volume& volume);
   void set_transfer_function(const TransferFunction& tf);
