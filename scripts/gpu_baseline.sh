@@ -22,12 +22,12 @@ $T generate blobs --dims 256,256,256 --steps 1 --out "$data/blobs_256.raw"
 $T generate blobs --dims 512,512,512 --steps 1 --out "$data/blobs_512.raw"
 $T generate blobs --dims 96,96,96 --steps 8 --seed 1 --out "$data/blobs_96x96x96x8_uint8.raw"
 for v in 256 512; do
-  $T bench "$data/blobs_$v.raw" --tf blobs --sizes 512x512,1024x1024 --samplers buffer,image --repeat 5 --orbit 4 \
+  $T bench "$data/blobs_$v.raw" --tf blobs --sizes 512x512,1024x1024 --samplers buffer,image --layouts linear,bricked --repeat 5 --orbit 4 \
      --json "$OUT/bench_gpu_$v.json"
 done
 for l in 8x8 16x8 16x16 32x4 32x8 64x2; do
   echo "local size $l"
-  TVRAY_LOCAL_SIZE=$l $T bench "$data/blobs_512.raw" --tf blobs --sizes 1024x1024 --samplers buffer,image --repeat 5 --orbit 2
+  TVRAY_LOCAL_SIZE=$l $T bench "$data/blobs_512.raw" --tf blobs --sizes 1024x1024 --samplers buffer,image --layouts linear,bricked --repeat 5 --orbit 2
 done > "$OUT/local_size_sweep.txt"
 # The same frames PoCL renders elsewhere, for the GPU-vs-PoCL difference.
 for s in image buffer; do
