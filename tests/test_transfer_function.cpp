@@ -348,7 +348,9 @@ TEST_CASE("Bad transfer functions give one-line errors naming the file") {
 
 TEST_CASE("Presets: sane tables") {
   const auto names = TransferFunction::preset_names();
-  const std::set<std::string> expected = {"grayscale", "ct-bone", "ct-skin", "cool-warm", "viridis", "blobs", "ocean"};
+  const std::set<std::string> expected = {"grayscale", "ct-bone", "ct-skin",   "cool-warm",       "viridis",
+                                          "blobs",     "ocean",   "lambda2",   "supernova",       "rayleigh-taylor",
+                                          "flower"};
   CHECK(std::set<std::string>(names.begin(), names.end()) == expected);
   CHECK(names.size() == expected.size());
 

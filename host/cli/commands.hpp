@@ -2,6 +2,7 @@
 // Sub-commands that live in their own files.
 #include <CLI/CLI.hpp>
 
+#include <cstdint>
 #include <string>
 
 namespace tvray {
@@ -15,9 +16,10 @@ class GenerateCommand {
 
  private:
   CLI::App* cmd_;
-  std::string name_, dims_ = "96,96,96", out_;
-  int steps_ = 8;
+  std::string name_, dims_, out_, device_;
+  int steps_ = 0;  // 0: the data set's default
   uint32_t seed_ = 1;
+  bool list_ = false;
 };
 
 }  // namespace tvray

@@ -1,5 +1,9 @@
+// `tvray generate`: the generated data sets of include/tvray/generate.hpp,
+// written step by step as raw + JSON sidecar.
+#include <chrono>
 #include <cstdio>
-#include <vector>
+#include <memory>
+#include <string>
 
 #include "host/cli/commands.hpp"
 #include "tvray/error.hpp"
@@ -8,41 +12,79 @@
 
 namespace tvray {
 
+namespace {
+
+std::string dataset_help() {
+  std::string s = "Data set:";
+  for (const GeneratedDataset& d : generated_datasets()) {
+    char line[512];
+    std::snprintf(line, sizeof line, "\n  %-16s %s (default %s x %d, %s)", d.name.c_str(), d.description.c_str(),
+                  to_string(d.default_dims).c_str(), d.default_steps, voxel_type_name(d.type));
+    s += line;
+  }
+  return s;
+}
+
+}  // namespace
+
 GenerateCommand::GenerateCommand(CLI::App& app) {
   cmd_ = app.add_subcommand("generate", "Write a generated time series (raw + JSON sidecar)");
-  cmd_->add_option("name", name_, "Data set: blobs (moving, growing soft blobs)")->required();
-  cmd_->add_option("--dims", dims_, "Dims X,Y,Z")->capture_default_str();
-  cmd_->add_option("--steps", steps_, "Time steps")->capture_default_str();
-  cmd_->add_option("--seed", seed_, "Random seed (same seed, same bytes)")->capture_default_str();
-  cmd_->add_option("--out", out_, "One .raw file for all steps, or a pattern (step_%03d.raw) for one per step")
-      ->required();
-  cmd_->footer("Example:\n  tvray generate blobs --dims 96,96,96 --steps 8 --out data/generated/blobs_96x96x96x8_uint8.raw");
+  cmd_->add_option("name", name_, dataset_help());
+  cmd_->add_option("--dims", dims_, "Dims X,Y,Z (default: the data set's)");
+  cmd_->add_option("--steps", steps_, "Time steps (default: the data set's)");
+  cmd_->add_option("--seed", seed_, "Random seed (same seed and device, same bytes)")->capture_default_str();
+  cmd_->add_option("--out", out_, "One .raw file for all steps, or a pattern (step_%03d.raw, step_###.raw) for one per step");
+  cmd_->add_option("--device", device_, "OpenCL device: index or name substring (default $TVRAY_DEVICE, a GPU, device 0)");
+  cmd_->add_flag("--list", list_, "List the data sets and exit");
+  cmd_->footer(
+      "Sidecars name the data set's transfer function (\"transfer_function\") and the generator settings.\n"
+      "Examples:\n"
+      "  tvray generate blobs --dims 96,96,96 --steps 8 --out data/generated/blobs_96x96x96x8_uint8.raw\n"
+      "  tvray generate lambda2 --steps 1 --out /tmp/l2.raw\n"
+      "  tvray generate rayleigh-taylor --out data/generated/rt/rt_%02d.raw");
 }
 
 int GenerateCommand::run() {
-  const std::string& name = name_;
-  const std::string& dims_text = dims_;
-  const int steps = steps_;
-  const uint32_t seed = seed_;
-  const std::string& out = out_;
-  if (name != "blobs") throw Error("generate: unknown data set '" + name + "' (available: blobs)");
-  if (steps < 1) throw Error("generate: --steps must be >= 1");
-  BlobsParams p;
-  p.dims = parse_dims(dims_text, "--dims");
-  p.steps = steps;
-  p.seed = seed;
-  const bool per_step_files = out.find('%') != std::string::npos || out.find('#') != std::string::npos;
-  ensure_output_folder(expand_output_pattern(out, 0, false));
-  std::vector<Volume> all;
-  for (int t = 0; t < steps; ++t) {
-    Volume v = generate_blobs_step(p, t);
-    if (per_step_files)
-      write_raw_with_sidecar({v}, expand_output_pattern(out, t, true));
-    else
-      all.push_back(std::move(v));
+  if (list_) {
+    std::printf("%s\n", dataset_help().c_str());
+    return 0;
   }
-  if (!per_step_files) write_raw_with_sidecar(all, out);
-  std::fprintf(stderr, "tvray: wrote %s (%s x %d steps, uint8)\n", out.c_str(), to_string(p.dims).c_str(), steps);
+  if (name_.empty()) throw Error("generate: give a data set name (--list lists them)");
+  if (out_.empty()) throw Error("generate: --out is required");
+  const GeneratedDataset& ds = find_generated_dataset(name_);
+  if (steps_ < 0 || (cmd_->count("--steps") && steps_ < 1)) throw Error("generate: --steps must be >= 1");
+  GenerateParams p;
+  p.name = ds.name;
+  if (!dims_.empty()) p.dims = parse_dims(dims_, "--dims");
+  p.steps = steps_;
+  p.seed = seed_;
+
+  std::unique_ptr<ClContext> cl;
+  if (ds.uses_device) cl = std::make_unique<ClContext>(device_);
+  Generator gen(cl.get(), p);
+  const GenerateParams& gp = gen.params();
+  const bool per_step_files = out_.find('%') != std::string::npos || out_.find('#') != std::string::npos;
+  ensure_output_folder(expand_output_pattern(out_, 0, false));
+  std::fprintf(stderr, "tvray: generating %s, %s x %d steps, %s, seed %u%s%s\n", ds.name.c_str(),
+               to_string(gp.dims).c_str(), gp.steps, voxel_type_name(ds.type), gp.seed, cl ? " on " : "",
+               cl ? cl->info().name.c_str() : "");
+  auto progress = [&](int t, double seconds) {
+    std::fprintf(stderr, "tvray:   step %d/%d: %.2f s (kernel %.0f ms)\n", t + 1, gp.steps, seconds,
+                 gen.last_kernel_ms());
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  if (per_step_files) {
+    for (int t = 0; t < gp.steps; ++t) {
+      const auto s0 = std::chrono::steady_clock::now();
+      write_generated_step(gen, t, expand_output_pattern(out_, t, true));
+      progress(t, std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count());
+    }
+  } else {
+    write_generated_series(gen, out_, progress);
+  }
+  const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::fprintf(stderr, "tvray: wrote %s (%s x %d steps, %s, transfer function '%s') in %.1f s\n", out_.c_str(),
+               to_string(gp.dims).c_str(), gp.steps, voxel_type_name(ds.type), ds.transfer_function.c_str(), total);
   return 0;
 }
 

@@ -32,7 +32,7 @@ struct SeriesOptions {
   bool strict = false;
 
   void add(CLI::App* cmd) {
-    cmd->add_option("input", input, "Volume file (.raw, .nrrd, .nhdr) or printf pattern such as step_%03d.raw")
+    cmd->add_option("input", input, "Volume file (.raw, .nrrd, .nhdr, .nii, .nii.gz) or printf pattern such as step_%03d.raw")
         ->required();
     cmd->add_option("--dims", dims, "Raw dims X,Y,Z (else from NAME_XxYxZ_TYPE.raw or the JSON sidecar)");
     cmd->add_option("--type", type, "Raw voxel type: uint8|uint16|int16|float32");
@@ -71,6 +71,13 @@ ValueRange parse_range(const std::string& text) {
   return r;
 }
 
+// --tf if given, else the preset the series' sidecar suggests, else grayscale.
+std::string default_tf(const std::string& given, const VolumeSeries& series) {
+  if (!given.empty()) return given;
+  const std::string hint = suggested_transfer_function(series);
+  return hint.empty() ? "grayscale" : hint;
+}
+
 void warn_nonfinite(const Volume& v, bool& warned) {
   if (v.nonfinite_count == 0 || warned) return;
   std::fprintf(stderr, "tvray: warning: %s: %llu non-finite voxels rendered transparent (--strict rejects them)\n",
@@ -105,7 +112,7 @@ class Progress {
 
 struct RenderOptions {
   SeriesOptions series;
-  std::string device, sampler = "auto", layout = "linear", range = "auto", tf = "grayscale", size = "512x512";
+  std::string device, sampler = "auto", layout = "linear", range = "auto", tf, size = "512x512";
   std::string camera_file, eye, target, up, out, stats, background = "0,0,0";
   double azimuth = 30, elevation = 20, distance = 0, fov = 30, orbit_step = 0;
   bool ortho = false, force = false, no_progress = false;
@@ -148,8 +155,8 @@ int run_render(RenderOptions& o, CLI::App* cmd) {
     auto bg = SeriesOptions::parse_vec3(o.background, "--background");
     for (int i = 0; i < 3; ++i) background[i] = float(bg[i]);
   }
-  const TransferFunction tf = TransferFunction::load(o.tf);
   VolumeSeries series = VolumeSeries::open(o.series.spec());
+  const TransferFunction tf = TransferFunction::load(default_tf(o.tf, series));
   Volume shape;  // dims and spacing only, for the default camera distance
   shape.dims = series.dims();
   shape.spacing = series.spacing();
@@ -237,7 +244,7 @@ int run_devices() {
 
 int run_info(const SeriesOptions& so, const std::string& tf_name, int cell_size, bool as_json) {
   VolumeSeries series = VolumeSeries::open(so.spec());
-  const TransferFunction tf = TransferFunction::load(tf_name);
+  const TransferFunction tf = TransferFunction::load(default_tf(tf_name, series));
   const ValueRange range = series.scan_range();
   json steps = json::array();
   std::vector<uint8_t> previous;
@@ -294,7 +301,7 @@ int run_info(const SeriesOptions& so, const std::string& tf_name, int cell_size,
 
 struct BenchOptions {
   SeriesOptions series;
-  std::string device, tf = "grayscale", range = "auto", sizes = "512x512", samplers = "buffer,image", json_path;
+  std::string device, tf, range = "auto", sizes = "512x512", samplers = "buffer,image", json_path;
   std::string layouts = "linear,bricked";
   int repeat = 5, orbit = 4;
 };
@@ -315,7 +322,7 @@ int run_bench(const BenchOptions& o) {
   if (o.repeat < 1 || o.orbit < 1) throw Error("bench: --repeat and --orbit must be >= 1");
   VolumeSeries series = VolumeSeries::open(o.series.spec());
   Volume vol = series.load(0);
-  const TransferFunction tf = TransferFunction::load(o.tf);
+  const TransferFunction tf = TransferFunction::load(default_tf(o.tf, series));
   RenderSettings base;
   base.range = o.range == "auto" ? vol.finite_range() : parse_range(o.range);
   ClContext cl(o.device);
@@ -397,8 +404,9 @@ int main(int argc, char** argv) {
   CLI::App* render = app.add_subcommand("render", "Render one image per time step");
   ro.series.add(render);
   render->add_option("--out", ro.out, "Output pattern: #### or %04d is the step (.png, .exr, .raw)");
-  render->add_option("--tf", ro.tf, "Transfer function: preset name or ParaView colormap JSON")
-      ->capture_default_str();
+  render->add_option("--tf", ro.tf,
+                     "Transfer function: preset name or ParaView colormap JSON (default: the sidecar's suggestion, "
+                     "else grayscale)");
   render->add_option("--range", ro.range, "Value range the TF spans: auto (all steps) or LO:HI")
       ->capture_default_str();
   render->add_option("--size", ro.size, "Image size WxH")->capture_default_str();
@@ -436,12 +444,12 @@ int main(int argc, char** argv) {
   devices->footer("Example:\n  tvray devices\n  TVRAY_DEVICE=pthread tvray render ...   # choose a device by name");
 
   SeriesOptions io;
-  std::string info_tf = "grayscale";
+  std::string info_tf;
   int info_cell = 8;
   bool info_json = false;
   CLI::App* info = app.add_subcommand("info", "Describe a volume or series: dims, type, range, emptiness");
   io.add(info);
-  info->add_option("--tf", info_tf, "Transfer function deciding emptiness")->capture_default_str();
+  info->add_option("--tf", info_tf, "Transfer function deciding emptiness (default: the sidecar's suggestion, else grayscale)");
   info->add_option("--cell-size", info_cell, "Emptiness cell size in voxels")->capture_default_str()
       ->check(CLI::Range(1, 256));
   info->add_flag("--json", info_json, "Print one JSON object");
@@ -452,7 +460,7 @@ int main(int argc, char** argv) {
   BenchOptions bo;
   CLI::App* bench = app.add_subcommand("bench", "Benchmark the renderer on one volume (medians of repeated runs)");
   bo.series.add(bench);
-  bench->add_option("--tf", bo.tf, "Transfer function")->capture_default_str();
+  bench->add_option("--tf", bo.tf, "Transfer function (default: the sidecar's suggestion, else grayscale)");
   bench->add_option("--range", bo.range, "Value range: auto or LO:HI")->capture_default_str();
   bench->add_option("--sizes", bo.sizes, "Image sizes, comma separated")->capture_default_str();
   bench->add_option("--samplers", bo.samplers, "Samplers, comma separated (image skipped without image support)")

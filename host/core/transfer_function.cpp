@@ -470,6 +470,60 @@ const std::vector<Preset>& presets() {
         0.01, 0, 0.5, 0,     //
         0.05, 0.25, 0.5, 0,  //
         1, 0.45, 0.5, 0}},
+      {"lambda2", "RGB",
+       // Vortex strength -lambda2 >= 0 (generated lambda2): transparent at 0, opacity rising steeply from
+       // 0.002 so weak vortex regions show, blue to yellow to red.
+       {0, 0.12, 0.25, 0.65,  //
+        0.004, 0.2, 0.45, 0.9,  //
+        0.03, 0.3, 0.8, 0.85,  //
+        0.12, 0.95, 0.9, 0.4,  //
+        0.4, 1, 0.5, 0.15,  //
+        1, 0.85, 0.1, 0.1},
+       {0, 0, 0.5, 0,  //
+        0.001, 0, 0.5, 0,  //
+        0.004, 0.04, 0.5, 0,  //
+        0.02, 0.1, 0.5, 0,  //
+        0.1, 0.18, 0.5, 0,  //
+        0.4, 0.26, 0.5, 0,  //
+        1, 0.32, 0.5, 0}},
+      {"supernova", "RGB",
+       // Generated supernova density: transparent below 0.005, hot colours with opacity rising with density.
+       {0, 0.3, 0.05, 0.25,  //
+        0.05, 0.55, 0.1, 0.35,  //
+        0.3, 0.95, 0.35, 0.15,  //
+        0.6, 1, 0.75, 0.3,  //
+        1, 1, 1, 0.85},
+       {0, 0, 0.5, 0,  //
+        0.005, 0, 0.5, 0,  //
+        0.05, 0.03, 0.5, 0,  //
+        0.3, 0.07, 0.5, 0,  //
+        0.6, 0.16, 0.5, 0,  //
+        1, 0.3, 0.5, 0}},
+      {"rayleigh-taylor", "RGB",
+       // Generated Rayleigh-Taylor mixing indicator 4c(1-c): pure fluid (0) transparent, blue thin mixing to
+       // orange well mixed.
+       {0, 0.1, 0.3, 0.8,  //
+        0.3, 0.4, 0.7, 0.95,  //
+        0.6, 0.95, 0.9, 0.8,  //
+        1, 1, 0.5, 0.1},
+       {0, 0, 0.5, 0,  //
+        0.005, 0, 0.5, 0,  //
+        0.05, 0.03, 0.5, 0,  //
+        0.5, 0.1, 0.5, 0,  //
+        1, 0.25, 0.5, 0}},
+      {"flower", "RGB",
+       // Generated micro-CT flower (uint8): air and partial voxels below 0.25 transparent, material brown to
+       // ivory with sharp rising opacity.
+       {0, 0.35, 0.2, 0.1,  //
+        0.25, 0.45, 0.3, 0.15,  //
+        0.5, 0.85, 0.55, 0.25,  //
+        0.8, 1, 0.85, 0.5,  //
+        1, 1, 0.98, 0.9},
+       {0, 0, 0.5, 0,  //
+        0.25, 0, 0.5, 0,  //
+        0.4, 0.12, 0.5, 0,  //
+        0.7, 0.25, 0.5, 0,  //
+        1, 0.3, 0.5, 0}},
   };
   return list;
 }

@@ -1,7 +1,7 @@
 // Volume file I/O: raw files (--dims/--type, Open SciVis names, JSON sidecar),
-// NRRD (attached/detached, raw/gzip), time series, range scans and the raw +
-// sidecar writer. Every user-facing failure is a one-line tvray::Error that
-// names the file and the problem.
+// NRRD (attached/detached, raw/gzip), NIfTI-1 (.nii, .nii.gz, .hdr/.img), time
+// series, range scans and the raw + sidecar writer. Every user-facing failure
+// is a one-line tvray::Error that names the file and the problem.
 #include "tvray/volume.hpp"
 
 #include <zlib.h>
@@ -373,6 +373,9 @@ struct FileLayout {
   bool gzip = false;
   uint64_t gzip_skip = 0;
   bool big_endian = false;
+  // Set when the file's voxels are not `type` (NIfTI with scl_slope/scl_inter:
+  // stored as this, delivered as float32); steps are this far apart.
+  std::optional<VoxelType> stored;
 };
 
 std::string sidecar_path_for(const std::string& raw_path) {
@@ -801,17 +804,340 @@ FileLayout describe_nrrd(const std::string& path, const SeriesSpec& spec) {
   return L;
 }
 
+// ---- NIfTI-1 ------------------------------------------------------------------
+// Single files (.nii, magic "n+1"), gzip-compressed ones (.nii.gz, inflated as a
+// stream) and .hdr/.img pairs (magic "ni1"). Rules:
+//  - byte order from sizeof_hdr (348 as read, or byte-swapped: big endian);
+//  - dim[0] 3 (one volume) or 4 (dim[4] time steps); dim[5..7] are ignored;
+//  - datatypes 2 uint8, 4 int16, 16 float32, 512 uint16, anything else is an error;
+//  - spacing |pixdim[1..3]|; a zero or non-finite pixdim counts as 1 (as NRRD's unknown spacings);
+//  - scl_slope 0 or non-finite means unscaled (the NIfTI rule); any other slope
+//    with (slope, inter) != (1, 0) gives physical values: stored * slope + inter,
+//    computed in double and delivered as float32 (a non-finite inter counts as 0);
+//  - orientation (qform/sform) is not applied: voxels are rendered in file order.
+
+constexpr size_t kNiftiHeaderSize = 348;
+
+struct NiftiHeader {
+  std::string header_file, data_file;
+  bool gzip = false;  // header and data are one gzip stream
+  bool big_endian = false;
+  Dims dims;
+  uint64_t steps = 1;
+  VoxelType stored = VoxelType::UInt8;
+  std::array<double, 3> spacing{1, 1, 1};
+  uint64_t vox_offset = 0;
+  bool scaled = false;
+  double slope = 1, inter = 0;
+};
+
+bool has_suffix(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && lower(s.substr(s.size() - suffix.size())) == suffix;
+}
+
+bool starts_with_gzip_magic(const std::string& path) {
+  FilePtr f = open_read(path);
+  unsigned char m[2] = {0, 0};
+  return std::fread(m, 1, 2, f.get()) == 2 && m[0] == 0x1f && m[1] == 0x8b;
+}
+
+// The first `n` bytes of a file, inflated if it is gzip (zlib's gzread reads
+// plain files as they are). Sets `error` if zlib reports one.
+std::vector<uint8_t> read_head(const std::string& path, size_t n, std::string& error) {
+  std::vector<uint8_t> buf(n);
+  gzFile g = gzopen(path.c_str(), "rb");
+  if (!g) fail(path + ": cannot open (" + std::strerror(errno) + ")");
+  int got = gzread(g, buf.data(), unsigned(n));
+  if (got < int(n)) {
+    int code = Z_OK;
+    const char* msg = gzerror(g, &code);
+    if (code != Z_OK && msg) {
+      error = msg;
+      if (error.rfind(path + ": ", 0) == 0) error.erase(0, path.size() + 2);  // zlib prefixes the path
+    }
+  }
+  gzclose(g);
+  buf.resize(got > 0 ? size_t(got) : 0);
+  return buf;
+}
+
+uint32_t bswap32(uint32_t v) {
+  return (v >> 24) | ((v >> 8) & 0xff00u) | ((v << 8) & 0xff0000u) | (v << 24);
+}
+
+// Header fields in the file's byte order.
+struct HeaderView {
+  const uint8_t* p;
+  bool swap;
+  uint32_t u32(size_t off) const {
+    uint32_t v;
+    std::memcpy(&v, p + off, 4);
+    return swap ? bswap32(v) : v;
+  }
+  int32_t i32(size_t off) const { return int32_t(u32(off)); }
+  int16_t i16(size_t off) const {
+    uint16_t v;
+    std::memcpy(&v, p + off, 2);
+    if (swap) v = uint16_t((v >> 8) | (v << 8));
+    return int16_t(v);
+  }
+  double f32(size_t off) const {
+    uint32_t bits = u32(off);
+    float v;
+    std::memcpy(&v, &bits, 4);
+    return v;
+  }
+};
+
+// 0: not NIfTI-1 sized; 1: native order; 2: swapped.
+int nifti_order(const std::vector<uint8_t>& h) {
+  if (h.size() < 4) return 0;
+  uint32_t v;
+  std::memcpy(&v, h.data(), 4);
+  if (v == kNiftiHeaderSize) return 1;
+  if (bswap32(v) == kNiftiHeaderSize) return 2;
+  return 0;
+}
+
+// Sniffs a whole NIfTI-1 header: sizeof_hdr 348 and a NIfTI magic at byte 344,
+// so raw data is never mistaken for it.
+bool looks_like_nifti(const std::string& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec) || fs::file_size(path, ec) < 32) return false;
+  std::string error;
+  std::vector<uint8_t> h = read_head(path, kNiftiHeaderSize, error);
+  if (h.size() < kNiftiHeaderSize || nifti_order(h) == 0) return false;
+  return std::memcmp(h.data() + 344, "n+1\0", 4) == 0 || std::memcmp(h.data() + 344, "ni1\0", 4) == 0;
+}
+
+std::string printable(const uint8_t* p, size_t n) {
+  std::string s;
+  char buf[8];
+  for (size_t i = 0; i < n; ++i) {
+    if (p[i] >= 0x20 && p[i] < 0x7f && p[i] != '\\') {
+      s += char(p[i]);
+    } else {
+      std::snprintf(buf, sizeof buf, "\\x%02x", p[i]);
+      s += buf;
+    }
+  }
+  return s;
+}
+
+const char* nifti_datatype_name(int code) {
+  switch (code) {
+    case 0: return "unknown";
+    case 1: return "binary";
+    case 2: return "uint8";
+    case 4: return "int16";
+    case 8: return "int32";
+    case 16: return "float32";
+    case 32: return "complex64";
+    case 64: return "float64";
+    case 128: return "RGB24";
+    case 256: return "int8";
+    case 512: return "uint16";
+    case 768: return "uint32";
+    case 1024: return "int64";
+    case 1280: return "uint64";
+    case 1536: return "float128";
+    case 1792: return "complex128";
+    case 2048: return "complex256";
+    case 2304: return "RGBA32";
+  }
+  return "not a NIfTI datatype";
+}
+
+std::string number_text(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+// Reads and checks a NIfTI-1 header; `path` is the .nii, .nii.gz or .hdr.
+NiftiHeader read_nifti_header(const std::string& path) {
+  NiftiHeader H;
+  H.header_file = path;
+  H.gzip = starts_with_gzip_magic(path);
+  std::string zerr;
+  std::vector<uint8_t> h = read_head(path, kNiftiHeaderSize, zerr);
+  if (h.size() < kNiftiHeaderSize) {
+    if (H.gzip && !zerr.empty())
+      fail(path + ": truncated gzip stream: the NIfTI header inflates to only " + std::to_string(h.size()) + " of " +
+           std::to_string(kNiftiHeaderSize) + " bytes (" + one_line(zerr) + ")");
+    fail(path + ": truncated NIfTI header: the " + (H.gzip ? "inflated " : "") + "file has " +
+         std::to_string(h.size()) + " bytes, the header needs " + std::to_string(kNiftiHeaderSize));
+  }
+  int order = nifti_order(h);
+  if (order == 0) {
+    uint32_t v;
+    std::memcpy(&v, h.data(), 4);
+    if (v == 540 || bswap32(v) == 540) fail(path + ": NIfTI-2 files are not supported (sizeof_hdr 540; convert to NIfTI-1)");
+    fail(path + ": not a NIfTI-1 file: sizeof_hdr is " + std::to_string(v) + " in either byte order, not 348");
+  }
+  const HeaderView hv{h.data(), order == 2};
+  H.big_endian = kHostBigEndian != (order == 2);
+
+  bool pair = std::memcmp(h.data() + 344, "ni1\0", 4) == 0;
+  if (!pair && std::memcmp(h.data() + 344, "n+1\0", 4) != 0)
+    fail(path + ": bad NIfTI magic '" + printable(h.data() + 344, 4) +
+         "' at byte 344 (expected \"n+1\" for a .nii file or \"ni1\" for a .hdr/.img pair; Analyze 7.5 is not supported)");
+
+  int dim0 = hv.i16(40);
+  if (dim0 < 3 || dim0 > 4)
+    fail(path + ": NIfTI dim[0] = " + std::to_string(dim0) +
+         " is not supported (need 3 for a volume or 4 for a time series of volumes)");
+  int64_t dim[5] = {dim0, 0, 0, 0, 1};
+  for (int i = 1; i <= dim0; ++i) {
+    dim[i] = hv.i16(size_t(40 + 2 * i));
+    if (dim[i] <= 0)
+      fail(path + ": NIfTI dim[" + std::to_string(i) + "] = " + std::to_string(dim[i]) + " (every dimension must be positive)");
+  }
+  H.dims = Dims{uint32_t(dim[1]), uint32_t(dim[2]), uint32_t(dim[3])};
+  check_dims(H.dims, path);
+  H.steps = uint64_t(dim[4]);
+
+  int datatype = hv.i16(70);
+  switch (datatype) {
+    case 2: H.stored = VoxelType::UInt8; break;
+    case 4: H.stored = VoxelType::Int16; break;
+    case 16: H.stored = VoxelType::Float32; break;
+    case 512: H.stored = VoxelType::UInt16; break;
+    default:
+      fail(path + ": NIfTI datatype " + std::to_string(datatype) + " (" + nifti_datatype_name(datatype) +
+           ") is not supported (supported: 2 uint8, 4 int16, 16 float32, 512 uint16)");
+  }
+
+  for (int i = 0; i < 3; ++i) {
+    double v = std::fabs(hv.f32(size_t(76 + 4 * (i + 1))));
+    H.spacing[size_t(i)] = std::isfinite(v) && v > 0 ? v : 1.0;
+  }
+
+  double off = hv.f32(108);
+  double min_off = pair ? 0 : 352;  // a single file holds the header and the 4-byte extension flag first
+  if (!std::isfinite(off) || off < min_off || off != std::floor(off) || off > 9e15)
+    fail(path + ": NIfTI vox_offset " + number_text(off) + " is invalid (need a whole number >= " +
+         number_text(min_off) + ")");
+  H.vox_offset = uint64_t(off);
+
+  double slope = hv.f32(112), inter = hv.f32(116);
+  if (!std::isfinite(inter)) inter = 0;
+  if (std::isfinite(slope) && slope != 0 && !(slope == 1 && inter == 0)) {
+    H.scaled = true;
+    H.slope = slope;
+    H.inter = inter;
+  }
+
+  if (pair) {
+    if (H.gzip) fail(path + ": gzip-compressed .hdr/.img pairs are not supported (gunzip both files)");
+    std::string ext = fs::path(path).extension().string();
+    fs::path img = fs::path(path).replace_extension(ext == ".HDR" ? ".IMG" : ".img");
+    if (img.string() == path) fail(path + ": has the \"ni1\" magic of a .hdr/.img pair but is itself named .img");
+    H.data_file = img.string();
+    if (!is_regular_file(H.data_file))
+      fail(H.data_file + ": file not found (the data file of the NIfTI header " + path + ")");
+  } else {
+    H.data_file = path;
+  }
+  return H;
+}
+
+FileLayout describe_nifti(const std::string& path, const SeriesSpec& spec) {
+  NiftiHeader H = read_nifti_header(path);
+  FileLayout L;
+  L.dims = H.dims;
+  L.steps = H.steps;
+  L.type = H.scaled ? VoxelType::Float32 : H.stored;
+  if (H.scaled) L.stored = H.stored;
+  L.spacing = H.spacing;
+  L.data_file = H.data_file;
+  L.big_endian = H.big_endian;
+  if (spec.dims && *spec.dims != L.dims)
+    fail(path + ": --dims " + to_string(*spec.dims) + " differ from the NIfTI header's " + to_string(L.dims));
+  if (spec.type && *spec.type != L.type)
+    fail(path + ": --type " + voxel_type_name(*spec.type) + " differs from the NIfTI data's " + voxel_type_name(L.type) +
+         (H.scaled ? " (scaled by scl_slope/scl_inter)" : ""));
+  if (spec.spacing) L.spacing = *spec.spacing;
+
+  uint64_t data = checked_mul(checked_mul(L.dims.count(), voxel_size(H.stored), path), L.steps, path);
+  if (H.gzip) {
+    // The inflated size is only known by inflating; a short stream fails on load.
+    L.gzip = true;
+    L.offset = 0;
+    L.gzip_skip = H.vox_offset;
+  } else {
+    uint64_t size = file_size_of(L.data_file);
+    if (H.vox_offset > UINT64_MAX - data) fail(path + ": NIfTI data size overflows 64 bits");
+    if (size < H.vox_offset + data)
+      fail(L.data_file + ": file has " + std::to_string(size) + " bytes but the NIfTI header needs " +
+           std::to_string(H.vox_offset + data) + " (vox_offset " + std::to_string(H.vox_offset) + " + " +
+           std::to_string(data) + " bytes of " + describe(L.dims, H.stored, L.steps) + ")");
+    L.offset = H.vox_offset;
+  }
+  return L;
+}
+
+// The NIfTI header behind a step, if its values must be scaled on load. The
+// public Step has no room for the scaling, so load() re-reads the 348-byte
+// header (cheap next to the voxels) and checks that it still fits the series.
+std::optional<NiftiHeader> nifti_scaling(const VolumeSeries::Step& st, const Dims& dims, VoxelType type) {
+  if (type != VoxelType::Float32) return std::nullopt;  // scaled data are always float32
+  std::string header = st.file;
+  if (lower(fs::path(st.file).extension().string()) == ".img") {
+    std::string ext = fs::path(st.file).extension().string();
+    header = fs::path(st.file).replace_extension(ext == ".IMG" ? ".HDR" : ".hdr").string();
+  }
+  if (!looks_like_nifti(header)) return std::nullopt;
+  NiftiHeader H = read_nifti_header(header);
+  if (!H.scaled || H.data_file != st.file) return std::nullopt;
+  if (H.dims != dims)
+    fail(header + ": NIfTI header now gives dims " + to_string(H.dims) + " instead of " + to_string(dims) +
+         " (was the file changed after opening?)");
+  return H;
+}
+
+template <class T>
+void scale_to_float_typed(uint8_t* p, uint64_t count, double slope, double inter) {
+  // Backwards, so the float32 results (at least as wide) never overwrite unread input.
+  for (uint64_t i = count; i-- > 0;) {
+    T raw;
+    std::memcpy(&raw, p + i * sizeof(T), sizeof(T));
+    float f = float(double(raw) * slope + inter);
+    std::memcpy(p + 4 * i, &f, 4);
+  }
+}
+
+// In place: `count` stored voxels (host order) at the start of `p` become
+// float32 physical values; returns how many are non-finite (made quiet NaN).
+uint64_t scale_to_float(uint8_t* p, uint64_t count, VoxelType stored, double slope, double inter) {
+  switch (stored) {
+    case VoxelType::UInt8: scale_to_float_typed<uint8_t>(p, count, slope, inter); break;
+    case VoxelType::UInt16: scale_to_float_typed<uint16_t>(p, count, slope, inter); break;
+    case VoxelType::Int16: scale_to_float_typed<int16_t>(p, count, slope, inter); break;
+    case VoxelType::Float32: scale_to_float_typed<float>(p, count, slope, inter); break;
+  }
+  return fix_voxels(p, count, VoxelType::Float32, false);
+}
+
 FileLayout describe_file(const std::string& path, const SeriesSpec& spec) {
   file_size_of(path);  // missing or not a file: one clear message first
   std::string ext = lower(fs::path(path).extension().string());
   if (ext == ".nrrd" || ext == ".nhdr") return describe_nrrd(path, spec);
   if (ext == ".json") return describe_sidecar_file(path, spec);
-  // NRRD files under other names are still NRRD.
+  if (ext == ".nii" || has_suffix(path, ".nii.gz")) return describe_nifti(path, spec);
+  // .hdr/.img: NIfTI only if the header says so (other formats use these names too).
+  if (ext == ".hdr" && looks_like_nifti(path)) return describe_nifti(path, spec);
+  if (ext == ".img") {
+    fs::path hdr = fs::path(path).replace_extension(fs::path(path).extension() == ".IMG" ? ".HDR" : ".hdr");
+    if (looks_like_nifti(hdr.string())) return describe_nifti(hdr.string(), spec);
+  }
+  // NRRD and NIfTI files under other names are still NRRD and NIfTI.
   {
     FilePtr f = open_read(path);
     char magic[8] = {};
     if (std::fread(magic, 1, 8, f.get()) == 8 && std::memcmp(magic, "NRRD000", 7) == 0) return describe_nrrd(path, spec);
   }
+  if (looks_like_nifti(path)) return describe_nifti(path, spec);
   return describe_raw(path, spec, "");
 }
 
@@ -1020,7 +1346,7 @@ class SeriesBuilder {
   }
 
   static VolumeSeries::Step step_of(const FileLayout& L, uint64_t index, int time_index) {
-    uint64_t step_bytes = L.dims.count() * voxel_size(L.type);
+    uint64_t step_bytes = L.dims.count() * voxel_size(L.stored.value_or(L.type));
     VolumeSeries::Step st;
     st.file = L.data_file;
     st.gzip = L.gzip;
@@ -1067,10 +1393,15 @@ Volume VolumeSeries::load(int i) const {
     fail(st.file + ": cannot allocate " + std::to_string(nbytes) + " bytes for a " + to_string(dims_) + " " +
          voxel_type_name(type_) + " volume");
   }
-  StepReader reader(st, nbytes);
-  reader.read(v.bytes.data(), size_t(nbytes));
+  // Scaled NIfTI: read the stored voxels into the front, widen to float32 in place.
+  std::optional<NiftiHeader> scaling = nifti_scaling(st, dims_, type_);
+  VoxelType stored = scaling ? scaling->stored : type_;
+  uint64_t stored_bytes = count * voxel_size(stored);
+  StepReader reader(st, stored_bytes);
+  reader.read(v.bytes.data(), size_t(stored_bytes));
   reader.finish();
-  v.nonfinite_count = fix_voxels(v.bytes.data(), count, type_, st.big_endian != kHostBigEndian);
+  v.nonfinite_count = fix_voxels(v.bytes.data(), count, stored, st.big_endian != kHostBigEndian);
+  if (scaling) v.nonfinite_count = scale_to_float(v.bytes.data(), count, stored, scaling->slope, scaling->inter);
   if (strict_ && v.nonfinite_count > 0)
     fail(st.file + ": " + std::to_string(v.nonfinite_count) + " non-finite voxels (NaN or Inf) in time step " +
          std::to_string(st.time_index) + "; strict mode rejects them");
@@ -1084,12 +1415,17 @@ ValueRange VolumeSeries::scan_range() const {
   const uint64_t count = dims_.count();
   std::vector<uint8_t> buf(size_t(std::min<uint64_t>(count, uint64_t(1) << 20)) * vsize);
   for (const Step& st : steps_) {
-    StepReader reader(st, count * vsize);
+    std::optional<NiftiHeader> scaling = nifti_scaling(st, dims_, type_);
+    VoxelType stored = scaling ? scaling->stored : type_;
+    const size_t ssize = voxel_size(stored);  // <= vsize: scaled data widen to float32
+    StepReader reader(st, count * ssize);
     uint64_t bad = 0;
     for (uint64_t done = 0; done < count;) {
       uint64_t n = std::min<uint64_t>(count - done, buf.size() / vsize);
-      reader.read(buf.data(), size_t(n * vsize));
-      bad += fix_voxels(buf.data(), n, type_, st.big_endian != kHostBigEndian);
+      reader.read(buf.data(), size_t(n * ssize));
+      uint64_t nonfinite = fix_voxels(buf.data(), n, stored, st.big_endian != kHostBigEndian);
+      if (scaling) nonfinite = scale_to_float(buf.data(), n, stored, scaling->slope, scaling->inter);
+      bad += nonfinite;
       acc.add(buf.data(), n, type_);
       done += n;
     }
@@ -1101,7 +1437,24 @@ ValueRange VolumeSeries::scan_range() const {
   return acc.result();
 }
 
+std::string suggested_transfer_function(const VolumeSeries& series) {
+  if (series.step_count() == 0) return "";
+  const std::string path = sidecar_path_for(series.step_file(0));
+  if (path == series.step_file(0) || !fs::is_regular_file(path)) return "";
+  std::ifstream in(path);
+  // The sidecar was validated when the series was opened; a hint is optional.
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (!j.is_object() || !j.contains("transfer_function") || !j["transfer_function"].is_string()) return "";
+  return j["transfer_function"].get<std::string>();
+}
+
 void write_raw_with_sidecar(const std::vector<Volume>& steps, const std::string& raw_path) {
+  write_raw_with_sidecar(steps, raw_path, nlohmann::json::object());
+}
+
+void write_raw_with_sidecar(const std::vector<Volume>& steps, const std::string& raw_path,
+                            const nlohmann::json& extra) {
+  if (!extra.is_null() && !extra.is_object()) fail(raw_path + ": extra sidecar keys must be a JSON object");
   if (steps.empty()) fail(raw_path + ": no volumes to write");
   const Volume& first = steps[0];
   check_dims(first.dims, raw_path);
@@ -1163,6 +1516,14 @@ void write_raw_with_sidecar(const std::vector<Volume>& steps, const std::string&
       {"bytes", step_bytes * steps.size()},
       {"value_range", {r.lo, r.hi}},
   };
+  if (extra.is_object())
+    for (const auto& item : extra.items()) {
+      if (j.contains(item.key())) {
+        cleanup();
+        fail(raw_path + ": extra sidecar key '" + item.key() + "' would replace the writer's own");
+      }
+      j[item.key()] = item.value();
+    }
   {
     std::ofstream out(json_tmp, std::ios::binary | std::ios::trunc);
     out << j.dump(2) << "\n";

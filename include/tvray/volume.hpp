@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json_fwd.hpp>
+
 namespace tvray {
 
 enum class VoxelType { UInt8, UInt16, Int16, Float32 };
@@ -100,9 +102,17 @@ class VolumeSeries {
   friend class SeriesBuilder;
 };
 
+// The transfer-function preset a series' JSON sidecar suggests (key
+// "transfer_function", written by `tvray generate`), or "" if none.
+std::string suggested_transfer_function(const VolumeSeries& series);
+
 // Writes the steps (same dims and type) back to back as one raw file plus a
 // NAME.json sidecar beside it (dims, dtype, spacing, time_steps). The files
 // are written under temporary names and renamed. Used by the generator and tests.
 void write_raw_with_sidecar(const std::vector<Volume>& steps, const std::string& raw_path);
+// Same, adding the keys of the JSON object `extra` (e.g. "transfer_function",
+// "generator") to the sidecar; a key the writer sets itself is an error.
+void write_raw_with_sidecar(const std::vector<Volume>& steps, const std::string& raw_path,
+                            const nlohmann::json& extra);
 
 }  // namespace tvray
