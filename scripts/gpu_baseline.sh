@@ -17,6 +17,8 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader > 
 $T devices | tee "$OUT/devices.txt"
 $BUILD/tests/test_render > "$OUT/test_render_gpu.txt" 2>&1; echo "test_render rc=$?" >> "$OUT/test_render_gpu.txt"
 tail -3 "$OUT/test_render_gpu.txt"
+$BUILD/tests/test_generate > "$OUT/test_generate_gpu.txt" 2>&1; echo "test_generate rc=$?" >> "$OUT/test_generate_gpu.txt"
+tail -2 "$OUT/test_generate_gpu.txt"
 data=$(mktemp -d)
 $T generate blobs --dims 256,256,256 --steps 1 --out "$data/blobs_256.raw"
 $T generate blobs --dims 512,512,512 --steps 1 --out "$data/blobs_512.raw"
@@ -29,6 +31,15 @@ for l in 8x8 16x8 16x16 32x4 32x8 64x2; do
   echo "local size $l"
   TVRAY_LOCAL_SIZE=$l $T bench "$data/blobs_512.raw" --tf blobs --sizes 1024x1024 --samplers buffer,image --layouts linear,bricked --repeat 5 --orbit 2
 done > "$OUT/local_size_sweep.txt"
+# Generation time per step at the thesis's sizes (first and last step of each series).
+gen=$(mktemp -d)
+{
+  $T generate lambda2 --time 0:79:79 --out "$gen/l2_%02d.raw"
+  $T generate supernova --time 0:49:49 --out "$gen/sn_%02d.raw"
+  $T generate rayleigh-taylor --out "$gen/rt.raw"
+  $T generate flower --out "$gen/flower.raw"
+} > "$OUT/generate_gpu.txt" 2>&1
+rm -rf "$gen"
 # The same frames PoCL renders elsewhere, for the GPU-vs-PoCL difference.
 for s in image buffer; do
   $T render "$data/blobs_96x96x96x8_uint8.raw" --time 3:3 --tf blobs --size 512x512 --sampler $s \

@@ -16,7 +16,7 @@ class GenerateCommand {
 
  private:
   CLI::App* cmd_;
-  std::string name_, dims_, out_, device_;
+  std::string time_, name_, dims_, out_, device_;
   int steps_ = 0;  // 0: the data set's default
   uint32_t seed_ = 1;
   bool list_ = false;

@@ -33,6 +33,7 @@ GenerateCommand::GenerateCommand(CLI::App& app) {
   cmd_->add_option("--dims", dims_, "Dims X,Y,Z (default: the data set's)");
   cmd_->add_option("--steps", steps_, "Time steps (default: the data set's)");
   cmd_->add_option("--seed", seed_, "Random seed (same seed and device, same bytes)")->capture_default_str();
+  cmd_->add_option("--time", time_, "Write only steps FIRST:LAST[:STRIDE] of the series (needs a per-step --out pattern)");
   cmd_->add_option("--out", out_, "One .raw file for all steps, or a pattern (step_%03d.raw, step_###.raw) for one per step");
   cmd_->add_option("--device", device_, "OpenCL device: index or name substring (default $TVRAY_DEVICE, a GPU, device 0)");
   cmd_->add_flag("--list", list_, "List the data sets and exit");
@@ -73,8 +74,18 @@ int GenerateCommand::run() {
                  gen.last_kernel_ms());
   };
   const auto t0 = std::chrono::steady_clock::now();
+  int first = 0, last = gp.steps - 1, stride = 1;
+  if (!time_.empty()) {
+    // Writing a few steps of a long series (e.g. to time one late step) needs
+    // one file per step, named by the step's number in the whole series.
+    if (!per_step_files) throw Error("generate: --time needs an --out pattern with %d or # (one file per step)");
+    const auto r = parse_time_range(time_);
+    first = r[0], last = r[1], stride = r[2];
+    if (first < 0 || last >= gp.steps)
+      throw Error("generate: --time " + time_ + " is outside the series' steps 0.." + std::to_string(gp.steps - 1));
+  }
   if (per_step_files) {
-    for (int t = 0; t < gp.steps; ++t) {
+    for (int t = first; t <= last; t += stride) {
       const auto s0 = std::chrono::steady_clock::now();
       write_generated_step(gen, t, expand_output_pattern(out_, t, true));
       progress(t, std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count());
