@@ -13,6 +13,9 @@ echo "${NVIDIA_OPENCL:-/usr/lib/libnvidia-opencl.so.1}" > "$icd/nvidia.icd"
 export OCL_ICD_VENDORS="$icd"
 export POCL_CACHE_DIR=$(mktemp -d)
 T=$BUILD/tvray
+# LEAN=1 (little device time left): fewer cameras, no work-group sweep.
+cams=4
+[ "${LEAN:-0}" = 1 ] && cams=2
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader > "$OUT/gpu.txt" 2>&1
 $T devices | tee "$OUT/devices.txt"
 $BUILD/tests/test_render > "$OUT/test_render_gpu.txt" 2>&1; echo "test_render rc=$?" >> "$OUT/test_render_gpu.txt"
@@ -24,10 +27,10 @@ $T generate blobs --dims 256,256,256 --steps 1 --out "$data/blobs_256.raw"
 $T generate blobs --dims 512,512,512 --steps 1 --out "$data/blobs_512.raw"
 $T generate blobs --dims 96,96,96 --steps 8 --seed 1 --out "$data/blobs_96x96x96x8_uint8.raw"
 for v in 256 512; do
-  $T bench "$data/blobs_$v.raw" --tf blobs --sizes 512x512,1024x1024 --samplers buffer,image --layouts linear,bricked --repeat 5 --orbit 4 \
+  $T bench "$data/blobs_$v.raw" --tf blobs --sizes 512x512,1024x1024 --samplers buffer,image --layouts linear,bricked --repeat 5 --orbit $cams \
      --json "$OUT/bench_gpu_$v.json"
 done
-for l in 8x8 16x8 16x16 32x4 32x8 64x2; do
+for l in $([ "${LEAN:-0}" = 1 ] || echo 8x8 16x8 16x16 32x4 32x8 64x2); do
   echo "local size $l"
   TVRAY_LOCAL_SIZE=$l $T bench "$data/blobs_512.raw" --tf blobs --sizes 1024x1024 --samplers buffer,image --layouts linear,bricked --repeat 5 --orbit 2
 done > "$OUT/local_size_sweep.txt"
