@@ -16,6 +16,7 @@
 
 #include "tvray/error.hpp"
 #include "tvray/volume.hpp"
+#include "file_test_util.hpp"
 
 using namespace tvray;
 using Catch::Contains;
@@ -23,30 +24,13 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using tvray::test::gzip;
+using tvray::test::write_file;
+
 std::string tmp(const std::string& name) {
   fs::path dir = fs::path(TVRAY_TEST_TMP);
   fs::create_directories(dir);
   return (dir / name).string();
-}
-
-void write_file(const std::string& path, const std::vector<uint8_t>& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
-  REQUIRE(out.good());
-}
-
-std::vector<uint8_t> gzip(const std::vector<uint8_t>& data) {
-  z_stream zs{};
-  REQUIRE(deflateInit2(&zs, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) == Z_OK);
-  std::vector<uint8_t> out(deflateBound(&zs, uLong(data.size())) + 64);
-  zs.next_in = const_cast<Bytef*>(data.data());
-  zs.avail_in = uInt(data.size());
-  zs.next_out = out.data();
-  zs.avail_out = uInt(out.size());
-  REQUIRE(deflate(&zs, Z_FINISH) == Z_STREAM_END);
-  out.resize(zs.total_out);
-  deflateEnd(&zs);
-  return out;
 }
 
 // NIfTI datatype codes and the stored types they map to.

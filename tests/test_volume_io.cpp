@@ -14,12 +14,16 @@
 
 #include "tvray/error.hpp"
 #include "tvray/volume.hpp"
+#include "file_test_util.hpp"
 
 using namespace tvray;
 using Catch::Contains;
 namespace fs = std::filesystem;
 
 namespace {
+
+using tvray::test::gzip;
+using tvray::test::write_file;
 
 const VoxelType kTypes[] = {VoxelType::UInt8, VoxelType::UInt16, VoxelType::Int16, VoxelType::Float32};
 const Dims kDims{7, 5, 3};
@@ -28,12 +32,6 @@ std::string tmp(const std::string& name) {
   fs::path dir = fs::path(TVRAY_TEST_TMP);
   fs::create_directories(dir);
   return (dir / name).string();
-}
-
-void write_file(const std::string& path, const std::vector<uint8_t>& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
-  REQUIRE(out.good());
 }
 
 void write_text(const std::string& path, const std::string& text) {
@@ -46,21 +44,6 @@ std::vector<uint8_t> concat(std::vector<uint8_t> a, const std::vector<uint8_t>& 
 }
 
 std::vector<uint8_t> text_bytes(const std::string& s) { return std::vector<uint8_t>(s.begin(), s.end()); }
-
-// NRRD gzip streams are gzip format (not zlib), hence windowBits 15+16.
-std::vector<uint8_t> gzip(const std::vector<uint8_t>& data) {
-  z_stream zs{};
-  REQUIRE(deflateInit2(&zs, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) == Z_OK);
-  std::vector<uint8_t> out(deflateBound(&zs, uLong(data.size())) + 64);
-  zs.next_in = const_cast<Bytef*>(data.data());
-  zs.avail_in = uInt(data.size());
-  zs.next_out = out.data();
-  zs.avail_out = uInt(out.size());
-  REQUIRE(deflate(&zs, Z_FINISH) == Z_STREAM_END);
-  out.resize(zs.total_out);
-  deflateEnd(&zs);
-  return out;
-}
 
 std::vector<uint8_t> swap_bytes(std::vector<uint8_t> b, size_t size) {
   for (size_t i = 0; i + size <= b.size(); i += size) std::reverse(b.begin() + long(i), b.begin() + long(i + size));
