@@ -23,6 +23,26 @@ double default_step(const Dims& dims) {
   return 2.0 / (5.0 * double(std::max({dims.x, dims.y, dims.z})));
 }
 
+void value_mapping(const ValueRange& range, double& scale, double& offset) {
+  double lo = range.lo, hi = range.hi;
+  if (!(hi > lo)) hi = lo + 1.0;  // a constant series still maps to the table's start
+  scale = 1.0 / (hi - lo);
+  offset = -lo / (hi - lo);
+}
+
+const char* cl_voxel_type(VoxelType t) {
+  switch (t) {
+    case VoxelType::UInt8:
+      return "uchar";
+    case VoxelType::UInt16:
+      return "ushort";
+    case VoxelType::Int16:
+      return "short";
+    default:
+      return "float";
+  }
+}
+
 RenderSetup make_render_setup(const Dims& dims, const std::array<double, 3>& spacing, const Camera& camera,
                               const RenderSettings& settings) {
   if (settings.width <= 0 || settings.height <= 0) throw Error("image size must be positive");
@@ -34,10 +54,7 @@ RenderSetup make_render_setup(const Dims& dims, const std::array<double, 3>& spa
   s.step = settings.step > 0 ? settings.step : default_step(dims);
   const double unit = settings.opacity_unit > 0 ? settings.opacity_unit : default_step(dims);
   s.opacity_exponent = s.step / unit;
-  double lo = settings.range.lo, hi = settings.range.hi;
-  if (!(hi > lo)) hi = lo + 1.0;  // a constant series still maps to the table's start
-  s.value_scale = 1.0 / (hi - lo);
-  s.value_offset = -lo / (hi - lo);
+  value_mapping(settings.range, s.value_scale, s.value_offset);
   double diag = 0;
   for (int a = 0; a < 3; ++a) diag += std::pow(s.box.max[a] - s.box.min[a], 2);
   s.max_samples = settings.max_samples > 0 ? settings.max_samples : int(std::ceil(std::sqrt(diag) / s.step)) + 2;

@@ -14,6 +14,13 @@ struct RenderSetup {
   CameraFrame frame;
 };
 
+// Raw voxel value v -> normalised TF coordinate v * scale + offset, mapping
+// the series' range [lo, hi] onto [0, 1] (a constant series maps to 0).
+void value_mapping(const ValueRange& range, double& scale, double& offset);
+
+// The OpenCL C type that holds voxels of `type` in a buffer: "uchar", ...
+const char* cl_voxel_type(VoxelType type);
+
 RenderSetup make_render_setup(const Dims& dims, const std::array<double, 3>& spacing, const Camera& camera,
                               const RenderSettings& settings);
 

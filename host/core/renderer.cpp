@@ -55,19 +55,6 @@ std::vector<uint8_t> to_bricked(const Volume& vol) {
   return out;
 }
 
-const char* cl_voxel_type(VoxelType t) {
-  switch (t) {
-    case VoxelType::UInt8:
-      return "uchar";
-    case VoxelType::UInt16:
-      return "ushort";
-    case VoxelType::Int16:
-      return "short";
-    default:
-      return "float";
-  }
-}
-
 // What read_imagef returns for integer data is normalised; this undoes it.
 double image_value_scale(VoxelType t) {
   switch (t) {

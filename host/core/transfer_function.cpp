@@ -36,6 +36,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tvray/error.hpp"
+#include "kernels/tvray_emptiness.h"
 
 namespace tvray {
 namespace {
@@ -612,15 +613,10 @@ TransferFunction TransferFunction::load(const std::string& file_or_preset) {
 float TransferFunction::max_alpha(float u0, float u1) const {
   const int n = int(table.size());
   if (n == 0) return 0.0f;
+  // The index rule shared with the device classification (kernels/tvray_emptiness.h),
+  // the same float arithmetic as tvray_tf_lookup, so the indices agree.
   int lo = 0, hi = n - 1;
-  // NaN bounds: nothing is known, so answer for the whole table.
-  if (!std::isnan(u0) && !std::isnan(u1)) {
-    if (u0 > u1) std::swap(u0, u1);
-    // The same float arithmetic as tvray_tf_lookup, so the indices agree.
-    auto index = [n](float u) { return int(std::floor(std::fmin(std::fmax(u, 0.0f), 1.0f) * float(n - 1))); };
-    lo = index(u0);
-    hi = std::min(index(u1) + 1, n - 1);
-  }
+  tvray_tf_entry_range(u0, u1, n, &lo, &hi);
   float m = 0.0f;
   for (int i = lo; i <= hi; ++i) m = std::max(m, table[size_t(i)][3]);
   return m;
