@@ -173,7 +173,6 @@ TEST_CASE("opacity correction keeps a constant volume's opacity when the step ch
   st.width = st.height = 1;
   st.ert_threshold = 1.0;
   st.range = {0, 2};
-  const double base = default_step(vol.dims);
   // Steps that divide the path length 2 exactly, so sample counts are exact.
   st.step = 2.0 / 40;
   st.opacity_unit = 2.0 / 40;
@@ -182,7 +181,6 @@ TEST_CASE("opacity correction keeps a constant volume's opacity when the step ch
   const float a160 = render_reference(vol, tf, Camera::orbit(0, 0, 3, 30, true), st).rgba[3];
   CHECK(a160 == Approx(a40).epsilon(1e-5));
   CHECK(a40 == Approx(1 - std::pow(1 - 0.02, 40)).epsilon(1e-5));
-  (void)base;
 }
 
 TEST_CASE("device renderer matches the reference renderer", "[device][reference]") {

@@ -143,7 +143,7 @@ Camera make_camera(const RenderOptions& o, const Volume& first) {
   return cam;
 }
 
-int run_render(RenderOptions& o, CLI::App* cmd) {
+int run_render(RenderOptions& o) {
   int w = 0, h = 0;
   char tail = 0;
   if (std::sscanf(o.size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w <= 0 || h <= 0 || w > 16384 || h > 16384)
@@ -479,7 +479,7 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   try {
-    if (render->parsed()) return run_render(ro, render);
+    if (render->parsed()) return run_render(ro);
     if (devices->parsed()) return run_devices();
     if (info->parsed()) return run_info(io, info_tf, info_cell, info_json);
     if (bench->parsed()) return run_bench(bo);
