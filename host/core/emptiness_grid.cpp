@@ -10,16 +10,7 @@ namespace tvray {
 namespace {
 
 cl::Kernel make_kernel(ClContext& cl, VoxelType type, const char* name) {
-  const std::string opts = std::string("-cl-std=CL1.2 -DTVRAY_VOXEL_T=") + cl_voxel_type(type);
-  cl_int err = CL_SUCCESS;
-  cl::Kernel k(cl.program("emptiness.cl", opts), name, &err);
-  cl_check(err, "clCreateKernel", name);
-  return k;
-}
-
-template <typename T>
-void set_arg(cl::Kernel& k, cl_uint index, const T& value, const char* name) {
-  cl_check(k.setArg(index, value), "clSetKernelArg", name);
+  return cl.kernel("emptiness.cl", std::string("-cl-std=CL1.2 -DTVRAY_VOXEL_T=") + cl_voxel_type(type), name);
 }
 
 // Launches, waits, records the kernel's time under its name; returns ms.
@@ -31,13 +22,6 @@ double launch(ClContext& cl, cl::Kernel& k, const cl::NDRange& global, const cha
   const double ms = ClContext::event_ms(ev);
   cl.record(name, ms);
   return ms;
-}
-
-cl::Buffer make_buffer(ClContext& cl, cl_mem_flags flags, size_t bytes, const char* what) {
-  cl_int err = CL_SUCCESS;
-  cl::Buffer b(cl.context(), flags, bytes, nullptr, &err);
-  cl_check(err, "clCreateBuffer", what);
-  return b;
 }
 
 }  // namespace
@@ -64,7 +48,7 @@ void EmptinessGrid::build(const Volume& volume) {
   if (bytes != volume.dims.count() * voxel_size(volume.type))
     throw Error(volume.source + ": volume holds " + std::to_string(bytes) + " bytes, dims say otherwise");
   check_fits_device(cl_.info(), bytes, volume.source);
-  uploaded_ = make_buffer(cl_, CL_MEM_READ_ONLY, bytes, "emptiness grid volume");
+  uploaded_ = cl_.buffer(CL_MEM_READ_ONLY, bytes, "emptiness grid volume");
   cl::Event ev;
   cl_check(cl_.queue().enqueueWriteBuffer(uploaded_, CL_TRUE, 0, bytes, volume.bytes.data(), nullptr, &ev),
            "clEnqueueWriteBuffer", volume.source);
@@ -79,19 +63,19 @@ void EmptinessGrid::build(const cl::Buffer& volume, const Dims& dims, VoxelType 
   type_ = type;
   cells_ = {(dims.x + cs - 1) / cs, (dims.y + cs - 1) / cs, (dims.z + cs - 1) / cs};
   const size_t n = cells_.count();
-  min_ = make_buffer(cl_, CL_MEM_READ_WRITE, n * sizeof(float), "cell min");
-  max_ = make_buffer(cl_, CL_MEM_READ_WRITE, n * sizeof(float), "cell max");
-  occupied_ = make_buffer(cl_, CL_MEM_READ_WRITE, n, "cell occupancy");
-  summed_ = make_buffer(cl_, CL_MEM_READ_WRITE, n * sizeof(cl_uint), "summed table");
+  min_ = cl_.buffer(CL_MEM_READ_WRITE, n * sizeof(float), "cell min");
+  max_ = cl_.buffer(CL_MEM_READ_WRITE, n * sizeof(float), "cell max");
+  occupied_ = cl_.buffer(CL_MEM_READ_WRITE, n, "cell occupancy");
+  summed_ = cl_.buffer(CL_MEM_READ_WRITE, n * sizeof(cl_uint), "summed table");
 
   cl::Kernel k = make_kernel(cl_, type, "compute_cell_minmax");
-  set_arg(k, 0, volume, "volume");
-  set_arg(k, 1, cl_int(dims.x), "nx");
-  set_arg(k, 2, cl_int(dims.y), "ny");
-  set_arg(k, 3, cl_int(dims.z), "nz");
-  set_arg(k, 4, cl_int(cell_size_), "cell_size");
-  set_arg(k, 5, min_, "cell_min");
-  set_arg(k, 6, max_, "cell_max");
+  set_kernel_arg(k, 0, volume, "volume");
+  set_kernel_arg(k, 1, cl_int(dims.x), "nx");
+  set_kernel_arg(k, 2, cl_int(dims.y), "ny");
+  set_kernel_arg(k, 3, cl_int(dims.z), "nz");
+  set_kernel_arg(k, 4, cl_int(cell_size_), "cell_size");
+  set_kernel_arg(k, 5, min_, "cell_min");
+  set_kernel_arg(k, 6, max_, "cell_max");
   times_ = EmptinessTimes{};
   times_.minmax_ms = launch(cl_, k, cl::NDRange(cells_.x, cells_.y, cells_.z), "compute_cell_minmax");
   built_ = true;
@@ -107,7 +91,7 @@ void EmptinessGrid::classify(const TransferFunction& tf, const EmptinessMapping&
   // host (N entries, once per TF) so that each cell's test is O(1).
   std::vector<cl_int> next(size_t(n) + 1, n);
   for (int i = n - 1; i >= 0; --i) next[size_t(i)] = tf.table[size_t(i)][3] > 0.0f ? i : next[size_t(i) + 1];
-  next_visible_ = make_buffer(cl_, CL_MEM_READ_ONLY, next.size() * sizeof(cl_int), "next_visible");
+  next_visible_ = cl_.buffer(CL_MEM_READ_ONLY, next.size() * sizeof(cl_int), "next_visible");
   cl_check(cl_.queue().enqueueWriteBuffer(next_visible_, CL_TRUE, 0, next.size() * sizeof(cl_int), next.data()),
            "clEnqueueWriteBuffer", "next_visible");
 
@@ -115,34 +99,34 @@ void EmptinessGrid::classify(const TransferFunction& tf, const EmptinessMapping&
   cl::Kernel k = make_kernel(cl_, type_, "classify_cells");
   const cl_int count = cl_int(cells_.count());
   int a = 0;
-  set_arg(k, a++, min_, "cell_min");
-  set_arg(k, a++, max_, "cell_max");
-  set_arg(k, a++, count, "cell_count");
-  set_arg(k, a++, next_visible_, "next_visible");
-  set_arg(k, a++, cl_int(n), "tf_size");
-  set_arg(k, a++, cl_float(mapping.value_scale), "value_scale");
-  set_arg(k, a++, cl_float(mapping.value_offset), "value_offset");
-  set_arg(k, a++, cl_float(mapping.tf_offset), "tf_offset");
-  set_arg(k, a++, cl_float(mapping.tf_scale), "tf_scale");
-  set_arg(k, a++, cl_float(mapping.density), "density");
-  set_arg(k, a++, occupied_, "occupied");
+  set_kernel_arg(k, a++, min_, "cell_min");
+  set_kernel_arg(k, a++, max_, "cell_max");
+  set_kernel_arg(k, a++, count, "cell_count");
+  set_kernel_arg(k, a++, next_visible_, "next_visible");
+  set_kernel_arg(k, a++, cl_int(n), "tf_size");
+  set_kernel_arg(k, a++, cl_float(mapping.value_scale), "value_scale");
+  set_kernel_arg(k, a++, cl_float(mapping.value_offset), "value_offset");
+  set_kernel_arg(k, a++, cl_float(mapping.tf_offset), "tf_offset");
+  set_kernel_arg(k, a++, cl_float(mapping.tf_scale), "tf_scale");
+  set_kernel_arg(k, a++, cl_float(mapping.density), "density");
+  set_kernel_arg(k, a++, occupied_, "occupied");
   times_.classify_ms = launch(cl_, k, cl::NDRange(size_t(count)), "classify_cells");
 
   const cl_int cx = cl_int(cells_.x), cy = cl_int(cells_.y), cz = cl_int(cells_.z);
   cl::Kernel sx = make_kernel(cl_, type_, "summed_table_x");
-  set_arg(sx, 0, occupied_, "occupied");
-  set_arg(sx, 1, summed_, "table");
-  set_arg(sx, 2, cx, "ncx");
-  set_arg(sx, 3, cy, "ncy");
-  set_arg(sx, 4, cz, "ncz");
+  set_kernel_arg(sx, 0, occupied_, "occupied");
+  set_kernel_arg(sx, 1, summed_, "table");
+  set_kernel_arg(sx, 2, cx, "ncx");
+  set_kernel_arg(sx, 3, cy, "ncy");
+  set_kernel_arg(sx, 4, cz, "ncz");
   times_.summed_ms = launch(cl_, sx, cl::NDRange(cells_.y, cells_.z), "summed_table_x");
   cl::Kernel sy = make_kernel(cl_, type_, "summed_table_y");
   cl::Kernel sz = make_kernel(cl_, type_, "summed_table_z");
   for (cl::Kernel* k2 : {&sy, &sz}) {
-    set_arg(*k2, 0, summed_, "table");
-    set_arg(*k2, 1, cx, "ncx");
-    set_arg(*k2, 2, cy, "ncy");
-    set_arg(*k2, 3, cz, "ncz");
+    set_kernel_arg(*k2, 0, summed_, "table");
+    set_kernel_arg(*k2, 1, cx, "ncx");
+    set_kernel_arg(*k2, 2, cy, "ncy");
+    set_kernel_arg(*k2, 3, cz, "ncz");
   }
   times_.summed_ms += launch(cl_, sy, cl::NDRange(cells_.x, cells_.z), "summed_table_y");
   times_.summed_ms += launch(cl_, sz, cl::NDRange(cells_.x, cells_.y), "summed_table_z");

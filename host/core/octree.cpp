@@ -11,17 +11,7 @@ namespace tvray {
 
 namespace {
 
-cl::Kernel make_kernel(ClContext& cl, const char* name) {
-  cl_int err = CL_SUCCESS;
-  cl::Kernel k(cl.program("octree.cl", "-cl-std=CL1.2"), name, &err);
-  cl_check(err, "clCreateKernel", name);
-  return k;
-}
-
-template <typename T>
-void set_arg(cl::Kernel& k, cl_uint index, const T& value, const char* name) {
-  cl_check(k.setArg(index, value), "clSetKernelArg", name);
-}
+cl::Kernel make_kernel(ClContext& cl, const char* name) { return cl.kernel("octree.cl", "-cl-std=CL1.2", name); }
 
 }  // namespace
 
@@ -49,18 +39,16 @@ void Octree::build(const cl::Buffer& occupied, const Dims& cells) {
   cells_ = cells;
   depth_ = depth;
   node_count_ = count;
-  cl_int err = CL_SUCCESS;
-  nodes_ = cl::Buffer(cl_.context(), CL_MEM_READ_WRITE, size_t(count), nullptr, &err);
-  cl_check(err, "clCreateBuffer", "octree nodes");
+  nodes_ = cl_.buffer(CL_MEM_READ_WRITE, size_t(count), "octree nodes");
 
   cl::CommandQueue& q = cl_.queue();
   cl::Kernel leaves = make_kernel(cl_, "octree_leaves");
-  set_arg(leaves, 0, occupied, "occupied");
-  set_arg(leaves, 1, cl_int(cells.x), "ncx");
-  set_arg(leaves, 2, cl_int(cells.y), "ncy");
-  set_arg(leaves, 3, cl_int(cells.z), "ncz");
-  set_arg(leaves, 4, cl_int(depth), "depth");
-  set_arg(leaves, 5, nodes_, "nodes");
+  set_kernel_arg(leaves, 0, occupied, "occupied");
+  set_kernel_arg(leaves, 1, cl_int(cells.x), "ncx");
+  set_kernel_arg(leaves, 2, cl_int(cells.y), "ncy");
+  set_kernel_arg(leaves, 3, cl_int(cells.z), "ncz");
+  set_kernel_arg(leaves, 4, cl_int(depth), "depth");
+  set_kernel_arg(leaves, 5, nodes_, "nodes");
   cl::Event leaves_ev;
   cl_check(q.enqueueNDRangeKernel(leaves, cl::NullRange, cl::NDRange(size_t(tvray_octree_level_size(depth))),
                                   cl::NullRange, nullptr, &leaves_ev),
@@ -70,10 +58,10 @@ void Octree::build(const cl::Buffer& occupied, const Dims& cells) {
   // launch after the one that wrote its children. Kernel arguments are
   // captured at enqueue, so one kernel object serves every level.
   cl::Kernel level = make_kernel(cl_, "octree_level");
-  set_arg(level, 0, nodes_, "nodes");
+  set_kernel_arg(level, 0, nodes_, "nodes");
   std::vector<cl::Event> level_ev(static_cast<size_t>(depth));
   for (int L = depth - 1; L >= 0; --L) {
-    set_arg(level, 1, cl_int(L), "level");
+    set_kernel_arg(level, 1, cl_int(L), "level");
     cl_check(q.enqueueNDRangeKernel(level, cl::NullRange, cl::NDRange(size_t(tvray_octree_level_size(L))),
                                     cl::NullRange, nullptr, &level_ev[size_t(L)]),
              "clEnqueueNDRangeKernel", "octree_level[" + std::to_string(L) + "]");

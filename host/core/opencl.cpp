@@ -221,6 +221,20 @@ cl::Program& ClContext::program(const std::string& file, const std::string& opti
   return programs_.emplace(key, program).first->second;
 }
 
+cl::Kernel ClContext::kernel(const std::string& file, const std::string& options, const char* name) {
+  cl_int err = CL_SUCCESS;
+  cl::Kernel k(program(file, options), name, &err);
+  cl_check(err, "clCreateKernel", name);
+  return k;
+}
+
+cl::Buffer ClContext::buffer(cl_mem_flags flags, size_t bytes, const char* what) {
+  cl_int err = CL_SUCCESS;
+  cl::Buffer b(context_, flags, bytes, nullptr, &err);
+  cl_check(err, "clCreateBuffer", what);
+  return b;
+}
+
 double ClContext::event_ms(const cl::Event& ev) {
   cl_ulong start = 0, end = 0;
   cl_check(ev.getProfilingInfo(CL_PROFILING_COMMAND_START, &start), "clGetEventProfilingInfo");

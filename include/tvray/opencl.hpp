@@ -23,6 +23,12 @@ struct DeviceInfo {
 };
 std::vector<DeviceInfo> list_devices();  // throws if there is no OpenCL platform
 
+// clSetKernelArg with the argument's name in the error.
+template <typename T>
+void set_kernel_arg(cl::Kernel& k, cl_uint index, const T& value, const char* name) {
+  cl_check(k.setArg(index, value), "clSetKernelArg", name);
+}
+
 class ClContext {
  public:
   // `selector`: "" (then $TVRAY_DEVICE, then the first GPU, then device 0),
@@ -39,6 +45,10 @@ class ClContext {
   // embedded copy, or the file under $TVRAY_KERNEL_DIR if that is set. A
   // failed build throws with the build log.
   cl::Program& program(const std::string& file, const std::string& options = "");
+
+  // A kernel of program(file, options), and a buffer; failures name `what`.
+  cl::Kernel kernel(const std::string& file, const std::string& options, const char* name);
+  cl::Buffer buffer(cl_mem_flags flags, size_t bytes, const char* what);
 
   // Milliseconds between an event's start and end (profiling queue).
   static double event_ms(const cl::Event& ev);
