@@ -1,0 +1,244 @@
+#include "tvray/kdtree.hpp"
+
+#include <algorithm>
+#include <string>
+
+#include "tvray/emptiness_grid.hpp"
+#include "tvray/error.hpp"
+
+namespace tvray {
+
+namespace {
+
+// Work-items per launch are rounded up to this (construct_depth checks the count).
+constexpr uint32_t kGroupMultiple = 64;
+
+tvray_kd_node_box8 unused_box8() {
+  tvray_kd_node_box8 n{};
+  n.split_dim = TVRAY_KD_UNUSED;
+  return n;
+}
+
+tvray_kd_node_compact2 unused_compact2() {
+  tvray_kd_node_compact2 n{};
+  n.split_dim = TVRAY_KD_UNUSED;
+  return n;
+}
+
+tvray_cell3 cell3(const Dims& d) { return tvray_make_cell3(int(d.x), int(d.y), int(d.z)); }
+
+tvray_kd_live root_live(const Dims& cells) {
+  return tvray_kd_make_live(0u, tvray_make_cell3(0, 0, 0), cell3(cells));
+}
+
+}  // namespace
+
+KdSlabSearch parse_kd_slab_search(const std::string& name) {
+  if (name == "scan") return KdSlabSearch::Scan;
+  if (name == "summed") return KdSlabSearch::Summed;
+  throw Error("kd-tree: unknown slab search '" + name + "' (scan, summed)");
+}
+
+const char* kd_slab_search_name(KdSlabSearch search) { return search == KdSlabSearch::Scan ? "scan" : "summed"; }
+
+const char* kd_layout_name(KdLayout layout) { return layout == KdLayout::Box8 ? "box8" : "compact2"; }
+
+void KdTree::check_build(const Dims& cells, int max_depth) {
+  if (cells.count() == 0) throw Error("kd-tree: empty cell grid " + to_string(cells));
+  if (cells.x > TVRAY_KD_MAX_CELLS || cells.y > TVRAY_KD_MAX_CELLS || cells.z > TVRAY_KD_MAX_CELLS)
+    throw Error("kd-tree: cell grid " + to_string(cells) + " has more than " + std::to_string(TVRAY_KD_MAX_CELLS) +
+                " cells on an axis (split planes are one byte); use a larger cell size");
+  if (max_depth < 0 || max_depth > kKdMaxBuildDepth)
+    throw Error("kd-tree: max depth " + std::to_string(max_depth) + " is outside 0.." +
+                std::to_string(kKdMaxBuildDepth));
+}
+
+KdTree::KdTree(ClContext& cl) : cl_(cl) {}
+
+bool KdTree::has(KdLayout layout) const {
+  const int bit = layout == KdLayout::Box8 ? TVRAY_KD_LAYOUT_BOX8 : TVRAY_KD_LAYOUT_COMPACT2;
+  return built_ && (layouts_ & bit) != 0;
+}
+
+uint64_t KdTree::size_bytes(KdLayout layout) const {
+  return uint64_t(slot_count_) *
+         (layout == KdLayout::Box8 ? sizeof(tvray_kd_node_box8) : sizeof(tvray_kd_node_compact2));
+}
+
+void KdTree::build(const EmptinessGrid& grid, int max_depth, KdSlabSearch search, KdLayouts layouts) {
+  build(grid.occupied_buffer(), grid.summed_buffer(), grid.cells(), max_depth, search, layouts);
+}
+
+void KdTree::build(const cl::Buffer& occupied, const cl::Buffer& summed, const Dims& cells, int max_depth,
+                   KdSlabSearch search, KdLayouts layouts) {
+  check_build(cells, max_depth);
+  const bool scan = search == KdSlabSearch::Scan;
+  if ((scan ? occupied() : summed()) == nullptr)
+    throw Error(std::string("kd-tree: the ") + kd_slab_search_name(search) + " search needs the " +
+                (scan ? "occupancy" : "summed table") + " buffer");
+  const int bits = int(layouts);
+  const uint32_t slots = tvray_kd_slot_count(max_depth);
+  for (KdLayout l : {KdLayout::Box8, KdLayout::Compact2}) {
+    const uint64_t bytes =
+        uint64_t(slots) * (l == KdLayout::Box8 ? sizeof(tvray_kd_node_box8) : sizeof(tvray_kd_node_compact2));
+    const int bit = l == KdLayout::Box8 ? TVRAY_KD_LAYOUT_BOX8 : TVRAY_KD_LAYOUT_COMPACT2;
+    if ((bits & bit) && bytes > cl_.info().max_alloc)
+      throw Error("kd-tree: " + std::to_string(bytes) + " bytes of " + kd_layout_name(l) + " nodes for max depth " +
+                  std::to_string(max_depth) + " exceed the device's largest buffer (" +
+                  std::to_string(cl_.info().max_alloc) + " bytes)");
+  }
+
+  cl::CommandQueue& q = cl_.queue();
+  // Node arrays, kept across builds of the same size; every slot starts UNUSED.
+  if (slots != slot_count_ || (bits & ~layouts_) != 0) {
+    box8_ = (bits & TVRAY_KD_LAYOUT_BOX8) ? cl_.buffer(CL_MEM_READ_WRITE, slots * sizeof(tvray_kd_node_box8),
+                                                       "kd-tree box8 nodes")
+                                          : cl::Buffer();
+    compact2_ = (bits & TVRAY_KD_LAYOUT_COMPACT2)
+                    ? cl_.buffer(CL_MEM_READ_WRITE, slots * sizeof(tvray_kd_node_compact2), "kd-tree compact2 nodes")
+                    : cl::Buffer();
+  }
+  built_ = false;
+  cells_ = cells;
+  max_depth_ = max_depth;
+  slot_count_ = slots;
+  search_ = search;
+  layouts_ = bits;
+  times_ = KdTreeTimes{};
+  if (counter_() == nullptr) counter_ = cl_.buffer(CL_MEM_READ_WRITE, sizeof(cl_uint), "kd-tree live counter");
+  if (dummy_() == nullptr) dummy_ = cl_.buffer(CL_MEM_READ_WRITE, 16, "kd-tree unused argument");
+
+  cl::Event fill_box8, fill_compact2;
+  if (bits & TVRAY_KD_LAYOUT_BOX8)
+    cl_check(q.enqueueFillBuffer(box8_, unused_box8(), 0, slots * sizeof(tvray_kd_node_box8), nullptr, &fill_box8),
+             "clEnqueueFillBuffer", "kd-tree box8 nodes");
+  if (bits & TVRAY_KD_LAYOUT_COMPACT2)
+    cl_check(q.enqueueFillBuffer(compact2_, unused_compact2(), 0, slots * sizeof(tvray_kd_node_compact2), nullptr,
+                                 &fill_compact2),
+             "clEnqueueFillBuffer", "kd-tree compact2 nodes");
+
+  // The live lists, ping-pong: depth d reads live_[d % 2] and appends to the
+  // other one, which must hold twice the live nodes of depth d.
+  auto ensure = [&](int which, size_t entries) {
+    if (live_capacity_[which] >= entries) return;
+    size_t cap = std::max<size_t>(live_capacity_[which], 64);
+    while (cap < entries) cap *= 2;
+    live_[which] = cl_.buffer(CL_MEM_READ_WRITE, cap * sizeof(tvray_kd_live), "kd-tree live nodes");
+    live_capacity_[which] = cap;
+  };
+  ensure(0, 1);
+  const tvray_kd_live root = root_live(cells);
+  cl_check(q.enqueueWriteBuffer(live_[0], CL_TRUE, 0, sizeof(root), &root), "clEnqueueWriteBuffer",
+           "kd-tree root");
+
+  std::string options = "-cl-std=CL1.2";
+  if (scan) options += " -DTVRAY_KD_SLAB_SCAN";
+  cl::Kernel k = cl_.kernel("kdtree.cl", options, "construct_depth");
+  set_kernel_arg(k, 0, scan ? occupied : dummy_, "occupied");
+  set_kernel_arg(k, 1, scan ? dummy_ : summed, "summed");
+  set_kernel_arg(k, 2, cl_int(cells.x), "ncx");
+  set_kernel_arg(k, 3, cl_int(cells.y), "ncy");
+  set_kernel_arg(k, 4, cl_int(cells.z), "ncz");
+  set_kernel_arg(k, 8, counter_, "next_count");
+  set_kernel_arg(k, 10, cl_int(max_depth), "max_depth");
+  set_kernel_arg(k, 11, cl_int(bits), "layouts");
+  set_kernel_arg(k, 12, (bits & TVRAY_KD_LAYOUT_BOX8) ? box8_ : dummy_, "box8");
+  set_kernel_arg(k, 13, (bits & TVRAY_KD_LAYOUT_COMPACT2) ? compact2_ : dummy_, "compact2");
+
+  cl_uint live = 1;
+  for (int d = 0; d <= max_depth && live > 0; ++d) {
+    const int cur = d & 1, nxt = cur ^ 1;
+    ensure(nxt, d < max_depth ? 2 * size_t(live) : 1);  // max depth: leaves only
+    const cl_uint zero = 0;
+    cl_check(q.enqueueFillBuffer(counter_, zero, 0, sizeof(cl_uint)), "clEnqueueFillBuffer", "kd-tree live counter");
+    set_kernel_arg(k, 5, live_[cur], "live");
+    set_kernel_arg(k, 6, live, "live_count");
+    set_kernel_arg(k, 7, live_[nxt], "next");
+    set_kernel_arg(k, 9, cl_int(d), "depth");
+    const std::string name = "construct_depth[" + std::to_string(d) + "]";
+    const size_t global = (size_t(live) + kGroupMultiple - 1) / kGroupMultiple * kGroupMultiple;
+    cl::Event ev;
+    cl_check(q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global), cl::NullRange, nullptr, &ev),
+             "clEnqueueNDRangeKernel", name);
+    cl_uint next = 0;
+    cl_check(q.enqueueReadBuffer(counter_, CL_TRUE, 0, sizeof(next), &next), "clEnqueueReadBuffer",
+             "kd-tree live counter");
+    const double ms = ClContext::event_ms(ev);
+    cl_.record(name, ms);
+    times_.depth_ms.push_back(ms);
+    times_.live.push_back(live);
+    if (next > 2 * live) throw Error("kd-tree: " + name + " appended " + std::to_string(next) + " children of " +
+                                     std::to_string(live) + " nodes");
+    live = next;
+  }
+  if (live != 0) throw Error("kd-tree: nodes left undecided below max depth " + std::to_string(max_depth));
+  cl_check(q.finish(), "clFinish", "kd-tree build");
+  if (bits & TVRAY_KD_LAYOUT_BOX8) times_.fill_ms += ClContext::event_ms(fill_box8);
+  if (bits & TVRAY_KD_LAYOUT_COMPACT2) times_.fill_ms += ClContext::event_ms(fill_compact2);
+  cl_.record("kd_fill_unused", times_.fill_ms);
+  built_ = true;
+}
+
+std::vector<tvray_kd_node_box8> KdTree::read_back_box8() const {
+  if (!has(KdLayout::Box8)) throw Error("KdTree::read_back_box8 called without a box8 build");
+  std::vector<tvray_kd_node_box8> h(slot_count_);
+  cl_check(cl_.queue().enqueueReadBuffer(box8_, CL_TRUE, 0, h.size() * sizeof(h[0]), h.data()),
+           "clEnqueueReadBuffer", "kd-tree box8 nodes");
+  return h;
+}
+
+std::vector<tvray_kd_node_compact2> KdTree::read_back_compact2() const {
+  if (!has(KdLayout::Compact2)) throw Error("KdTree::read_back_compact2 called without a compact2 build");
+  std::vector<tvray_kd_node_compact2> h(slot_count_);
+  cl_check(cl_.queue().enqueueReadBuffer(compact2_, CL_TRUE, 0, h.size() * sizeof(h[0]), h.data()),
+           "clEnqueueReadBuffer", "kd-tree compact2 nodes");
+  return h;
+}
+
+std::vector<uint32_t> kd_summed_table(const std::vector<uint8_t>& occupied, const Dims& cells) {
+  if (occupied.size() != cells.count())
+    throw Error("kd-tree: " + std::to_string(occupied.size()) + " occupancy values for cell grid " +
+                to_string(cells));
+  std::vector<uint32_t> s(occupied.size());
+  const size_t nx = cells.x, ny = cells.y, nz = cells.z;
+  for (size_t i = 0; i < s.size(); ++i) s[i] = occupied[i] != 0;
+  for (size_t z = 0; z < nz; ++z)
+    for (size_t y = 0; y < ny; ++y)
+      for (size_t x = 1; x < nx; ++x) s[(z * ny + y) * nx + x] += s[(z * ny + y) * nx + x - 1];
+  for (size_t z = 0; z < nz; ++z)
+    for (size_t y = 1; y < ny; ++y)
+      for (size_t x = 0; x < nx; ++x) s[(z * ny + y) * nx + x] += s[(z * ny + y - 1) * nx + x];
+  for (size_t z = 1; z < nz; ++z)
+    for (size_t i = 0; i < nx * ny; ++i) s[z * nx * ny + i] += s[(z - 1) * nx * ny + i];
+  return s;
+}
+
+std::vector<tvray_kd_node_box8> build_kdtree_host(const std::vector<uint8_t>& occupied, const Dims& cells,
+                                                  int max_depth, KdSlabSearch search) {
+  KdTree::check_build(cells, max_depth);
+  if (occupied.size() != cells.count())
+    throw Error("kd-tree: " + std::to_string(occupied.size()) + " occupancy values for cell grid " +
+                to_string(cells));
+  std::vector<uint32_t> summed;
+  if (search == KdSlabSearch::Summed) summed = kd_summed_table(occupied, cells);
+  const tvray_cell3 d = cell3(cells);
+  std::vector<tvray_kd_node_box8> tree(tvray_kd_slot_count(max_depth), unused_box8());
+  std::vector<tvray_kd_live> live{root_live(cells)}, next;
+  for (int depth = 0; depth <= max_depth && !live.empty(); ++depth) {
+    next.clear();
+    for (const tvray_kd_live& node : live) {
+      tvray_cell3 a, b;
+      tvray_kd_live_box(node, &a, &b);
+      const tvray_kd_split s = search == KdSlabSearch::Scan
+                                   ? tvray_kd_decide_scan(occupied.data(), d, a, b, depth, max_depth)
+                                   : tvray_kd_decide_summed(summed.data(), d, a, b, depth, max_depth);
+      tvray_kd_live children[2];
+      const int n = tvray_kd_write_node(node, s, TVRAY_KD_LAYOUT_BOX8, tree.data(), nullptr, children);
+      next.insert(next.end(), children, children + n);
+    }
+    live.swap(next);
+  }
+  return tree;
+}
+
+}  // namespace tvray
