@@ -12,6 +12,7 @@ typedef uchar tvray_u8;
 #define TVRAY_GLOBAL __global
 #define TVRAY_CONSTANT __constant
 #define TVRAY_PRIVATE __private
+#define TVRAY_LOCAL __local
 #else
 #include <stdint.h>
 #include <math.h>
@@ -23,6 +24,7 @@ typedef uint8_t tvray_u8;
 #define TVRAY_GLOBAL
 #define TVRAY_CONSTANT
 #define TVRAY_PRIVATE
+#define TVRAY_LOCAL
 #endif
 
 #endif /* TVRAY_COMPAT_H */

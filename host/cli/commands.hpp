@@ -5,6 +5,10 @@
 #include <cstdint>
 #include <string>
 
+#include "tvray/ess.hpp"
+#include "tvray/image_io.hpp"
+#include "tvray/renderer.hpp"
+
 namespace tvray {
 
 // `tvray generate NAME ...`: writes generated data sets (raw + JSON sidecar).
@@ -21,5 +25,30 @@ class GenerateCommand {
   uint32_t seed_ = 1;
   bool list_ = false;
 };
+
+// The options that pick an empty-space skipping configuration (render, bench).
+struct EssOptions {
+  std::string structure = "naive", traversal, node_layout = "box8", slab_search = "summed", view = "image";
+  int max_depth = 24, cell_size = 8;
+  void add(CLI::App* cmd, bool with_view);
+  EssConfig config() const;  // validated; throws tvray::Error on bad names or combinations
+};
+
+// The --view image of a render that kept its per-pixel counts: "boxes"
+// (thesis fig 5.1: red for empty boxes crossed, blue-green for filled ones) or
+// "heat" (samples plus boxes visited per pixel).
+Image debug_view(const FrameStats& stats, int width, int height, const std::string& view);
+
+struct EssBenchOptions {
+  std::string input, device, sampler = "auto", sizes = "512x512", json_path, cameras_file;
+  std::string structures, traversals, node_layouts, slab_searches, max_depths = "14,18,24";
+  int repeat = 5, build_repeat = 3, orbit = 4, cell_size = 8, cells_per_axis = 0;
+};
+
+// Every requested structure configuration on one volume and camera set, in
+// one process: build phases, render medians, samples against the ideal
+// count, visits, bytes, and bitwise equality with the naive image.
+int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFunction& tf, RenderSettings base,
+                  double fit_distance);
 
 }  // namespace tvray

@@ -13,6 +13,7 @@
 #include <sstream>
 #include <algorithm>
 #include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "tvray/emptiness.hpp"
@@ -117,6 +118,7 @@ struct RenderOptions {
   double azimuth = 30, elevation = 20, distance = 0, fov = 30, orbit_step = 0;
   bool ortho = false, force = false, no_progress = false;
   RenderSettings settings;
+  EssOptions ess;
 };
 
 // Orbit distance at which the volume's bounding sphere fills the view.
@@ -177,9 +179,14 @@ int run_render(RenderOptions& o) {
   ensure_output_folder(first_out);
   o.settings.range = o.range == "auto" ? series.scan_range() : parse_range(o.range);
 
+  const EssConfig ess_config = o.ess.config();
+  const bool skipping = ess_config.structure != Structure::Naive;
+  if (o.ess.view == "boxes" && !skipping) throw Error("--view boxes needs a --structure other than naive");
   ClContext cl(o.device);
   Renderer renderer(cl, parse_sampler(o.sampler), parse_layout(o.layout));
   renderer.set_transfer_function(tf);
+  std::unique_ptr<EmptySpaceSkipping> ess;
+  if (skipping) ess = std::make_unique<EmptySpaceSkipping>(cl, o.ess.cell_size);
 
   std::string stats_path = o.stats.empty() ? (fs::path(first_out).parent_path() / "stats.jsonl").string() : o.stats;
   std::ofstream stats_file;
@@ -203,9 +210,21 @@ int run_render(RenderOptions& o) {
     warn_nonfinite(vol, warned);
     FrameStats st;
     st.upload_ms = renderer.upload(vol);
+    SkipView view;
+    BuildReport build;
+    if (ess) {  // structures are rebuilt for every step
+      ess->build_grid(vol);
+      ess->classify(tf, o.settings);
+      build = ess->prepare(ess_config);
+      ess->view(ess_config, view);
+    }
+    st.keep_pixel_counts = o.ess.view != "image";
     Camera cam = o.orbit_step != 0 ? base_camera.orbited(o.orbit_step * i) : base_camera;
-    Image img = renderer.render(cam, o.settings, &st);
+    Image img = renderer.render(cam, o.settings, &st, ess ? &view : nullptr);
+    if (o.ess.view != "image") img = debug_view(st, img.width, img.height, o.ess.view);
     write_image(img, out, background);
+    json phases = json::object();
+    for (const auto& ph : build.phases) phases[ph.first] = ph.second;
     json rec = {{"step", series.time_index(i)},
                 {"input", series.step_file(i)},
                 {"output", out},
@@ -218,7 +237,11 @@ int run_render(RenderOptions& o) {
                 {"upload_ms", st.upload_ms},
                 {"render_ms", st.render_ms},
                 {"samples", st.samples},
-                {"bound_hits", st.bound_hits}};
+                {"bound_hits", st.bound_hits},
+                {"structure", ess_config.label()},
+                {"build_ms", build.total_ms()},
+                {"build_phases", phases},
+                {"visited", st.visited}};
     stats_out << rec.dump() << "\n" << std::flush;
     if (st.bound_hits > 0)
       std::fprintf(stderr, "tvray: warning: step %d: %llu rays hit the per-ray sample bound\n", series.time_index(i),
@@ -301,6 +324,7 @@ int run_info(const SeriesOptions& so, const std::string& tf_name, int cell_size,
 
 struct BenchOptions {
   SeriesOptions series;
+  EssBenchOptions ess;
   std::string device, tf, range = "auto", sizes = "512x512", samplers = "buffer,image", json_path;
   std::string layouts = "linear,bricked";
   int repeat = 5, orbit = 4;
@@ -318,13 +342,22 @@ std::vector<std::string> split_list(const std::string& text) {
 // Naive-renderer baseline: median render ms (profiling events) over
 // `repeat` runs after a warm-up, per sampler and image size, on the same
 // data and cameras in one process, so ratios between rows are meaningful.
-int run_bench(const BenchOptions& o) {
+int run_bench(BenchOptions& o, bool baseline) {
   if (o.repeat < 1 || o.orbit < 1) throw Error("bench: --repeat and --orbit must be >= 1");
   VolumeSeries series = VolumeSeries::open(o.series.spec());
   Volume vol = series.load(0);
   const TransferFunction tf = TransferFunction::load(default_tf(o.tf, series));
   RenderSettings base;
   base.range = o.range == "auto" ? vol.finite_range() : parse_range(o.range);
+  if (!baseline) {
+    o.ess.input = o.series.input;
+    o.ess.device = o.device;
+    o.ess.sizes = o.sizes;
+    o.ess.json_path = o.json_path;
+    o.ess.repeat = o.repeat;
+    o.ess.orbit = o.orbit;
+    return run_ess_bench(o.ess, vol, tf, base, fit_distance(vol, 30.0));
+  }
   ClContext cl(o.device);
   json results = json::array();
   std::printf("%-10s %-7s %-8s %-10s %12s %12s %14s\n", "structure", "sampler", "layout", "size", "render_ms",
@@ -431,6 +464,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   render->add_option("--layout", ro.layout, "Buffer layout: linear|bricked (8^3 bricks)")->capture_default_str();
   render->add_option("--device", ro.device, "OpenCL device index or name substring (or $TVRAY_DEVICE)");
+  ro.ess.add(render, true);
   render->add_option("--stats", ro.stats, "JSON-lines stats file, '-' for stdout (default OUTDIR/stats.jsonl)");
   render->add_flag("--force", ro.force, "Overwrite existing images (default: keep them, so reruns resume)");
   render->add_flag("--no-progress", ro.no_progress, "No progress bar on stderr");
@@ -470,8 +504,30 @@ int main(int argc, char** argv) {
   bench->add_option("--orbit", bo.orbit, "Number of cameras around the volume")->capture_default_str();
   bench->add_option("--device", bo.device, "OpenCL device index or name substring");
   bench->add_option("--json", bo.json_path, "Write the results as JSON");
-  bench->footer("Example:\n  tvray bench data/generated/blobs_256x256x256x1_uint8.raw --sizes 512x512,1024x1024 \\\n"
-                "      --samplers buffer,image --repeat 5 --json out/bench.json");
+  bench->add_option("--structures", bo.ess.structures,
+                    "Structures, comma separated: naive,octree,kdtree,macrocell,distmap (default: all)");
+  bench->add_option("--traversals", bo.ess.traversals,
+                    "Traversals, comma separated: restart,backtrack,stack,dda,leap (default: all)");
+  bench->add_option("--node-layouts", bo.ess.node_layouts, "kd-tree node layouts: box8,compact2 (default: both)");
+  bench->add_option("--slab-searches", bo.ess.slab_searches, "kd-tree slab searches: scan,summed (default: both)");
+  bench->add_option("--max-depths", bo.ess.max_depths, "kd-tree max depths")->capture_default_str();
+  bench->add_option("--cell-size", bo.ess.cell_size, "Emptiness cell size in voxels")->capture_default_str()
+      ->check(CLI::Range(1, 256));
+  bench->add_option("--cells-per-axis", bo.ess.cells_per_axis,
+                    "Cells along the longest axis instead of --cell-size (thesis: 64)");
+  bench->add_option("--cameras", bo.ess.cameras_file, "JSON list of cameras (the forms --camera takes)");
+  bench->add_option("--sampler", bo.ess.sampler, "Sampler of the structure benchmark: auto|image|buffer")
+      ->capture_default_str();
+  bench->add_option("--build-repeat", bo.ess.build_repeat, "Timed builds per structure after one warm-up")
+      ->capture_default_str();
+  bench->add_flag("--baseline", "Naive renderer only, per sampler and layout (the foundation's baseline; implied by "
+                                "--samplers or --layouts)");
+  bench->footer("Examples:\n"
+                "  tvray bench data/generated/flower_1024x1024x1024x1_uint8.raw --sizes 1024x1024 \\\n"
+                "      --structures naive,octree,kdtree,macrocell,distmap --max-depths 18,24 --json out/bench.json\n"
+                "  python3 scripts/plot_bench.py out/bench.json --out out/plots\n"
+                "  tvray bench data/generated/blobs_256x256x256x1_uint8.raw --baseline --sizes 512x512,1024x1024 \\\n"
+                "      --samplers buffer,image --repeat 5 --json out/baseline.json");
 
   try {
     app.parse(argc, argv);
@@ -482,7 +538,8 @@ int main(int argc, char** argv) {
     if (render->parsed()) return run_render(ro);
     if (devices->parsed()) return run_devices();
     if (info->parsed()) return run_info(io, info_tf, info_cell, info_json);
-    if (bench->parsed()) return run_bench(bo);
+    if (bench->parsed())
+      return run_bench(bo, bench->count("--baseline") + bench->count("--samplers") + bench->count("--layouts") > 0);
     if (generate_cmd.parsed()) return generate_cmd.run();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tvray: error: %s\n", e.what());

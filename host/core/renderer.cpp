@@ -8,6 +8,7 @@
 #include "kernels/tvray_layout.h"
 #include "kernels/tvray_render_params.h"
 #include "tvray/error.hpp"
+#include "tvray/ess.hpp"
 #include "tvray/renderer.hpp"
 
 namespace tvray {
@@ -101,22 +102,20 @@ struct Renderer::Impl {
   cl::Image3D volume_image;
   cl::Buffer tf_buffer;
   int tf_size = 0;
-  cl::Buffer image_buffer, samples_buffer, bound_buffer;
+  cl::Buffer image_buffer, samples_buffer, counts_buffer, bound_buffer;
   size_t image_capacity = 0;
 
   Impl(ClContext& c, SamplerKind s, VolumeLayout l) : cl(c), requested(s), layout_requested(l) {}
 
-  cl::Kernel kernel() {
+  cl::Kernel kernel(int ess_mode) {
     std::string opts = "-cl-std=CL1.2";
     if (active == SamplerKind::Image)
       opts += " -DTVRAY_SAMPLER_IMAGE";
     else
       opts += std::string(" -DTVRAY_VOXEL_T=") + cl_voxel_type(type) +
               (layout == VolumeLayout::Bricked ? " -DTVRAY_BRICKED" : "");
-    cl_int err = CL_SUCCESS;
-    cl::Kernel k(cl.program("render_naive.cl", opts), "render_naive", &err);
-    cl_check(err, "clCreateKernel", "render_naive");
-    return k;
+    if (ess_mode == 0) return cl.kernel("render_naive.cl", opts, "render_naive");
+    return cl.kernel("render_ess.cl", opts + " -DTVRAY_ESS_MODE=" + std::to_string(ess_mode), "render_ess");
   }
 };
 
@@ -206,7 +205,8 @@ void Renderer::set_transfer_function(const TransferFunction& tf) {
   m.tf_size = int(tf.table.size());
 }
 
-Image Renderer::render(const Camera& camera, const RenderSettings& settings, FrameStats* stats) {
+Image Renderer::render(const Camera& camera, const RenderSettings& settings, FrameStats* stats,
+                       const SkipView* skip) {
   Impl& m = *impl_;
   if (!m.have_volume) throw Error("Renderer::render called before upload");
   if (m.tf_size == 0) throw Error("Renderer::render called before set_transfer_function");
@@ -246,6 +246,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     cl_check(err, "clCreateBuffer", "image");
     m.samples_buffer = cl::Buffer(m.cl.context(), CL_MEM_WRITE_ONLY, pixels * sizeof(cl_uint), nullptr, &err);
     cl_check(err, "clCreateBuffer", "samples");
+    m.counts_buffer = m.cl.buffer(CL_MEM_WRITE_ONLY, pixels * 4 * sizeof(cl_uint), "per-pixel counts");
     m.image_capacity = pixels;
   }
   if (!m.bound_buffer()) {
@@ -255,9 +256,11 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   const cl_uint zero = 0;
   cl_check(m.cl.queue().enqueueWriteBuffer(m.bound_buffer, CL_TRUE, 0, sizeof zero, &zero), "clEnqueueWriteBuffer");
 
-  cl::Kernel k = m.kernel();
+  const int mode = skip ? skip->mode : 0;
+  cl::Kernel k = m.kernel(mode);
+  const char* kernel_name = mode ? "render_ess" : "render_naive";
   int arg = 0;
-  cl_check(k.setArg(arg++, sizeof p, &p), "clSetKernelArg", "render_naive params");
+  cl_check(k.setArg(arg++, sizeof p, &p), "clSetKernelArg", "render params");
   if (m.active == SamplerKind::Image)
     cl_check(k.setArg(arg++, m.volume_image), "clSetKernelArg", "volume image");
   else
@@ -265,6 +268,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   cl_check(k.setArg(arg++, m.tf_buffer), "clSetKernelArg", "tf");
   cl_check(k.setArg(arg++, m.image_buffer), "clSetKernelArg", "image");
   cl_check(k.setArg(arg++, m.samples_buffer), "clSetKernelArg", "samples");
+  if (mode) set_kernel_arg(k, arg++, m.counts_buffer, "per-pixel counts");
   cl_check(k.setArg(arg++, m.bound_buffer), "clSetKernelArg", "bound hits");
 
   // 2-D work-groups of neighbouring pixels keep their rays coherent.
@@ -273,10 +277,21 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     unsigned a = 0, b = 0;
     if (std::sscanf(env, "%ux%u", &a, &b) == 2 && a > 0 && b > 0) lx = a, ly = b;
   }
+  if (mode) {
+    if (!skip->bytes || !(*skip->bytes)()) throw Error("render: the skipping structure is not built");
+    set_kernel_arg(k, arg++, *skip->bytes, "structure");
+    set_kernel_arg(k, arg++, cl_int(skip->node_stride), "node stride");
+    for (int a = 0; a < 3; ++a) set_kernel_arg(k, arg++, cl_int(skip->cells[a]), "cells");
+    set_kernel_arg(k, arg++, cl_int(skip->cell_size), "cell size");
+    set_kernel_arg(k, arg++, cl_int(skip->depth), "depth");
+    // One stack per work-item in local memory (thesis: shared memory).
+    cl_check(k.setArg(arg++, cl::Local(lx * ly * size_t(skip->stack_capacity) * 8)), "clSetKernelArg", "stacks");
+    set_kernel_arg(k, arg++, cl_int(skip->stack_capacity), "stack capacity");
+  }
   const cl::NDRange global((settings.width + lx - 1) / lx * lx, (settings.height + ly - 1) / ly * ly);
   cl::Event ev;
   err = m.cl.queue().enqueueNDRangeKernel(k, cl::NullRange, global, cl::NDRange(lx, ly), nullptr, &ev);
-  cl_check(err, "clEnqueueNDRangeKernel", "render_naive");
+  cl_check(err, "clEnqueueNDRangeKernel", kernel_name);
 
   Image img;
   img.width = settings.width;
@@ -290,13 +305,37 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
            "clEnqueueReadBuffer", "samples");
   cl_check(m.cl.queue().enqueueReadBuffer(m.bound_buffer, CL_TRUE, 0, sizeof bound_hits, &bound_hits),
            "clEnqueueReadBuffer", "bound hits");
+  std::vector<cl_uint> counts;
+  if (mode) {
+    counts.resize(pixels * 4);
+    cl_check(m.cl.queue().enqueueReadBuffer(m.counts_buffer, CL_TRUE, 0, counts.size() * sizeof(cl_uint),
+                                            counts.data()),
+             "clEnqueueReadBuffer", "per-pixel counts");
+  }
   const double ms = ClContext::event_ms(ev);
-  m.cl.record("render_naive", ms);
+  m.cl.record(kernel_name, ms);
   if (stats) {
     stats->render_ms = ms;
     stats->samples = 0;
     for (cl_uint n : samples) stats->samples += n;
     stats->bound_hits = bound_hits;
+    stats->visited = stats->empty_boxes = stats->filled_boxes = 0;
+    for (size_t i = 0; i < counts.size(); i += 4) {
+      stats->visited += counts[i];
+      stats->empty_boxes += counts[i + 1];
+      stats->filled_boxes += counts[i + 2];
+    }
+    if (stats->keep_pixel_counts) {
+      stats->pixel_samples.assign(samples.begin(), samples.end());
+      stats->pixel_visited.assign(pixels, 0);
+      stats->pixel_empty_boxes.assign(pixels, 0);
+      stats->pixel_filled_boxes.assign(pixels, 0);
+      for (size_t i = 0; i < pixels && !counts.empty(); ++i) {
+        stats->pixel_visited[i] = counts[4 * i];
+        stats->pixel_empty_boxes[i] = counts[4 * i + 1];
+        stats->pixel_filled_boxes[i] = counts[4 * i + 2];
+      }
+    }
   }
   return img;
 }

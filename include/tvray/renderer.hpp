@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "tvray/camera.hpp"
 #include "tvray/image_io.hpp"
@@ -47,8 +48,15 @@ void check_fits_device(const DeviceInfo& device, uint64_t bytes, const std::stri
 struct FrameStats {
   double upload_ms = 0, render_ms = 0;
   uint64_t samples = 0;
-  uint64_t bound_hits = 0;  // rays stopped by the per-ray sample bound (should be 0)
+  uint64_t bound_hits = 0;  // rays stopped by a loop bound (sample count or traversal steps; should be 0)
+  // Empty-space skipping only: nodes or cells visited, boxes met (sums over the image).
+  uint64_t visited = 0, empty_boxes = 0, filled_boxes = 0;
+  // Per pixel, row 0 at the top, filled if keep_pixel_counts is set before render().
+  bool keep_pixel_counts = false;
+  std::vector<uint32_t> pixel_samples, pixel_visited, pixel_empty_boxes, pixel_filled_boxes;
 };
+
+struct SkipView;  // tvray/ess.hpp
 
 class Renderer {
  public:
@@ -60,7 +68,11 @@ class Renderer {
   // Uploads a step (replaces the previous one); returns upload ms (events).
   double upload(const Volume& volume);
   void set_transfer_function(const TransferFunction& tf);
-  Image render(const Camera& camera, const RenderSettings& settings, FrameStats* stats = nullptr);
+  // With `skip` (a structure of EmptySpaceSkipping over the same step), only
+  // the intervals its traversal reports as non-empty are sampled; the image
+  // is bitwise the naive one.
+  Image render(const Camera& camera, const RenderSettings& settings, FrameStats* stats = nullptr,
+               const SkipView* skip = nullptr);
 
  private:
   struct Impl;

@@ -1,0 +1,347 @@
+// Empty-space skipping on the command line: the options `tvray render`
+// takes to pick a structure and a debug view, and the structure benchmark of
+// `tvray bench` (thesis 5.1's table, plus the macrocell DDA and distance map).
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "host/cli/commands.hpp"
+#include "tvray/error.hpp"
+
+namespace tvray {
+
+using nlohmann::json;
+
+void EssOptions::add(CLI::App* cmd, bool with_view) {
+  cmd->add_option("--structure", structure, "Empty-space skipping: naive|octree|kdtree|macrocell|distmap")
+      ->capture_default_str();
+  cmd->add_option("--traversal", traversal,
+                  "octree: stack|restart; kdtree: stack|restart|backtrack; macrocell: dda; distmap: leap "
+                  "(default: the first)");
+  cmd->add_option("--node-layout", node_layout, "kd-tree nodes: box8 (8 bytes, with box) or compact2 (2 bytes)")
+      ->capture_default_str();
+  cmd->add_option("--slab-search", slab_search, "kd-tree build: summed (O(1) per slab) or scan (thesis)")
+      ->capture_default_str();
+  cmd->add_option("--max-depth", max_depth, "kd-tree max depth (thesis: 14, 18, 24)")->capture_default_str();
+  cmd->add_option("--cell-size", cell_size, "Emptiness cell size in voxels (thesis 4.6: 8)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
+  if (with_view)
+    cmd->add_option("--view", view,
+                    "image | boxes (red: empty boxes crossed, blue-green: filled boxes) | heat (samples + boxes "
+                    "visited per pixel)")
+        ->capture_default_str();
+}
+
+EssConfig EssOptions::config() const {
+  EssConfig c;
+  c.structure = parse_structure(structure);
+  c.traversal = traversal.empty() ? Traversal::None : parse_traversal(traversal);
+  c.node_layout = parse_node_layout(node_layout);
+  c.slab_search = parse_slab_search(slab_search);
+  c.max_depth = max_depth;
+  if (view != "image" && view != "boxes" && view != "heat")
+    throw Error("--view: unknown view '" + view + "' (image, boxes, heat)");
+  return normalized(c);
+}
+
+Image debug_view(const FrameStats& st, int width, int height, const std::string& view) {
+  Image img;
+  img.width = width;
+  img.height = height;
+  const size_t n = size_t(width) * height;
+  img.rgba.assign(n * 4, 0.0f);
+  if (st.pixel_samples.size() != n) throw Error("debug view: the render kept no per-pixel counts");
+  const bool skipping = st.pixel_visited.size() == n;
+  if (view == "boxes") {
+    if (!skipping) throw Error("--view boxes needs a --structure other than naive");
+    uint32_t max_empty = 1, max_filled = 1;
+    for (size_t i = 0; i < n; ++i) {
+      max_empty = std::max(max_empty, st.pixel_empty_boxes[i]);
+      max_filled = std::max(max_filled, st.pixel_filled_boxes[i]);
+    }
+    for (size_t i = 0; i < n; ++i) {
+      const float e = std::sqrt(float(st.pixel_empty_boxes[i]) / float(max_empty));
+      const float f = std::sqrt(float(st.pixel_filled_boxes[i]) / float(max_filled));
+      img.rgba[4 * i + 0] = e;
+      img.rgba[4 * i + 1] = 0.8f * f;
+      img.rgba[4 * i + 2] = f;
+      img.rgba[4 * i + 3] = std::max(e, f) > 0 ? 1.0f : 0.0f;
+    }
+    return img;
+  }
+  // heat: samples plus boxes visited, black -> red -> yellow -> white.
+  std::vector<float> cost(n);
+  float max_cost = 1;
+  for (size_t i = 0; i < n; ++i) {
+    cost[i] = float(st.pixel_samples[i]) + (skipping ? float(st.pixel_visited[i]) : 0.0f);
+    max_cost = std::max(max_cost, cost[i]);
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const float x = 3.0f * cost[i] / max_cost;
+    img.rgba[4 * i + 0] = std::min(x, 1.0f);
+    img.rgba[4 * i + 1] = std::clamp(x - 1.0f, 0.0f, 1.0f);
+    img.rgba[4 * i + 2] = std::clamp(x - 2.0f, 0.0f, 1.0f);
+    img.rgba[4 * i + 3] = 1.0f;
+  }
+  return img;
+}
+
+namespace {
+
+std::vector<std::string> split(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+// The requested configurations: every structure x traversal x layout x
+// search x depth named on the command line (all of them by default).
+std::vector<EssConfig> requested_configs(const EssBenchOptions& o) {
+  std::vector<int> depths;
+  for (const std::string& d : split(o.max_depths)) depths.push_back(std::stoi(d));
+  if (depths.empty()) throw Error("--max-depths: no depth given");
+  const auto want = [](const std::string& list, const char* name) {
+    const auto items = split(list);
+    return list.empty() || std::find(items.begin(), items.end(), name) != items.end();
+  };
+  // Names are checked even when they select nothing.
+  for (const std::string& s : split(o.structures)) parse_structure(s);
+  for (const std::string& s : split(o.traversals)) parse_traversal(s);
+  for (const std::string& s : split(o.node_layouts)) parse_node_layout(s);
+  for (const std::string& s : split(o.slab_searches)) parse_slab_search(s);
+  std::vector<EssConfig> out;
+  for (const EssConfig& c : all_configs(depths)) {
+    if (!want(o.structures, structure_name(c.structure))) continue;
+    if (c.structure != Structure::Naive && !want(o.traversals, traversal_name(c.traversal))) continue;
+    if (c.structure == Structure::KdTree &&
+        (!want(o.node_layouts, node_layout_name(c.node_layout)) ||
+         !want(o.slab_searches, slab_search_name(c.slab_search))))
+      continue;
+    out.push_back(c);
+  }
+  if (out.empty()) throw Error("bench: the structure/traversal lists select no configuration");
+  return out;
+}
+
+std::vector<Camera> bench_cameras(const EssBenchOptions& o, const Volume& vol, double fit_distance) {
+  std::vector<Camera> cams;
+  if (!o.cameras_file.empty()) {
+    std::ifstream in(o.cameras_file);
+    if (!in) throw Error(o.cameras_file + ": cannot open the camera list");
+    json list;
+    try {
+      list = json::parse(in);
+    } catch (const std::exception& e) {
+      throw Error(o.cameras_file + ": malformed JSON: " + e.what());
+    }
+    if (!list.is_array() || list.empty()) throw Error(o.cameras_file + ": expected a non-empty JSON list of cameras");
+    for (size_t i = 0; i < list.size(); ++i)
+      cams.push_back(Camera::from_json_text(list[i].dump(), o.cameras_file + " camera " + std::to_string(i)));
+    return cams;
+  }
+  (void)vol;
+  for (int c = 0; c < o.orbit; ++c) cams.push_back(Camera::orbit(30.0 + 360.0 * c / o.orbit, 20, fit_distance, 30.0));
+  return cams;
+}
+
+float max_abs_diff(const Image& a, const Image& b) {
+  float m = 0;
+  for (size_t i = 0; i < a.rgba.size(); ++i) m = std::max(m, std::fabs(a.rgba[i] - b.rgba[i]));
+  return m;
+}
+
+}  // namespace
+
+int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFunction& tf, RenderSettings base,
+                  double fit_distance) {
+  if (o.repeat < 1 || o.orbit < 1 || o.build_repeat < 1)
+    throw Error("bench: --repeat, --build-repeat and --orbit must be >= 1");
+  const std::vector<EssConfig> configs = requested_configs(o);
+  const std::vector<Camera> cams = bench_cameras(o, vol, fit_distance);
+  ClContext cl(o.device);
+  Renderer renderer(cl, parse_sampler(o.sampler), VolumeLayout::Linear);
+  const double upload_ms = renderer.upload(vol);
+  renderer.set_transfer_function(tf);
+
+  int cell_size = o.cell_size;
+  if (o.cells_per_axis > 0) {  // e.g. the thesis's 64 cells per axis for lambda2
+    const uint32_t longest = std::max({vol.dims.x, vol.dims.y, vol.dims.z});
+    cell_size = int((longest + o.cells_per_axis - 1) / o.cells_per_axis);
+  }
+  EmptySpaceSkipping ess(cl, cell_size);
+  // Build the grid twice: the first run pays for program builds and caches.
+  for (int k = 0; k < 2; ++k) {
+    ess.build_grid(vol);
+    ess.classify(tf, base);
+  }
+  const Dims& cells = ess.grid().cells();
+  std::fprintf(stderr, "tvray bench: %s, %zu configuration(s), %zu camera(s), cells %s of %d^3 voxels, %s\n",
+               o.input.c_str(), configs.size(), cams.size(), to_string(cells).c_str(), cell_size,
+               cl.info().name.c_str());
+
+  json results = json::array();
+  for (const std::string& size : split(o.sizes)) {
+    RenderSettings st = base;
+    char tail = 0;
+    if (std::sscanf(size.c_str(), "%dx%d%c", &st.width, &st.height, &tail) != 2 || st.width <= 0 || st.height <= 0)
+      throw Error("--sizes: expected WxH entries, got '" + size + "'");
+    const double rays = double(st.width) * st.height;
+
+    // Naive images (the reference for bitwise equality) and the ideal sample
+    // count: the cell-exact DDA samples exactly the lattice samples in
+    // non-empty cells up to the (identical) termination point.
+    std::vector<Image> naive(cams.size());
+    std::vector<double> naive_ms_per_cam(cams.size()), naive_samples(cams.size()), ideal(cams.size());
+    EssConfig dda;
+    dda.structure = Structure::Macrocell;
+    dda = normalized(dda);
+    ess.prepare(dda);
+    SkipView dda_view;
+    ess.view(dda, dda_view);
+    for (size_t c = 0; c < cams.size(); ++c) {
+      FrameStats fs;
+      naive[c] = renderer.render(cams[c], st, &fs);
+      std::vector<double> ms;
+      for (int k = 0; k < o.repeat; ++k) {
+        renderer.render(cams[c], st, &fs);
+        ms.push_back(fs.render_ms);
+      }
+      naive_ms_per_cam[c] = median(ms);
+      naive_samples[c] = double(fs.samples);
+      renderer.render(cams[c], st, &fs, &dda_view);
+      ideal[c] = double(fs.samples);
+    }
+    double naive_ms = 0, ideal_mean = 0;
+    for (size_t c = 0; c < cams.size(); ++c) {
+      naive_ms += naive_ms_per_cam[c] / double(cams.size());
+      ideal_mean += ideal[c] / double(cams.size());
+    }
+
+    std::printf("%-34s %-9s %10s %10s %9s %12s %8s %8s %6s\n", "configuration", "size", "build_ms", "render_ms",
+                "speedup", "samples", "/ideal", "visits", "exact");
+    for (const EssConfig& cfg : configs) {
+      // Structure builds: warm-up, then the median of build_repeat builds per phase.
+      std::map<std::string, std::vector<double>> phase_runs;
+      std::vector<std::string> phase_order;
+      SkipView view;
+      const bool skipping = cfg.structure != Structure::Naive;
+      if (skipping) {
+        for (int k = 0; k <= o.build_repeat; ++k) {
+          const BuildReport br = ess.prepare(cfg, /*rebuild=*/k > 0);
+          if (k == 0) continue;
+          for (const auto& ph : br.phases) {
+            if (!phase_runs.count(ph.first)) phase_order.push_back(ph.first);
+            phase_runs[ph.first].push_back(ph.second);
+          }
+        }
+        ess.view(cfg, view);
+      }
+      json phases = json::object();
+      double build_ms = 0;
+      for (const std::string& name : phase_order) {
+        const double m = median(phase_runs[name]);
+        phases[name] = m;
+        build_ms += m;
+      }
+      std::vector<double> per_cam_ms;
+      double samples = 0, visited = 0, empty_boxes = 0, filled_boxes = 0, worst_diff = 0;
+      uint64_t bound_hits = 0;
+      bool equal = true;
+      for (size_t c = 0; c < cams.size(); ++c) {
+        FrameStats fs;
+        const Image img = renderer.render(cams[c], st, &fs, skipping ? &view : nullptr);  // warm-up
+        equal = equal && img.rgba.size() == naive[c].rgba.size() &&
+                std::memcmp(img.rgba.data(), naive[c].rgba.data(), img.rgba.size() * sizeof(float)) == 0;
+        worst_diff = std::max(worst_diff, double(max_abs_diff(img, naive[c])));
+        std::vector<double> ms;
+        for (int k = 0; k < o.repeat; ++k) {
+          renderer.render(cams[c], st, &fs, skipping ? &view : nullptr);
+          ms.push_back(fs.render_ms);
+        }
+        per_cam_ms.push_back(median(ms));
+        samples += double(fs.samples) / double(cams.size());
+        visited += double(fs.visited) / double(cams.size());
+        empty_boxes += double(fs.empty_boxes) / double(cams.size());
+        filled_boxes += double(fs.filled_boxes) / double(cams.size());
+        bound_hits += fs.bound_hits;
+      }
+      double render_ms = 0;
+      for (double m : per_cam_ms) render_ms += m / double(per_cam_ms.size());
+      const double speedup = render_ms > 0 ? naive_ms / render_ms : 0;
+      std::printf("%-34s %-9s %10.2f %10.2f %8.2fx %12.0f %8.3f %8.2f %6s\n", cfg.label().c_str(), size.c_str(),
+                  build_ms, render_ms, speedup, samples, ideal_mean > 0 ? samples / ideal_mean : 0.0,
+                  visited / rays, equal ? "yes" : "NO");
+      std::fflush(stdout);
+      results.push_back({{"input", o.input},
+                         {"structure", structure_name(cfg.structure)},
+                         {"traversal", traversal_name(cfg.traversal)},
+                         {"node_layout", node_layout_name(cfg.node_layout)},
+                         {"slab_search", slab_search_name(cfg.slab_search)},
+                         {"max_depth", cfg.max_depth},
+                         {"cell_size", cell_size},
+                         {"sampler", sampler_name(renderer.sampler())},
+                         {"width", st.width},
+                         {"height", st.height},
+                         {"build_ms", build_ms},
+                         {"build_phases", phases},
+                         {"render_ms", render_ms},
+                         {"render_ms_per_camera", per_cam_ms},
+                         {"naive_render_ms", naive_ms},
+                         {"speedup_vs_naive", speedup},
+                         {"samples", samples},
+                         {"ideal_samples", ideal_mean},
+                         {"nodes_visited", visited},
+                         {"nodes_visited_per_ray", visited / rays},
+                         {"empty_boxes_per_ray", empty_boxes / rays},
+                         {"filled_boxes_per_ray", filled_boxes / rays},
+                         {"structure_bytes", skipping ? ess.structure_bytes(cfg) : 0},
+                         {"bitwise_equal_naive", equal},
+                         {"max_abs_diff_naive", worst_diff},
+                         {"bound_hits", bound_hits}});
+      if (bound_hits)
+        std::fprintf(stderr, "tvray bench: warning: %s: %llu rays hit a loop bound\n", cfg.label().c_str(),
+                     (unsigned long long)bound_hits);
+    }
+  }
+  json doc = {{"input", o.input},
+              {"dims", {vol.dims.x, vol.dims.y, vol.dims.z}},
+              {"type", voxel_type_name(vol.type)},
+              {"cells", {cells.x, cells.y, cells.z}},
+              {"cell_size", cell_size},
+              {"device", cl.info().name},
+              {"platform", cl.info().platform},
+              {"sampler", sampler_name(renderer.sampler())},
+              {"upload_ms", upload_ms},
+              {"repeat", o.repeat},
+              {"build_repeat", o.build_repeat},
+              {"cameras", cams.size()},
+              {"transfer_function", tf.name},
+              {"results", results}};
+  if (!o.json_path.empty()) {
+    const std::string tmp = o.json_path + ".tmp";
+    {
+      std::ofstream out(tmp);
+      if (!(out << doc.dump(2) << "\n")) throw Error(o.json_path + ": cannot write the benchmark JSON");
+    }
+    if (std::rename(tmp.c_str(), o.json_path.c_str()) != 0)
+      throw Error(o.json_path + ": cannot write the benchmark JSON");
+  }
+  return 0;
+}
+
+}  // namespace tvray

@@ -1,0 +1,97 @@
+#pragma once
+// Empty-space skipping for one time step (thesis chapter 4): the emptiness
+// grid and the structures built over it, and the names the CLI, the benchmark
+// and its JSON use for each configuration.
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "tvray/emptiness_grid.hpp"
+#include "tvray/opencl.hpp"
+#include "tvray/renderer.hpp"
+#include "tvray/transfer_function.hpp"
+#include "tvray/volume.hpp"
+
+namespace tvray {
+
+enum class Structure { Naive, Octree, KdTree, Macrocell, DistMap };
+enum class Traversal { None, Restart, Backtrack, Stack, Dda, Leap };
+enum class NodeLayout { None, Box8, Compact2 };
+enum class SlabSearch { None, Scan, Summed };
+
+Structure parse_structure(const std::string& name);  // naive|octree|kdtree|macrocell|distmap
+Traversal parse_traversal(const std::string& name);  // none|restart|backtrack|stack|dda|leap
+NodeLayout parse_node_layout(const std::string& name);  // box8|compact2|none
+SlabSearch parse_slab_search(const std::string& name);  // scan|summed|none
+const char* structure_name(Structure s);
+const char* traversal_name(Traversal t);
+const char* node_layout_name(NodeLayout l);
+const char* slab_search_name(SlabSearch s);
+
+struct EssConfig {
+  Structure structure = Structure::Naive;
+  Traversal traversal = Traversal::None;
+  NodeLayout node_layout = NodeLayout::None;  // kd-tree only
+  SlabSearch slab_search = SlabSearch::None;  // kd-tree only
+  int max_depth = 0;                          // kd-tree only (thesis: 14, 18, 24)
+  // "kdtree/stack/box8/summed/24", "octree/restart", "naive"
+  std::string label() const;
+};
+
+// The traversals a structure has (the first is its default).
+std::vector<Traversal> traversals_of(Structure s);
+// Fills the defaults of a structure's unset fields and throws tvray::Error
+// for combinations that do not exist (e.g. octree with backtrack).
+EssConfig normalized(EssConfig c);
+// Every structure x traversal x node layout x slab search for the given
+// kd-tree depths, naive first.
+std::vector<EssConfig> all_configs(const std::vector<int>& kd_depths);
+
+// What the ESS render kernel needs of a built structure (non-owning).
+struct SkipView {
+  int mode = 0;                 // TVRAY_ESS_MODE of kernels/render_ess.cl
+  const cl::Buffer* bytes = nullptr;
+  int node_stride = 1;          // kd nodes: 8 (box8) or 2 (compact2)
+  int cells[3] = {0, 0, 0};
+  int cell_size = 8;
+  int depth = 0;                // octree depth D or kd max depth
+  int stack_capacity = 1;       // entries per work-item (stack traversals)
+};
+
+// Build times of one configuration's structures, phase by phase (ms).
+struct BuildReport {
+  std::vector<std::pair<std::string, double>> phases;
+  double total_ms() const {
+    double t = 0;
+    for (const auto& p : phases) t += p.second;
+    return t;
+  }
+};
+
+// The structures of one time step. build_grid() scans the volume (min/max),
+// classify() applies a transfer function (occupancy, summed table) and drops
+// every structure derived from the old occupancy; prepare() builds what a
+// configuration needs (once; later calls reuse it).
+class EmptySpaceSkipping {
+ public:
+  explicit EmptySpaceSkipping(ClContext& cl, int cell_size = 8);
+  ~EmptySpaceSkipping();
+  void build_grid(const Volume& volume);
+  void classify(const TransferFunction& tf, const RenderSettings& settings);
+  // Builds what `config` needs (again if `rebuild`) and reports the phases
+  // that config depends on (grid scan, classification, summed table,
+  // structure), each measured when it was last built.
+  BuildReport prepare(const EssConfig& config, bool rebuild = false);
+  // prepare() first. nullptr for naive.
+  bool view(const EssConfig& config, SkipView& out) const;
+  uint64_t structure_bytes(const EssConfig& config) const;
+  const EmptinessGrid& grid() const;
+  int cell_size() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tvray

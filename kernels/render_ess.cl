@@ -1,0 +1,109 @@
+/* Ray casting with empty-space skipping: the naive renderer's ray, lattice
+ * and compositing loop (kernels/tvray_composite_loop.h), fed only the
+ * intervals a traversal of kernels/tvray_ess.h reports as possibly non-empty.
+ * Build options: the sampler's (see tvray_sampler.h) and
+ *   -DTVRAY_ESS_MODE=1 octree-restart   2 octree-stack
+ *                    3 kd-restart       4 kd-backtrack   5 kd-stack
+ *                    6 macrocell DDA    7 distance-map leap
+ * The structure comes as bytes (octree codes, kd nodes of node_stride bytes,
+ * cell occupancy or cell distances). Per pixel the kernel also writes the
+ * nodes or cells visited and the empty and filled boxes met (debug views). */
+#define TVRAY_REAL float
+#include "tvray_render_params.h"
+#include "tvray_render_math.h"
+#include "tvray_shade.h"
+#include "tvray_sampler.h"
+#include "tvray_composite_loop.h"
+
+#ifndef TVRAY_ESS_MODE
+#error "define TVRAY_ESS_MODE (1..7)"
+#endif
+
+typedef struct tvray_ess_visitor {
+  tvray_shade s;
+  tvray_vec3 o, d;
+  float t_entry;
+  int k_next, samples, status;
+  tvray_rgba acc;
+  uint empty_boxes, filled_boxes;
+} tvray_ess_visitor;
+
+#define TVRAY_ESS_VISITOR_PARAMS TVRAY_VOLUME_PARAM, __constant float *tf, __private tvray_ess_visitor *v
+#define TVRAY_ESS_VISITOR_ARGS TVRAY_VOLUME_ARG, tf, v
+
+inline int tvray_ess_visit(TVRAY_ESS_VISITOR_PARAMS, float t0, float t1, int filled) {
+  if (!filled) {
+    ++v->empty_boxes;
+    return 0;
+  }
+  ++v->filled_boxes;
+  v->status = tvray_composite_interval(TVRAY_VOLUME_ARG, tf, &v->s, v->o, v->d, v->t_entry, t0, t1, &v->k_next,
+                                       &v->acc, &v->samples);
+  return v->status != TVRAY_RAY_OPEN;
+}
+
+#include "tvray_ess.h"
+
+__kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, __constant float* tf,
+                         __global float4* image, __global uint* samples_per_pixel, __global uint4* counts_per_pixel,
+                         __global uint* bound_hits, __global const uchar* structure, int node_stride, int cells_x,
+                         int cells_y, int cells_z, int cell_size, int depth, __local tvray_ess_stack_entry* stacks,
+                         int stack_capacity) {
+  const int px = (int)get_global_id(0), py = (int)get_global_id(1);
+  const int lid = (int)(get_local_id(1) * get_local_size(0) + get_local_id(0));
+  __local tvray_ess_stack_entry* stack = stacks + lid * stack_capacity;
+  if (px >= p.width || py >= p.height) return;
+
+  tvray_ess_visitor visitor;
+  __private tvray_ess_visitor* v = &visitor;
+  v->s = tvray_shade_from_params(&p);
+  tvray_camera_ray(tvray_make_vec3(p.eye[0], p.eye[1], p.eye[2]),
+                   tvray_make_vec3(p.forward[0], p.forward[1], p.forward[2]),
+                   tvray_make_vec3(p.right[0], p.right[1], p.right[2]),
+                   tvray_make_vec3(p.up[0], p.up[1], p.up[2]), p.orthographic, px, py, p.width, p.height, &v->o,
+                   &v->d);
+  v->acc.r = v->acc.g = v->acc.b = v->acc.a = 0.0f;
+  v->k_next = 0;
+  v->samples = 0;
+  v->status = TVRAY_RAY_OPEN;
+  v->empty_boxes = v->filled_boxes = 0;
+  uint visited = 0;
+  int traversal = TVRAY_ESS_DONE;
+
+  float t0, t1;
+  if (tvray_intersect_box(v->o, v->d, v->s.box_min, tvray_make_vec3(p.box_max[0], p.box_max[1], p.box_max[2]), &t0,
+                          &t1)) {
+    v->t_entry = fmax(t0, 0.0f);
+    const float o[3] = {v->o.x, v->o.y, v->o.z}, d[3] = {v->d.x, v->d.y, v->d.z};
+    const float cells_per_unit[3] = {p.voxels_per_unit[0] / (float)cell_size, p.voxels_per_unit[1] / (float)cell_size,
+                                     p.voxels_per_unit[2] / (float)cell_size};
+    const tvray_cell_ray r = tvray_make_cell_ray(o, d, p.box_min, cells_per_unit);
+    const int cells[3] = {cells_x, cells_y, cells_z};
+#if TVRAY_ESS_MODE == 1
+    traversal = tvray_octree_restart(structure, depth, cells, &r, v->t_entry, t1, &visited, TVRAY_ESS_VISITOR_ARGS);
+#elif TVRAY_ESS_MODE == 2
+    traversal = tvray_octree_stack(structure, depth, cells, &r, v->t_entry, t1, stack, stack_capacity, &visited,
+                                   TVRAY_ESS_VISITOR_ARGS);
+#elif TVRAY_ESS_MODE == 3
+    traversal = tvray_kd_restart(structure, node_stride, depth, cells, &r, v->t_entry, t1, &visited,
+                                 TVRAY_ESS_VISITOR_ARGS);
+#elif TVRAY_ESS_MODE == 4
+    traversal = tvray_kd_backtrack(structure, node_stride, depth, cells, &r, v->t_entry, t1, &visited,
+                                   TVRAY_ESS_VISITOR_ARGS);
+#elif TVRAY_ESS_MODE == 5
+    traversal = tvray_kd_stack(structure, node_stride, depth, cells, &r, v->t_entry, t1, stack, stack_capacity,
+                               &visited, TVRAY_ESS_VISITOR_ARGS);
+#elif TVRAY_ESS_MODE == 6
+    traversal = tvray_macrocell_dda(structure, cells, &r, v->t_entry, t1, &visited, TVRAY_ESS_VISITOR_ARGS);
+#elif TVRAY_ESS_MODE == 7
+    traversal = tvray_distmap_leap(structure, cells, &r, v->t_entry, t1, &visited, TVRAY_ESS_VISITOR_ARGS);
+#else
+#error "unknown TVRAY_ESS_MODE"
+#endif
+    if (traversal == TVRAY_ESS_BOUND_HIT || v->status == TVRAY_RAY_BOUND_HIT) atomic_inc(bound_hits);
+  }
+  const size_t pixel = (size_t)py * (size_t)p.width + (size_t)px;
+  image[pixel] = (float4)(v->acc.r, v->acc.g, v->acc.b, v->acc.a);
+  samples_per_pixel[pixel] = (uint)v->samples;
+  counts_per_pixel[pixel] = (uint4)(visited, v->empty_boxes, v->filled_boxes, 0u);
+}

@@ -1,0 +1,494 @@
+/* Empty-space skipping traversals (thesis 4.3) and the two baselines, shared
+ * by kernels/render_ess.cl and the host tests. Every traversal walks a ray
+ * over [t_lo, t_hi] (the volume box's part of the ray, as the naive renderer
+ * computes it) and reports consecutive intervals, each either inside empty
+ * space or possibly non-empty ("filled"), to the includer's visitor:
+ *
+ *   TVRAY_ESS_VISITOR_PARAMS   parameter list the traversals take last
+ *   TVRAY_ESS_VISITOR_ARGS     the matching argument list
+ *   int tvray_ess_visit(TVRAY_ESS_VISITOR_PARAMS, float t0, float t1, int filled)
+ *                              returns non-zero to stop (ray terminated)
+ *
+ * (A macro pair, not a struct, because an OpenCL image cannot be a struct
+ * member.) The renderer composites the lattice samples of filled intervals.
+ *
+ * Exactness. All traversals work in cell coordinates (cell i spans [i, i+1))
+ * and decide everything parametrically from one function, tvray_plane_t: which
+ * side of a plane the ray is on at t (tvray_side_right) and where it leaves a
+ * box (tvray_box_exit). So a box's exit and the next box's choice use the very
+ * same float value, t strictly advances at every step, and kd-restart,
+ * kd-backtrack and kd-stack report the same intervals. Samples the renderer
+ * skips lie in empty intervals up to float error (far below half a voxel), and
+ * an empty cell's min/max includes the one-voxel apron the trilinear stencil
+ * of any point within half a voxel of the cell reads, so each skipped sample
+ * has alpha exactly 0: the image is bitwise the naive one.
+ *
+ * Robustness. A zero (or -0) direction component is decided by the origin
+ * alone (no 0 * inf); box bounds on the root's boundary are never exits, so a
+ * ray leaves through t_hi; every loop has a bound, and hitting one returns
+ * TVRAY_ESS_BOUND_HIT for the caller to count. */
+#ifndef TVRAY_ESS_H
+#define TVRAY_ESS_H
+#include "tvray_compat.h"
+#include "octree.h"
+#include "kdtree.h"
+
+#ifndef TVRAY_ESS_VISITOR_PARAMS
+#error "define TVRAY_ESS_VISITOR_PARAMS, TVRAY_ESS_VISITOR_ARGS and tvray_ess_visit before including tvray_ess.h"
+#endif
+
+enum { TVRAY_ESS_DONE = 0, TVRAY_ESS_STOPPED = 1, TVRAY_ESS_BOUND_HIT = 2 };
+
+/* A ray in cell coordinates: p(t) = o + t d, with the world ray's t. */
+typedef struct tvray_cell_ray {
+  float o[3], d[3], inv[3];
+} tvray_cell_ray;
+
+/* A stack entry: a node and the ray parameter where the ray leaves it. */
+typedef struct tvray_ess_stack_entry {
+  tvray_u32 node;
+  float t_end;
+} tvray_ess_stack_entry;
+
+/* The cell-space ray of a world ray; cells_per_unit = voxels per unit / cell size. */
+TVRAY_INLINE tvray_cell_ray tvray_make_cell_ray(const float o[3], const float d[3], const float box_min[3],
+                                                const float cells_per_unit[3]) {
+  tvray_cell_ray r;
+  for (int a = 0; a < 3; ++a) {
+    r.o[a] = (o[a] - box_min[a]) * cells_per_unit[a];
+    r.d[a] = d[a] * cells_per_unit[a];
+    r.inv[a] = r.d[a] != 0.0f ? 1.0f / r.d[a] : 0.0f; /* never used where d == 0 */
+  }
+  return r;
+}
+
+/* Where the ray crosses the plane x_a = plane; only for d[a] != 0. */
+TVRAY_INLINE float tvray_plane_t(const TVRAY_PRIVATE tvray_cell_ray* r, int a, float plane) {
+  return (plane - r->o[a]) * r->inv[a];
+}
+
+/* Is the ray, at t, on the upper side (x_a >= plane) of the plane? At the
+ * crossing itself it is on the side it moves into. */
+TVRAY_INLINE int tvray_side_right(const TVRAY_PRIVATE tvray_cell_ray* r, int a, float t, int plane) {
+  if (r->d[a] > 0.0f) return t >= tvray_plane_t(r, a, (float)plane);
+  if (r->d[a] < 0.0f) return t < tvray_plane_t(r, a, (float)plane);
+  return r->o[a] >= (float)plane;
+}
+
+/* Where the ray leaves the box [lo, hi) of cells through a face that is not
+ * on the root box [0, root_hi); +inf if none (the caller clips to t_hi). */
+TVRAY_INLINE float tvray_box_exit(const TVRAY_PRIVATE tvray_cell_ray* r, const TVRAY_PRIVATE int* lo,
+                                  const TVRAY_PRIVATE int* hi, const TVRAY_PRIVATE int* root_hi) {
+  float t = INFINITY;
+  for (int a = 0; a < 3; ++a) {
+    if (r->d[a] > 0.0f && hi[a] < root_hi[a]) t = fmin(t, tvray_plane_t(r, a, (float)hi[a]));
+    if (r->d[a] < 0.0f && lo[a] > 0) t = fmin(t, tvray_plane_t(r, a, (float)lo[a]));
+  }
+  return t;
+}
+
+/* Does the decision rule put the ray at t inside [lo, hi)? Faces on the root
+ * box always count as inside. */
+TVRAY_INLINE int tvray_inside_box(const TVRAY_PRIVATE tvray_cell_ray* r, float t, const TVRAY_PRIVATE int* lo,
+                                  const TVRAY_PRIVATE int* hi, const TVRAY_PRIVATE int* root_hi) {
+  for (int a = 0; a < 3; ++a) {
+    if (lo[a] > 0 && !tvray_side_right(r, a, t, lo[a])) return 0;
+    if (hi[a] < root_hi[a] && tvray_side_right(r, a, t, hi[a])) return 0;
+  }
+  return 1;
+}
+
+/* The cell of a grid of n cells along axis a that the decision rule puts the
+ * ray in at t (a start from the rounded position, corrected by the rule). */
+TVRAY_INLINE int tvray_locate_cell(const TVRAY_PRIVATE tvray_cell_ray* r, int a, float t, int n) {
+  float x = r->o[a] + t * r->d[a];
+  x = fmin(fmax(x, 0.0f), (float)(n - 1)); /* also maps NaN to 0 */
+  int c = (int)x;
+  while (c > 0 && !tvray_side_right(r, a, t, c)) --c;
+  while (c < n - 1 && tvray_side_right(r, a, t, c + 1)) ++c;
+  return c;
+}
+
+/* A bound on the boxes any traversal meets along one ray of a grid. */
+TVRAY_INLINE int tvray_ess_box_bound(const TVRAY_PRIVATE int* cells) {
+  return 2 * (cells[0] + cells[1] + cells[2]) + 16;
+}
+
+/* ---- kd-tree (thesis 4.3.1 - 4.3.3) --------------------------------------
+ * nodes: the tree array as bytes, stride 8 (box8) or 2 (compact2). */
+
+TVRAY_INLINE int tvray_kd_dim(const TVRAY_GLOBAL tvray_u8* nodes, int stride, tvray_u32 i) {
+  return nodes[(size_t)i * (size_t)stride];
+}
+TVRAY_INLINE int tvray_kd_plane(const TVRAY_GLOBAL tvray_u8* nodes, int stride, tvray_u32 i) {
+  return nodes[(size_t)i * (size_t)stride + 1];
+}
+
+/* Descends from node i with box [lo, hi) to the leaf holding the ray at t;
+ * returns the leaf and leaves its box in lo/hi (read from the node for box8,
+ * narrowed on the way down for compact2). -1 if the tree is deeper than
+ * max_depth (a corrupt tree: the caller reports a bound hit). */
+TVRAY_INLINE int tvray_kd_descend(const TVRAY_GLOBAL tvray_u8* nodes, int stride, int max_depth,
+                                  const TVRAY_PRIVATE tvray_cell_ray* r, float t, TVRAY_PRIVATE tvray_u32* i,
+                                  TVRAY_PRIVATE int* lo, TVRAY_PRIVATE int* hi, TVRAY_PRIVATE tvray_u32* visited) {
+  for (int depth = tvray_kd_depth_of(*i); depth <= max_depth; ++depth) {
+    const int dim = tvray_kd_dim(nodes, stride, *i);
+    ++*visited;
+    if (tvray_kd_is_leaf(dim)) {
+      if (stride == 8) {
+        const size_t b = (size_t)*i * 8u;
+        for (int a = 0; a < 3; ++a) {
+          lo[a] = nodes[b + 2 + (size_t)a];
+          hi[a] = nodes[b + 5 + (size_t)a] + 1;
+        }
+      }
+      return dim;
+    }
+    const int p = tvray_kd_plane(nodes, stride, *i);
+    if (tvray_side_right(r, dim, t, p)) {
+      lo[dim] = p;
+      *i = tvray_kd_right(*i);
+    } else {
+      hi[dim] = p;
+      *i = tvray_kd_left(*i);
+    }
+  }
+  return -1;
+}
+
+/* kd-restart (4.3.1): every next leaf is searched from the root. */
+TVRAY_INLINE int tvray_kd_restart(const TVRAY_GLOBAL tvray_u8* nodes, int stride, int max_depth,
+                                  const TVRAY_PRIVATE int* cells, const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo,
+                                  float t_hi, TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
+  float t = t_lo;
+  for (int guard = tvray_ess_box_bound(cells); t < t_hi; --guard) {
+    if (guard <= 0) return TVRAY_ESS_BOUND_HIT;
+    tvray_u32 i = 0;
+    int lo[3] = {0, 0, 0}, hi[3] = {cells[0], cells[1], cells[2]};
+    const int dim = tvray_kd_descend(nodes, stride, max_depth, r, t, &i, lo, hi, visited);
+    if (dim < 0) return TVRAY_ESS_BOUND_HIT;
+    const float te = fmin(tvray_box_exit(r, lo, hi, cells), t_hi);
+    if (!(te > t)) return TVRAY_ESS_BOUND_HIT; /* cannot happen: exits lie strictly ahead */
+    if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, te, tvray_kd_is_filled(dim))) return TVRAY_ESS_STOPPED;
+    t = te;
+  }
+  return TVRAY_ESS_DONE;
+}
+
+/* The box of the parent of node i from the box of i (compact2, thesis fig
+ * 4.4): only the bound at the parent's split plane changes, and its value is
+ * the split of the nearest ancestor above that cut the same axis on the
+ * parent's other side (or the root's face). */
+TVRAY_INLINE void tvray_kd_expand_to_parent(const TVRAY_GLOBAL tvray_u8* nodes, int stride,
+                                            const TVRAY_PRIVATE int* cells, tvray_u32 i, TVRAY_PRIVATE int* lo,
+                                            TVRAY_PRIVATE int* hi) {
+  const tvray_u32 p = tvray_kd_parent(i);
+  const int a = tvray_kd_dim(nodes, stride, p);
+  const int from_left = tvray_kd_is_left_child(i);
+  int bound = from_left ? cells[a] : 0;
+  for (tvray_u32 q = p; q != 0u;) {
+    const tvray_u32 up = tvray_kd_parent(q);
+    if (tvray_kd_dim(nodes, stride, up) == a && tvray_kd_is_left_child(q) == from_left) {
+      bound = tvray_kd_plane(nodes, stride, up);
+      break;
+    }
+    q = up;
+  }
+  if (from_left)
+    hi[a] = bound;
+  else
+    lo[a] = bound;
+}
+
+/* The box of inner node i: read (box8) or expanded from its child's box. */
+TVRAY_INLINE void tvray_kd_parent_box(const TVRAY_GLOBAL tvray_u8* nodes, int stride, const TVRAY_PRIVATE int* cells,
+                                      tvray_u32 child, TVRAY_PRIVATE int* lo, TVRAY_PRIVATE int* hi) {
+  if (stride == 8) {
+    const size_t b = (size_t)tvray_kd_parent(child) * 8u;
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = nodes[b + 2 + (size_t)a];
+      hi[a] = nodes[b + 5 + (size_t)a] + 1;
+    }
+  } else {
+    tvray_kd_expand_to_parent(nodes, stride, cells, child, lo, hi);
+  }
+}
+
+/* kd-backtrack (4.3.2): after a leaf, climb to the nearest ancestor that
+ * holds the ray's new position (kdUpTraversal), then descend from there. */
+TVRAY_INLINE int tvray_kd_backtrack(const TVRAY_GLOBAL tvray_u8* nodes, int stride, int max_depth,
+                                    const TVRAY_PRIVATE int* cells, const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo,
+                                    float t_hi, TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
+  float t = t_lo;
+  tvray_u32 i = 0;
+  int lo[3] = {0, 0, 0}, hi[3] = {cells[0], cells[1], cells[2]};
+  for (int guard = tvray_ess_box_bound(cells); t < t_hi; --guard) {
+    if (guard <= 0) return TVRAY_ESS_BOUND_HIT;
+    const int dim = tvray_kd_descend(nodes, stride, max_depth, r, t, &i, lo, hi, visited);
+    if (dim < 0) return TVRAY_ESS_BOUND_HIT;
+    const float te = fmin(tvray_box_exit(r, lo, hi, cells), t_hi);
+    if (!(te > t)) return TVRAY_ESS_BOUND_HIT;
+    if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, te, tvray_kd_is_filled(dim))) return TVRAY_ESS_STOPPED;
+    t = te;
+    while (i != 0u) {
+      tvray_kd_parent_box(nodes, stride, cells, i, lo, hi);
+      i = tvray_kd_parent(i);
+      ++*visited;
+      if (tvray_inside_box(r, t, lo, hi, cells)) break;
+    }
+  }
+  return TVRAY_ESS_DONE;
+}
+
+/* kd-stack (4.3.3): the far child is pushed with the ray's exit from it; the
+ * stack (capacity >= max_depth + 1) lives in local memory on the device. */
+TVRAY_INLINE int tvray_kd_stack(const TVRAY_GLOBAL tvray_u8* nodes, int stride, int max_depth,
+                                const TVRAY_PRIVATE int* cells, const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo,
+                                float t_hi, TVRAY_LOCAL tvray_ess_stack_entry* stack, int capacity,
+                                TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
+  float t = t_lo;
+  int sp = 0;
+  if (!(t_hi > t_lo)) return TVRAY_ESS_DONE;
+  stack[sp].node = 0u;
+  stack[sp].t_end = t_hi;
+  ++sp;
+  int guard = tvray_ess_box_bound(cells) * (max_depth + 2);
+  while (sp > 0) {
+    --sp;
+    tvray_u32 i = stack[sp].node;
+    float t_end = stack[sp].t_end;
+    if (!(t_end > t)) continue;
+    for (;;) {
+      if (--guard <= 0) return TVRAY_ESS_BOUND_HIT;
+      const int dim = tvray_kd_dim(nodes, stride, i);
+      ++*visited;
+      if (tvray_kd_is_leaf(dim)) {
+        if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, t_end, tvray_kd_is_filled(dim))) return TVRAY_ESS_STOPPED;
+        t = t_end;
+        break;
+      }
+      const int p = tvray_kd_plane(nodes, stride, i);
+      if (r->d[dim] == 0.0f) {
+        i = r->o[dim] >= (float)p ? tvray_kd_right(i) : tvray_kd_left(i);
+        continue;
+      }
+      const float tp = tvray_plane_t(r, dim, (float)p);
+      const tvray_u32 near_child = r->d[dim] > 0.0f ? tvray_kd_left(i) : tvray_kd_right(i);
+      const tvray_u32 far_child = r->d[dim] > 0.0f ? tvray_kd_right(i) : tvray_kd_left(i);
+      if (tp >= t_end) {
+        i = near_child;
+      } else if (tp <= t) {
+        i = far_child;
+      } else {
+        if (sp >= capacity) return TVRAY_ESS_BOUND_HIT;
+        stack[sp].node = far_child;
+        stack[sp].t_end = t_end;
+        ++sp;
+        i = near_child;
+        t_end = tp;
+      }
+    }
+  }
+  return TVRAY_ESS_DONE;
+}
+
+/* ---- octree (thesis 4.3.4, 4.3.5) -----------------------------------------
+ * nodes: one code per node (kernels/octree.h), depth D, root box [0, 2^D)^3
+ * over a grid of `cells` (the rest is EMPTY padding). */
+
+/* The child side of a mid plane. Planes at or beyond the grid's face (the
+ * padding) always give the lower side, so the octree is clipped to the grid
+ * exactly as the kd-tree and the cell walks are: a ray on or just past a
+ * face of the grid still sees the face's cells, as the naive sampler does. */
+TVRAY_INLINE int tvray_octree_side(const TVRAY_PRIVATE tvray_cell_ray* r, int a, float t, int mid,
+                                   const TVRAY_PRIVATE int* cells) {
+  return mid < cells[a] ? tvray_side_right(r, a, t, mid) : 0;
+}
+
+/* octree-restart (4.3.4): descend from the root to the leaf at t, choosing
+ * the child by the three mid planes. */
+TVRAY_INLINE int tvray_octree_restart(const TVRAY_GLOBAL tvray_u8* nodes, int depth, const TVRAY_PRIVATE int* cells,
+                                      const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo, float t_hi,
+                                      TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
+  float t = t_lo;
+  for (int guard = tvray_ess_box_bound(cells); t < t_hi; --guard) {
+    if (guard <= 0) return TVRAY_ESS_BOUND_HIT;
+    tvray_oct_index node = 0;
+    int level = 0, code = 0;
+    int coord[3] = {0, 0, 0};
+    for (;;) {
+      code = nodes[node];
+      ++*visited;
+      if (code != TVRAY_OCT_MIXED || level >= depth) break;
+      const int half_side = 1 << (depth - level - 1);
+      int c = 0;
+      for (int a = 0; a < 3; ++a) {
+        const int bit = tvray_octree_side(r, a, t, (2 * coord[a] + 1) * half_side, cells);
+        coord[a] = 2 * coord[a] + bit;
+        c |= bit << a;
+      }
+      node = tvray_octree_child(level, node, c);
+      ++level;
+    }
+    const int size = 1 << (depth - level);
+    int lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = coord[a] * size;
+      hi[a] = lo[a] + size < cells[a] ? lo[a] + size : cells[a];
+    }
+    const float te = fmin(tvray_box_exit(r, lo, hi, cells), t_hi);
+    if (!(te > t)) return TVRAY_ESS_BOUND_HIT;
+    if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, te, code != TVRAY_OCT_EMPTY)) return TVRAY_ESS_STOPPED;
+    t = te;
+  }
+  return TVRAY_ESS_DONE;
+}
+
+/* Level of the node at array index `node`. */
+TVRAY_INLINE int tvray_octree_level_of(tvray_oct_index node) {
+  int level = 0;
+  while (tvray_octree_level_offset(level + 1) <= node) ++level;
+  return level;
+}
+
+/* octree-stack (4.3.5): a mixed node's children that the ray meets, in the
+ * order it meets them (the mid planes it crosses inside the node, sorted),
+ * go on the stack with their exit parameters; capacity >= 3 D + 1. */
+TVRAY_INLINE int tvray_octree_stack(const TVRAY_GLOBAL tvray_u8* nodes, int depth, const TVRAY_PRIVATE int* cells,
+                                    const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo, float t_hi,
+                                    TVRAY_LOCAL tvray_ess_stack_entry* stack, int capacity,
+                                    TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
+  float t = t_lo;
+  int sp = 0;
+  if (!(t_hi > t_lo)) return TVRAY_ESS_DONE;
+  stack[sp].node = 0u;
+  stack[sp].t_end = t_hi;
+  ++sp;
+  int guard = tvray_ess_box_bound(cells) * (depth + 2);
+  while (sp > 0) {
+    --sp;
+    tvray_oct_index node = stack[sp].node;
+    float t_end = stack[sp].t_end;
+    if (!(t_end > t)) continue;
+    int level = tvray_octree_level_of(node);
+    tvray_u32 ux, uy, uz;
+    tvray_morton_decode(node - tvray_octree_level_offset(level), &ux, &uy, &uz);
+    int coord[3] = {(int)ux, (int)uy, (int)uz};
+    for (;;) {
+      if (--guard <= 0) return TVRAY_ESS_BOUND_HIT;
+      const int code = nodes[node];
+      ++*visited;
+      if (code != TVRAY_OCT_MIXED || level >= depth) {
+        if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, t_end, code != TVRAY_OCT_EMPTY)) return TVRAY_ESS_STOPPED;
+        t = t_end;
+        break;
+      }
+      const int half_side = 1 << (depth - level - 1);
+      int c = 0;
+      float tm[3];
+      int ax[3] = {0, 1, 2};
+      for (int a = 0; a < 3; ++a) {
+        const int mid = (2 * coord[a] + 1) * half_side;
+        c |= tvray_octree_side(r, a, t, mid, cells) << a;
+        tm[a] = INFINITY;
+        if (r->d[a] != 0.0f && mid < cells[a]) {
+          const float tc = tvray_plane_t(r, a, (float)mid);
+          if (t < tc && tc < t_end) tm[a] = tc; /* crossed inside: the child bit flips there */
+        }
+      }
+      /* Sort the three crossings (compare-and-swap, as the thesis sorts). */
+      if (tm[ax[1]] < tm[ax[0]]) { int s = ax[0]; ax[0] = ax[1]; ax[1] = s; }
+      if (tm[ax[2]] < tm[ax[1]]) { int s = ax[1]; ax[1] = ax[2]; ax[2] = s; }
+      if (tm[ax[1]] < tm[ax[0]]) { int s = ax[0]; ax[0] = ax[1]; ax[1] = s; }
+      /* Children in ray order: child k covers [start_k, start_{k+1}); equal
+       * crossings flip together. */
+      int child[4];
+      float start[5];
+      int n = 1;
+      child[0] = c;
+      start[0] = t;
+      for (int k = 0; k < 3; ++k) {
+        const float tc = tm[ax[k]];
+        if (!(tc < INFINITY)) break;
+        if (tc == start[n - 1]) {
+          child[n - 1] ^= 1 << ax[k];
+        } else {
+          child[n] = child[n - 1] ^ (1 << ax[k]);
+          start[n] = tc;
+          ++n;
+        }
+      }
+      start[n] = t_end;
+      if (sp + n - 1 > capacity) return TVRAY_ESS_BOUND_HIT;
+      for (int k = n - 1; k >= 1; --k) {
+        stack[sp].node = (tvray_u32)tvray_octree_child(level, node, child[k]);
+        stack[sp].t_end = start[k + 1];
+        ++sp;
+      }
+      for (int a = 0; a < 3; ++a) coord[a] = 2 * coord[a] + ((child[0] >> a) & 1);
+      node = tvray_octree_child(level, node, child[0]);
+      ++level;
+      t_end = start[1];
+    }
+  }
+  return TVRAY_ESS_DONE;
+}
+
+/* ---- baselines over the cell grid -----------------------------------------*/
+
+/* Macrocell-grid 3-D DDA (Amanatides & Woo, as Open VKL walks its macrocells):
+ * cell by cell; the next cell's exits come from integer planes, not from
+ * accumulated increments. cells_occ: one uchar per cell, x fastest. */
+TVRAY_INLINE int tvray_macrocell_dda(const TVRAY_GLOBAL tvray_u8* cells_occ, const TVRAY_PRIVATE int* cells,
+                                     const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo, float t_hi,
+                                     TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
+  float t = t_lo;
+  if (!(t_hi > t_lo)) return TVRAY_ESS_DONE;
+  int c[3];
+  for (int a = 0; a < 3; ++a) c[a] = tvray_locate_cell(r, a, t, cells[a]);
+  for (int guard = tvray_ess_box_bound(cells); t < t_hi; --guard) {
+    if (guard <= 0) return TVRAY_ESS_BOUND_HIT;
+    ++*visited;
+    int lo[3] = {c[0], c[1], c[2]}, hi[3] = {c[0] + 1, c[1] + 1, c[2] + 1};
+    const float te = fmin(tvray_box_exit(r, lo, hi, cells), t_hi);
+    if (!(te > t)) return TVRAY_ESS_BOUND_HIT;
+    const size_t idx = ((size_t)c[2] * (size_t)cells[1] + (size_t)c[1]) * (size_t)cells[0] + (size_t)c[0];
+    if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, te, cells_occ[idx] != 0)) return TVRAY_ESS_STOPPED;
+    for (int a = 0; a < 3; ++a) { /* step every axis whose face the ray leaves through at te */
+      if (r->d[a] > 0.0f && hi[a] < cells[a] && tvray_plane_t(r, a, (float)hi[a]) == te) ++c[a];
+      if (r->d[a] < 0.0f && lo[a] > 0 && tvray_plane_t(r, a, (float)lo[a]) == te) --c[a];
+    }
+    t = te;
+  }
+  return TVRAY_ESS_DONE;
+}
+
+/* Chebyshev distance-map leaping (Deakin & Knackstedt 2020): in an empty cell
+ * of distance d the cube of cells within d - 1 is empty, so the ray leaves
+ * that cube in one step. dist: one uchar per cell (0 = occupied). */
+TVRAY_INLINE int tvray_distmap_leap(const TVRAY_GLOBAL tvray_u8* dist, const TVRAY_PRIVATE int* cells,
+                                    const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo, float t_hi,
+                                    TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
+  float t = t_lo;
+  for (int guard = tvray_ess_box_bound(cells); t < t_hi; --guard) {
+    if (guard <= 0) return TVRAY_ESS_BOUND_HIT;
+    ++*visited;
+    int c[3];
+    for (int a = 0; a < 3; ++a) c[a] = tvray_locate_cell(r, a, t, cells[a]);
+    const size_t idx = ((size_t)c[2] * (size_t)cells[1] + (size_t)c[1]) * (size_t)cells[0] + (size_t)c[0];
+    const int radius = (int)dist[idx] - 1; /* -1 for an occupied cell: the cell itself */
+    int lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+      const int reach = radius > 0 ? radius : 0;
+      lo[a] = c[a] - reach < 0 ? 0 : c[a] - reach;
+      hi[a] = c[a] + reach + 1 > cells[a] ? cells[a] : c[a] + reach + 1;
+    }
+    const float te = fmin(tvray_box_exit(r, lo, hi, cells), t_hi);
+    if (!(te > t)) return TVRAY_ESS_BOUND_HIT;
+    if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, te, radius < 0)) return TVRAY_ESS_STOPPED;
+    t = te;
+  }
+  return TVRAY_ESS_DONE;
+}
+
+#endif /* TVRAY_ESS_H */

@@ -1,0 +1,573 @@
+// Empty-space skipping (thesis 4.3 and the two baselines):
+//  - on the host, the traversals of kernels/tvray_ess.h over known structures:
+//    kd-restart = kd-backtrack = kd-stack interval for interval, for both
+//    node layouts; intervals tile [t_lo, t_hi] with t strictly advancing; no
+//    point of an interval reported empty lies in an occupied cell; hard rays
+//    (axis-parallel, +-0 components, in split planes, through edges and
+//    corners, grazing faces, starting inside);
+//  - on the device, every structure x traversal x node layout renders images
+//    bitwise identical to the naive renderer's over >= 200 cameras per volume
+//    (analytic and generated volumes, non-power-of-two and one-cell-thick
+//    grids), with no loop bound hit.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "kernels/kdtree.h"
+#include "kernels/octree.h"
+#include "render_test_util.hpp"
+#include "tvray/distance_map.hpp"
+#include "tvray/emptiness_grid.hpp"
+#include "tvray/error.hpp"
+#include "tvray/ess.hpp"
+#include "tvray/generate.hpp"
+#include "tvray/kdtree.hpp"
+#include "tvray/octree.hpp"
+
+namespace host_ess {
+struct Interval {
+  float t0, t1;
+  int filled;
+  bool operator==(const Interval& o) const { return t0 == o.t0 && t1 == o.t1 && filled == o.filled; }
+};
+struct tvray_ess_visitor {
+  std::vector<Interval>* out;
+};
+#define TVRAY_ESS_VISITOR_PARAMS tvray_ess_visitor* v
+#define TVRAY_ESS_VISITOR_ARGS v
+static inline int tvray_ess_visit(tvray_ess_visitor* v, float t0, float t1, int filled) {
+  v->out->push_back({t0, t1, filled});
+  return 0;
+}
+using std::fmax;
+using std::fmin;
+#include "kernels/tvray_ess.h"
+#undef TVRAY_ESS_VISITOR_PARAMS
+#undef TVRAY_ESS_VISITOR_ARGS
+}  // namespace host_ess
+
+using namespace tvray;
+using host_ess::Interval;
+
+namespace {
+
+ClContext& device() {
+  static ClContext ctx;
+  return ctx;
+}
+
+struct Grid {
+  Dims cells;
+  std::vector<uint8_t> occ;
+  bool at(int x, int y, int z) const {
+    if (x < 0 || y < 0 || z < 0 || x >= int(cells.x) || y >= int(cells.y) || z >= int(cells.z)) return false;
+    return occ[(size_t(z) * cells.y + size_t(y)) * cells.x + size_t(x)] != 0;
+  }
+};
+
+Grid random_grid(Dims d, double p, int block, std::mt19937& rng) {
+  Grid g{d, std::vector<uint8_t>(d.count(), 0)};
+  std::uniform_real_distribution<double> u(0, 1);
+  const int bx = int((d.x + block - 1) / block), by = int((d.y + block - 1) / block), bz = int((d.z + block - 1) / block);
+  std::vector<uint8_t> blocks(size_t(bx) * by * bz);
+  for (auto& b : blocks) b = u(rng) < p;
+  for (uint32_t z = 0; z < d.z; ++z)
+    for (uint32_t y = 0; y < d.y; ++y)
+      for (uint32_t x = 0; x < d.x; ++x)
+        g.occ[(size_t(z) * d.y + y) * d.x + x] = blocks[(size_t(z / block) * by + y / block) * bx + x / block];
+  return g;
+}
+
+// A cell-space ray and its part inside the grid's box [0, cells], by the
+// same IEEE-robust slab rule as the renderer's box test.
+struct TestRay {
+  host_ess::tvray_cell_ray r;
+  float t_lo = 0, t_hi = 0;
+  std::string what;
+};
+
+bool clip_to_grid(TestRay& ray, const Dims& cells) {
+  const float n[3] = {float(cells.x), float(cells.y), float(cells.z)};
+  float lo = -INFINITY, hi = INFINITY;
+  for (int a = 0; a < 3; ++a) {
+    const float o = ray.r.o[a], d = ray.r.d[a];
+    if (d == 0.0f) {
+      if (o < 0.0f || o > n[a]) return false;
+      continue;
+    }
+    const float ta = (0.0f - o) / d, tb = (n[a] - o) / d;
+    lo = std::fmax(lo, std::fmin(ta, tb));
+    hi = std::fmin(hi, std::fmax(ta, tb));
+  }
+  ray.t_lo = std::fmax(lo, 0.0f);
+  ray.t_hi = hi;
+  return lo <= hi && hi >= 0.0f && ray.t_hi > ray.t_lo;
+}
+
+TestRay make_ray(float ox, float oy, float oz, float dx, float dy, float dz, const std::string& what) {
+  TestRay t;
+  const float o[3] = {ox, oy, oz}, d[3] = {dx, dy, dz}, zero[3] = {0, 0, 0}, one[3] = {1, 1, 1};
+  t.r = host_ess::tvray_make_cell_ray(o, d, zero, one);
+  t.what = what;
+  return t;
+}
+
+// Rays in cell coordinates: the hard cases first, then random ones.
+std::vector<TestRay> test_rays(const Dims& cells, std::mt19937& rng, int random_count) {
+  std::vector<TestRay> rays;
+  const float nx = float(cells.x), ny = float(cells.y), nz = float(cells.z);
+  auto add = [&](TestRay t) {
+    if (clip_to_grid(t, cells)) rays.push_back(t);
+  };
+  for (float s : {1.0f, -1.0f})
+    for (float zero : {0.0f, -0.0f}) {
+      // Axis-parallel rays, on cell planes (integer) and through cell centres.
+      for (float y : {0.0f, 1.0f, 0.5f * ny, std::floor(0.5f * ny), ny})
+        for (float z : {0.0f, 1.5f, std::floor(0.5f * nz), nz}) {
+          add(make_ray(s > 0 ? -1.0f : nx + 1.0f, y, z, s, zero, zero, "x-parallel"));
+          add(make_ray(y * nx / std::max(ny, 1.0f), s > 0 ? -1.0f : ny + 1.0f, z, zero, s, zero, "y-parallel"));
+          add(make_ray(y * nx / std::max(ny, 1.0f), z * ny / std::max(nz, 1.0f), s > 0 ? -1.0f : nz + 1.0f, zero, zero,
+                       s, "z-parallel"));
+        }
+      // In a split plane (x = integer, d.x = +-0), diagonal in y and z.
+      for (float x : {1.0f, std::floor(0.5f * nx), nx - 1.0f})
+        add(make_ray(x, -0.5f, -0.5f, zero, s * 0.6f, 0.8f, "in a plane x = const"));
+      // Through cell corners and edges.
+      add(make_ray(-1.0f, -1.0f, -1.0f, s, s, s, "corner diagonal"));
+      add(make_ray(s > 0 ? 0.0f : nx, 0.0f, 0.0f, s * 1.0f, 1.0f, 1.0f, "corner diagonal from a corner"));
+      add(make_ray(0.0f, 0.0f, 2.0f, s, 1.0f, zero, "edge diagonal in z = 2"));
+      // Grazing: on a face, moving along it.
+      add(make_ray(0.0f, 0.0f, 0.25f * nz, zero, s > 0 ? 1.0f : -1.0f, 0.01f, "grazing the x = 0 face"));
+      add(make_ray(nx, 0.5f * ny, nz, 0.3f * s, zero, zero, "along an edge of the box"));
+    }
+  std::uniform_real_distribution<float> u(0, 1);
+  std::normal_distribution<float> g(0, 1);
+  for (int i = 0; i < random_count; ++i) {
+    float d[3] = {g(rng), g(rng), g(rng)};
+    if (i % 5 == 1) d[i % 3] = 0.0f;  // some +-0 components
+    if (i % 7 == 2) d[(i + 1) % 3] = -0.0f;
+    if (d[0] == 0 && d[1] == 0 && d[2] == 0) d[0] = 1;
+    float o[3];
+    if (i % 3 == 0) {  // starts inside the grid (camera inside), sometimes on a plane
+      o[0] = u(rng) * nx;
+      o[1] = u(rng) * ny;
+      o[2] = u(rng) * nz;
+      if (i % 2) o[i % 3] = std::floor(o[i % 3]);
+    } else {  // from outside
+      const float len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+      const float c[3] = {u(rng) * nx, u(rng) * ny, u(rng) * nz};
+      const float back = 2.0f * (nx + ny + nz);
+      for (int a = 0; a < 3; ++a) o[a] = c[a] - back * d[a] / len;
+    }
+    add(make_ray(o[0], o[1], o[2], d[0], d[1], d[2], "random " + std::to_string(i)));
+  }
+  return rays;
+}
+
+std::string describe(const TestRay& t) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%s: o (%g, %g, %g) d (%g, %g, %g) t [%g, %g]", t.what.c_str(), t.r.o[0], t.r.o[1],
+                t.r.o[2], t.r.d[0], t.r.d[1], t.r.d[2], t.t_lo, t.t_hi);
+  return buf;
+}
+
+// Intervals tile [t_lo, t_hi] in order, each strictly longer than zero.
+void check_tiling(const std::vector<Interval>& iv, const TestRay& ray) {
+  INFO(describe(ray));
+  REQUIRE(!iv.empty());
+  CHECK(iv.front().t0 == ray.t_lo);
+  CHECK(iv.back().t1 == ray.t_hi);
+  for (size_t k = 0; k < iv.size(); ++k) {
+    CHECK(iv[k].t1 > iv[k].t0);
+    if (k) CHECK(iv[k].t0 == iv[k - 1].t1);
+  }
+}
+
+// No point well inside an interval reported empty lies in an occupied cell.
+// Points within 1e-3 cells of a cell face are skipped (either side is right).
+int check_empty_intervals(const std::vector<Interval>& iv, const TestRay& ray, const Grid& g) {
+  INFO(describe(ray));
+  int checked = 0;
+  for (const Interval& i : iv) {
+    if (i.filled) continue;
+    for (int k = 1; k < 8; ++k) {
+      const double t = double(i.t0) + (double(i.t1) - double(i.t0)) * k / 8.0;
+      int c[3];
+      bool near_face = false;
+      for (int a = 0; a < 3; ++a) {
+        const double x = double(ray.r.o[a]) + t * double(ray.r.d[a]);
+        near_face = near_face || std::fabs(x - std::round(x)) < 1e-3;
+        c[a] = int(std::floor(x));
+      }
+      if (near_face) continue;
+      ++checked;
+      if (g.at(c[0], c[1], c[2])) {
+        FAIL_CHECK("occupied cell (" << c[0] << "," << c[1] << "," << c[2] << ") inside an empty interval [" << i.t0
+                                     << ", " << i.t1 << "] at t = " << t);
+        return checked;
+      }
+    }
+  }
+  return checked;
+}
+
+struct KdArrays {
+  std::vector<uint8_t> box8, compact2;
+  int max_depth = 0;
+};
+
+KdArrays host_kd(const Grid& g, int max_depth) {
+  KdArrays k;
+  k.max_depth = max_depth;
+  const std::vector<tvray_kd_node_box8> nodes = build_kdtree_host(g.occ, g.cells, max_depth);
+  k.box8.resize(nodes.size() * 8);
+  std::memcpy(k.box8.data(), nodes.data(), k.box8.size());
+  k.compact2.resize(nodes.size() * 2);
+  for (size_t i = 0; i < nodes.size(); ++i) {
+    k.compact2[2 * i] = nodes[i].split_dim;
+    k.compact2[2 * i + 1] = nodes[i].split_plane;
+  }
+  return k;
+}
+
+std::vector<Grid> test_grids(std::mt19937& rng) {
+  std::vector<Grid> grids;
+  for (Dims d : {Dims{1, 1, 1}, Dims{8, 8, 8}, Dims{13, 7, 5}, Dims{16, 16, 1}, Dims{1, 9, 20}, Dims{24, 24, 24}})
+    for (double p : {0.0, 0.1, 0.5, 1.0})
+      for (int block : {1, 3}) {
+        if (block > 1 && (p == 0.0 || p == 1.0)) continue;
+        grids.push_back(random_grid(d, p, block, rng));
+      }
+  // A sphere shell: a large empty interior with the camera inside.
+  Grid shell{Dims{20, 20, 20}, std::vector<uint8_t>(8000, 0)};
+  for (int z = 0; z < 20; ++z)
+    for (int y = 0; y < 20; ++y)
+      for (int x = 0; x < 20; ++x) {
+        const double r = std::sqrt((x - 9.5) * (x - 9.5) + (y - 9.5) * (y - 9.5) + (z - 9.5) * (z - 9.5));
+        shell.occ[(size_t(z) * 20 + y) * 20 + x] = r > 7 && r < 9;
+      }
+  grids.push_back(shell);
+  return grids;
+}
+
+}  // namespace
+
+TEST_CASE("kd-restart, kd-backtrack and kd-stack report the same intervals, both node layouts", "[ess][kdtree]") {
+  std::mt19937 rng(4242);
+  std::printf("test_ess: kd traversals seed 4242\n");
+  int rays_total = 0, checked = 0;
+  for (const Grid& g : test_grids(rng)) {
+    for (int depth : {16, 3}) {
+      const KdArrays kd = host_kd(g, depth);
+      const int cells[3] = {int(g.cells.x), int(g.cells.y), int(g.cells.z)};
+      host_ess::tvray_ess_stack_entry stack[32];
+      for (const TestRay& ray : test_rays(g.cells, rng, 60)) {
+        INFO("cells " << to_string(g.cells) << " depth " << depth << " " << describe(ray));
+        std::vector<Interval> lists[6];
+        uint32_t visited = 0;
+        for (int layout = 0; layout < 2; ++layout) {
+          const uint8_t* nodes = layout == 0 ? kd.box8.data() : kd.compact2.data();
+          const int stride = layout == 0 ? 8 : 2;
+          host_ess::tvray_ess_visitor v0{&lists[3 * layout + 0]}, v1{&lists[3 * layout + 1]},
+              v2{&lists[3 * layout + 2]};
+          REQUIRE(host_ess::tvray_kd_restart(nodes, stride, depth, cells, &ray.r, ray.t_lo, ray.t_hi, &visited,
+                                             &v0) == host_ess::TVRAY_ESS_DONE);
+          REQUIRE(host_ess::tvray_kd_backtrack(nodes, stride, depth, cells, &ray.r, ray.t_lo, ray.t_hi, &visited,
+                                               &v1) == host_ess::TVRAY_ESS_DONE);
+          REQUIRE(host_ess::tvray_kd_stack(nodes, stride, depth, cells, &ray.r, ray.t_lo, ray.t_hi, stack, depth + 1,
+                                           &visited, &v2) == host_ess::TVRAY_ESS_DONE);
+        }
+        for (int k = 1; k < 6; ++k) {
+          INFO("traversal " << k << " (0-2: restart, backtrack, stack on box8; 3-5 on compact2)");
+          CHECK(lists[k] == lists[0]);
+        }
+        check_tiling(lists[0], ray);
+        checked += check_empty_intervals(lists[0], ray, g);
+        ++rays_total;
+      }
+    }
+  }
+  std::printf("test_ess: %d rays, %d points of empty intervals checked\n", rays_total, checked);
+  CHECK(rays_total > 2000);
+  CHECK(checked > 1000);
+}
+
+TEST_CASE("octree, macrocell DDA and distance-map traversals tile the ray and skip only empty cells", "[ess]") {
+  std::mt19937 rng(777);
+  int rays_total = 0, checked = 0;
+  for (const Grid& g : test_grids(rng)) {
+    cl::Buffer occ = device().buffer(CL_MEM_READ_ONLY, g.occ.size(), "occupancy");
+    REQUIRE(device().queue().enqueueWriteBuffer(occ, CL_TRUE, 0, g.occ.size(), g.occ.data()) == CL_SUCCESS);
+    Octree octree(device());
+    octree.build(occ, g.cells);
+    const std::vector<uint8_t> oct = octree.read_back();
+    const std::vector<uint8_t> dist = chebyshev_distance_host(g.occ, g.cells);
+    const int cells[3] = {int(g.cells.x), int(g.cells.y), int(g.cells.z)};
+    host_ess::tvray_ess_stack_entry stack[64];
+    for (const TestRay& ray : test_rays(g.cells, rng, 40)) {
+      INFO("cells " << to_string(g.cells) << " " << describe(ray));
+      std::vector<Interval> restart, stacked, dda, leap;
+      uint32_t visited = 0;
+      host_ess::tvray_ess_visitor v0{&restart}, v1{&stacked}, v2{&dda}, v3{&leap};
+      const int D = octree.depth();
+      REQUIRE(host_ess::tvray_octree_restart(oct.data(), D, cells, &ray.r, ray.t_lo, ray.t_hi, &visited, &v0) ==
+              host_ess::TVRAY_ESS_DONE);
+      REQUIRE(host_ess::tvray_octree_stack(oct.data(), D, cells, &ray.r, ray.t_lo, ray.t_hi, stack, 3 * D + 1, &visited,
+                                           &v1) == host_ess::TVRAY_ESS_DONE);
+      REQUIRE(host_ess::tvray_macrocell_dda(g.occ.data(), cells, &ray.r, ray.t_lo, ray.t_hi, &visited, &v2) ==
+              host_ess::TVRAY_ESS_DONE);
+      REQUIRE(host_ess::tvray_distmap_leap(dist.data(), cells, &ray.r, ray.t_lo, ray.t_hi, &visited, &v3) ==
+              host_ess::TVRAY_ESS_DONE);
+      CHECK(stacked == restart);  // the same decision rule gives the same leaves
+      for (const auto* list : {&restart, &dda, &leap}) {
+        check_tiling(*list, ray);
+        checked += check_empty_intervals(*list, ray, g);
+      }
+      ++rays_total;
+    }
+  }
+  std::printf("test_ess: %d rays over octree/DDA/leap, %d points checked\n", rays_total, checked);
+  CHECK(checked > 1000);
+}
+
+namespace {
+
+// ------------------------------------------------------------ device images
+
+struct Scene {
+  std::string name;
+  Volume volume;
+  TransferFunction tf;
+  int cell_size;
+  int cameras;  // how many of the camera list to use
+};
+
+// Transparent below `threshold` of the range, a colour ramp above.
+TransferFunction step_tf(float threshold) {
+  TransferFunction tf = test::ramp_tf(0.6f);
+  for (int i = 0; i < TransferFunction::kTableSize; ++i)
+    if (float(i) / (TransferFunction::kTableSize - 1) < threshold) tf.table[size_t(i)][3] = 0.0f;
+  return tf;
+}
+
+std::vector<Scene> scenes() {
+  std::vector<Scene> s;
+  s.push_back({"sphere shell 40^3", test::make_volume<uint8_t>(Dims{40, 40, 40}, VoxelType::UInt8,
+                                                               [](double x, double y, double z) {
+                                                                 const double r = std::sqrt(
+                                                                     (x - .5) * (x - .5) + (y - .5) * (y - .5) +
+                                                                     (z - .5) * (z - .5));
+                                                                 return std::fabs(r - 0.35) < 0.05 ? 220.0 : 0.0;
+                                                               }),
+               step_tf(0.2f), 4, 220});
+  s.push_back({"single voxel 33x20x9", test::make_volume<uint8_t>(Dims{33, 20, 9}, VoxelType::UInt8,
+                                                                   [](double, double, double) { return 0.0; }),
+               step_tf(0.2f), 4, 220});
+  s.back().volume.bytes[(size_t(4) * 20 + 11) * 33 + 17] = 255;
+  s.push_back({"checkerboard 32^3", test::make_volume<uint16_t>(Dims{32, 32, 32}, VoxelType::UInt16,
+                                                                 [](double x, double y, double z) {
+                                                                   const int c = int(x * 4) + int(y * 4) + int(z * 4);
+                                                                   return c % 2 ? 4000.0 : 0.0;
+                                                                 }),
+               step_tf(0.3f), 4, 220});
+  s.push_back({"one-cell-thick slab 48x48x4", test::make_volume<uint8_t>(Dims{48, 48, 4}, VoxelType::UInt8,
+                                                                          [](double x, double y, double) {
+                                                                            return (x - .5) * (x - .5) +
+                                                                                               (y - .3) * (y - .3) <
+                                                                                           0.04
+                                                                                       ? 200.0
+                                                                                       : 0.0;
+                                                                          }),
+               step_tf(0.2f), 4, 220});
+  {
+    BlobsParams bp;
+    bp.dims = Dims{45, 38, 50};
+    bp.steps = 4;
+    bp.seed = 3;
+    s.push_back({"blobs 45x38x50", generate_blobs_step(bp, 2), TransferFunction::preset("blobs"), 8, 220});
+  }
+  {
+    GenerateParams gp;
+    gp.name = "rayleigh-taylor";
+    gp.dims = Dims{24, 24, 48};
+    gp.steps = 25;
+    Generator gen(&device(), gp);
+    const int step = rayleigh_taylor_droplet_step(25);
+    s.push_back({"rayleigh-taylor droplet step", gen.step(step), TransferFunction::preset("rayleigh-taylor"), 4, 100});
+  }
+  {
+    GenerateParams gp;
+    gp.name = "lambda2";
+    gp.dims = Dims{40, 40, 40};
+    gp.steps = 10;
+    Generator gen(&device(), gp);
+    s.push_back({"lambda2 40^3 (float)", gen.step(3), TransferFunction::preset("lambda2"), 4, 100});
+  }
+  return s;
+}
+
+// >= 200 cameras: axis-parallel orthographic views whose pixel centres lie on
+// cell planes and box faces, perspective views down the axes and diagonals
+// (+-0 direction components, rays through cell corners), cameras inside the
+// volume and in its empty interior, and random orbits.
+std::vector<Camera> cameras(const Scene& sc, int pixels, std::mt19937& rng) {
+  std::vector<Camera> cams;
+  const VolumeBox box = volume_box(sc.volume.dims, sc.volume.spacing);
+  const double ext = std::max({box.max[0], box.max[1], box.max[2]});
+  const Vec3d axes[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  for (const Vec3d& a : axes) {
+    for (double scale : {ext * pixels / (pixels - 1.0), ext, 0.37 * ext}) {
+      Camera c;
+      c.eye = {3 * a[0], 3 * a[1], 3 * a[2]};
+      c.up = a[2] != 0 ? Vec3d{0, 1, 0} : Vec3d{0, 0, 1};
+      c.orthographic = true;
+      c.parallel_scale = scale;
+      cams.push_back(c);
+    }
+    Camera p;
+    p.eye = {3 * a[0], 3 * a[1], 3 * a[2]};
+    p.up = a[2] != 0 ? Vec3d{0, 1, 0} : Vec3d{0, 0, 1};
+    cams.push_back(p);
+  }
+  for (double sx : {-1.0, 1.0})
+    for (double sy : {-1.0, 1.0})
+      for (double sz : {-1.0, 1.0}) {
+        Camera c;
+        c.eye = {2.5 * sx, 2.5 * sy, 2.5 * sz};
+        cams.push_back(c);
+        c.orthographic = true;
+        c.parallel_scale = ext;
+        cams.push_back(c);
+      }
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int i = 0; i < 30; ++i) {  // inside the box, looking anywhere
+    Camera c;
+    c.eye = {0.9 * box.max[0] * u(rng), 0.9 * box.max[1] * u(rng), 0.9 * box.max[2] * u(rng)};
+    if (i < 4) c.eye = {0.01 * i, -0.02 * i, 0.0};  // near the centre (the shell's empty inside)
+    c.target = {c.eye[0] + u(rng), c.eye[1] + u(rng), c.eye[2] + u(rng)};
+    c.fov_deg = 60;
+    cams.push_back(c);
+  }
+  for (int i = 0; i < 10; ++i) {  // grazing: on a face plane, looking along it
+    Camera c;
+    const double zf = box.max[2];
+    c.eye = {2.5, 0.3 * u(rng), i % 2 ? zf : -zf};
+    c.target = {0, 0.3 * u(rng), c.eye[2]};
+    c.fov_deg = 20;
+    cams.push_back(c);
+  }
+  while (int(cams.size()) < sc.cameras) {
+    const double az = 180 * u(rng), el = 89 * u(rng);
+    cams.push_back(Camera::orbit(az, el, 2.2 + 2 * std::fabs(u(rng)), 20 + 20 * std::fabs(u(rng)), cams.size() % 4 == 0));
+  }
+  cams.resize(size_t(sc.cameras));
+  return cams;
+}
+
+std::vector<EssConfig> bitwise_configs() {
+  std::vector<EssConfig> out;
+  for (const EssConfig& c : all_configs({24, 3})) {
+    if (c.structure == Structure::Naive) continue;
+    if (c.structure == Structure::KdTree && c.slab_search == SlabSearch::Scan) continue;  // same tree (test_kdtree)
+    out.push_back(c);
+  }
+  return out;
+}
+
+void check_bitwise(SamplerKind sampler, int camera_limit) {
+  std::mt19937 rng(31337);
+  const int W = 21, H = 21;
+  const std::vector<EssConfig> configs = bitwise_configs();
+  REQUIRE(configs.size() == 16);  // octree x2, kd x3 x2 layouts x2 depths, DDA, leap
+  uint64_t renders = 0, differing = 0, frames_with_samples = 0, skipped_samples = 0;
+  for (Scene& sc : scenes()) {
+    RenderSettings st;
+    st.width = W;
+    st.height = H;
+    st.range = sc.volume.finite_range();
+    Renderer renderer(device(), sampler);
+    renderer.upload(sc.volume);
+    renderer.set_transfer_function(sc.tf);
+    EmptySpaceSkipping ess(device(), sc.cell_size);
+    ess.build_grid(sc.volume);
+    ess.classify(sc.tf, st);
+    std::vector<SkipView> views(configs.size());
+    for (size_t k = 0; k < configs.size(); ++k) {
+      ess.prepare(configs[k]);
+      REQUIRE(ess.view(configs[k], views[k]));
+    }
+    std::vector<Camera> cams = cameras(sc, W, rng);
+    if (camera_limit > 0 && int(cams.size()) > camera_limit) cams.resize(size_t(camera_limit));
+    for (size_t c = 0; c < cams.size(); ++c) {
+      FrameStats naive_stats;
+      const Image naive = renderer.render(cams[c], st, &naive_stats);
+      CHECK(naive_stats.bound_hits == 0);
+      frames_with_samples += naive_stats.samples > 0;
+      for (size_t k = 0; k < configs.size(); ++k) {
+        FrameStats fs;
+        const Image img = renderer.render(cams[c], st, &fs, &views[k]);
+        ++renders;
+        const bool same = std::memcmp(img.rgba.data(), naive.rgba.data(), img.rgba.size() * sizeof(float)) == 0;
+        if (!same || fs.bound_hits != 0) {
+          ++differing;
+          float worst = 0;
+          int pixels = 0;
+          for (size_t i = 0; i < img.rgba.size(); i += 4) {
+            float d = 0;
+            for (int ch = 0; ch < 4; ++ch) d = std::max(d, std::fabs(img.rgba[i + ch] - naive.rgba[i + ch]));
+            worst = std::max(worst, d);
+            pixels += d != 0;
+          }
+          if (differing <= 10)
+            FAIL_CHECK(sc.name << ", " << configs[k].label() << ", camera " << c << ": " << pixels
+                               << " pixels differ (max " << worst << "), bound hits " << fs.bound_hits);
+        }
+        CHECK(fs.samples <= naive_stats.samples);
+        skipped_samples += naive_stats.samples - std::min(naive_stats.samples, fs.samples);
+      }
+    }
+  }
+  std::printf("test_ess: %s sampler: %llu skipping renders, %llu differ from naive; %llu lattice samples skipped\n",
+              sampler_name(sampler), (unsigned long long)renders, (unsigned long long)differing,
+              (unsigned long long)skipped_samples);
+  CHECK(differing == 0);
+  CHECK(frames_with_samples > 0);
+  CHECK(skipped_samples > 0);  // the structures really skip
+}
+
+}  // namespace
+
+TEST_CASE("every structure and traversal renders bitwise the naive image (buffer sampler, >= 200 cameras)",
+          "[ess][bitwise]") {
+  check_bitwise(SamplerKind::Buffer, 0);
+}
+
+TEST_CASE("every structure and traversal renders bitwise the naive image (image sampler)", "[ess][bitwise]") {
+  if (!device().info().image_support) {
+    WARN("device has no image support: image sampler not tested");
+    return;
+  }
+  check_bitwise(SamplerKind::Image, 40);
+}
+
+TEST_CASE("configuration names and combinations", "[ess]") {
+  CHECK(all_configs({24}).size() == 1 + 2 + 3 * 2 * 2 + 1 + 1);
+  EssConfig c;
+  c.structure = Structure::KdTree;
+  c = normalized(c);
+  CHECK(c.traversal == Traversal::Stack);
+  CHECK(c.node_layout == NodeLayout::Box8);
+  CHECK(c.max_depth == 24);
+  CHECK(c.label() == "kdtree/stack/box8/summed/24");
+  EssConfig bad;
+  bad.structure = Structure::Octree;
+  bad.traversal = Traversal::Backtrack;
+  CHECK_THROWS_WITH(normalized(bad), Catch::Contains("does not exist for structure octree"));
+  CHECK_THROWS_WITH(parse_structure("bvh"), Catch::Contains("unknown name 'bvh'"));
+  CHECK(parse_traversal("leap") == Traversal::Leap);
+}
