@@ -7,8 +7,8 @@
 //    corners, grazing faces, starting inside);
 //  - on the device, every structure x traversal x node layout renders images
 //    bitwise identical to the naive renderer's over >= 200 cameras per volume
-//    (analytic and generated volumes, non-power-of-two and one-cell-thick
-//    grids), with no loop bound hit.
+//    (analytic, generated and real volumes, non-power-of-two and one-cell-
+//    thick grids), with no loop bound hit.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -408,6 +408,12 @@ std::vector<Scene> scenes() {
     Generator gen(&device(), gp);
     s.push_back({"lambda2 40^3 (float)", gen.step(3), TransferFunction::preset("lambda2"), 4, 100});
   }
+  {  // real data: the head CT, downsampled 4x into the repository (data/small/)
+    SeriesSpec spec;
+    spec.path = std::string(TVRAY_SOURCE_KERNEL_DIR) + "/../data/small/cranium_ct_64x64x27_uint16.raw";
+    Volume ct = VolumeSeries::open(spec).load(0);
+    s.push_back({"head CT 64x64x27 (real)", std::move(ct), TransferFunction::preset("ct-bone"), 4, 220});
+  }
   return s;
 }
 
@@ -489,7 +495,7 @@ void check_bitwise(SamplerKind sampler, int camera_limit) {
     RenderSettings st;
     st.width = W;
     st.height = H;
-    st.range = sc.volume.finite_range();
+    st.range = sc.name.find("head CT") != std::string::npos ? ValueRange{0, 4095} : sc.volume.finite_range();
     Renderer renderer(device(), sampler);
     renderer.upload(sc.volume);
     renderer.set_transfer_function(sc.tf);

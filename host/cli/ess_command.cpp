@@ -263,14 +263,19 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       uint64_t bound_hits = 0;
       bool equal = true;
       for (size_t c = 0; c < cams.size(); ++c) {
+        if (!skipping) {  // the baseline measured above, so naive's speedup is exactly 1
+          per_cam_ms.push_back(naive_ms_per_cam[c]);
+          samples += naive_samples[c] / double(cams.size());
+          continue;
+        }
         FrameStats fs;
-        const Image img = renderer.render(cams[c], st, &fs, skipping ? &view : nullptr);  // warm-up
+        const Image img = renderer.render(cams[c], st, &fs, &view);  // warm-up
         equal = equal && img.rgba.size() == naive[c].rgba.size() &&
                 std::memcmp(img.rgba.data(), naive[c].rgba.data(), img.rgba.size() * sizeof(float)) == 0;
         worst_diff = std::max(worst_diff, double(max_abs_diff(img, naive[c])));
         std::vector<double> ms;
         for (int k = 0; k < o.repeat; ++k) {
-          renderer.render(cams[c], st, &fs, skipping ? &view : nullptr);
+          renderer.render(cams[c], st, &fs, &view);
           ms.push_back(fs.render_ms);
         }
         per_cam_ms.push_back(median(ms));
