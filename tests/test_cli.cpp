@@ -4,11 +4,16 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
+#include <vector>
 
 namespace fs = std::filesystem;
 
@@ -19,6 +24,14 @@ struct Run {
   std::string out, err;
 };
 
+// The whole file as bytes ("" if it cannot be read).
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
 // Runs `tvray ARGS` with `env` prepended; captures stdout and stderr.
 Run tvray(const std::string& args, const std::string& env = "") {
   const std::string dir = TVRAY_TEST_TMP;
@@ -27,12 +40,6 @@ Run tvray(const std::string& args, const std::string& env = "") {
   Run r;
   int raw = std::system(cmd.c_str());
   r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
-  auto slurp = [](const std::string& p) {
-    std::ifstream in(p);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-  };
   r.out = slurp(out_file);
   r.err = slurp(err_file);
   return r;
@@ -75,6 +82,41 @@ struct SmallVolume {
         }
   }
 };
+
+// Soft blobs at 32^3, one step, written once per run by `tvray generate`: about
+// two thirds of the 8^3 cells are empty under the blobs transfer function the
+// sidecar names, so every skipping structure has something to skip.
+const std::string& blobs_volume() {
+  static const std::string path = [] {
+    const std::string p = tmp("blobs_32x32x32_uint8.raw");
+    Run r = tvray("generate blobs --dims 32,32,32 --steps 1 --out " + p);
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    return p;
+  }();
+  return path;
+}
+
+nlohmann::json read_json(const std::string& path) {
+  INFO(path);
+  REQUIRE(fs::exists(path));
+  return nlohmann::json::parse(slurp(path));
+}
+
+// The first (only) record of a JSON-lines stats file.
+nlohmann::json first_stats_record(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  INFO(path);
+  REQUIRE(std::getline(in, line));
+  return nlohmann::json::parse(line);
+}
+
+// A failed run leaves nothing in its output folder (the folder itself may exist).
+void require_no_output(const std::string& dir) {
+  INFO(dir);
+  CHECK((!fs::exists(dir) || fs::is_empty(dir)));
+}
 
 }  // namespace
 
@@ -204,4 +246,334 @@ TEST_CASE("info reports dims, type, range and emptiness", "[cli]") {
   const double empty = j["steps"][0]["empty_fraction"].get<double>();
   // 2x2x2 cells of 8^3; the sphere of radius 6 around the centre touches all of them.
   CHECK(empty == 0.0);
+}
+
+TEST_CASE("render --structure: every structure and traversal gives the naive image bit for bit", "[cli][ess]") {
+  const std::string vol = blobs_volume();
+  const std::string dir = tmp("ess_render");
+  fs::remove_all(dir);
+  auto render = [&](const std::string& name, const std::string& options) {
+    return tvray("render " + vol + " " + options + " --size 32x24 --out " + dir + "/" + name + ".raw --stats " + dir +
+                 "/" + name + ".jsonl --no-progress");
+  };
+  Run naive = render("naive", "--structure naive");
+  INFO(naive.err);
+  REQUIRE(naive.status == 0);
+  const std::string naive_bytes = slurp(dir + "/naive.raw");
+  REQUIRE(naive_bytes.size() == 32 * 24 * 4 * sizeof(float));
+  const auto naive_rec = first_stats_record(dir + "/naive.jsonl");
+  CHECK(naive_rec["structure"] == "naive");
+  CHECK(naive_rec["build_ms"].is_number());
+  CHECK(naive_rec["build_phases"].is_object());
+  const uint64_t naive_samples = naive_rec["samples"].get<uint64_t>();
+
+  // Options, then the configuration label the stats record must carry.
+  const std::vector<std::pair<std::string, std::string>> configs = {
+      {"--structure octree --traversal stack", "octree/stack"},
+      {"--structure octree --traversal restart --cell-size 4", "octree/restart"},
+      {"--structure octree", "octree/stack"},  // the first traversal is the default
+      {"--structure kdtree --traversal stack", "kdtree/stack/box8/summed/24"},
+      {"--structure kdtree --traversal stack --node-layout compact2 --slab-search scan --max-depth 14",
+       "kdtree/stack/compact2/scan/14"},
+      {"--structure kdtree --traversal restart --node-layout box8 --max-depth 6", "kdtree/restart/box8/summed/6"},
+      {"--structure kdtree --traversal restart --node-layout compact2 --cell-size 4",
+       "kdtree/restart/compact2/summed/24"},
+      {"--structure kdtree --traversal backtrack --node-layout box8 --slab-search scan --max-depth 18",
+       "kdtree/backtrack/box8/scan/18"},
+      {"--structure kdtree --traversal backtrack --node-layout compact2 --max-depth 6 --cell-size 4",
+       "kdtree/backtrack/compact2/summed/6"},
+      {"--structure macrocell --traversal dda", "macrocell/dda"},
+      {"--structure macrocell --cell-size 4", "macrocell/dda"},
+      {"--structure distmap --traversal leap", "distmap/leap"},
+      {"--structure distmap --cell-size 4", "distmap/leap"},
+  };
+  int n = 0;
+  for (const auto& [options, label] : configs) {
+    const std::string name = "config" + std::to_string(n++);
+    Run r = render(name, options);
+    INFO(options << "\nstderr: " << r.err);
+    REQUIRE(r.status == 0);
+    // The skippers sample the naive renderer's lattice: the same bytes, not just close.
+    const std::string bytes = slurp(dir + "/" + name + ".raw");
+    CHECK(bytes.size() == naive_bytes.size());
+    CHECK((bytes == naive_bytes));
+    const auto rec = first_stats_record(dir + "/" + name + ".jsonl");
+    CHECK(rec["structure"] == label);
+    REQUIRE(rec["build_ms"].is_number());
+    CHECK(rec["build_ms"].get<double>() >= 0);
+    REQUIRE(rec["build_phases"].is_object());
+    CHECK_FALSE(rec["build_phases"].empty());
+    CHECK(rec["build_phases"].contains("minmax"));
+    CHECK(rec["samples"].get<uint64_t>() > 0);
+    CHECK(rec["samples"].get<uint64_t>() <= naive_samples);
+    CHECK(rec["visited"].get<uint64_t>() > 0);
+  }
+}
+
+TEST_CASE("render --view boxes and heat draw the work per pixel", "[cli][ess]") {
+  const std::string vol = blobs_volume();
+  const std::string dir = tmp("ess_view");
+  fs::remove_all(dir);
+  const std::string common = " --size 32x24 --no-progress --stats " + dir + "/stats.jsonl";
+  SECTION("boxes and heat") {
+    Run plain = tvray("render " + vol + " --structure kdtree" + common + " --out " + dir + "/image.raw");
+    INFO(plain.err);
+    REQUIRE(plain.status == 0);
+    const std::string image = slurp(dir + "/image.raw");
+    REQUIRE(image.size() == 32 * 24 * 4 * sizeof(float));
+    int n = 0;
+    for (std::string options :
+         {"--structure kdtree --view boxes", "--structure octree --traversal restart --view boxes",
+          "--structure kdtree --view heat", "--structure naive --view heat"}) {
+      const std::string out = dir + "/view" + std::to_string(n++) + ".raw";
+      Run r = tvray("render " + vol + " " + options + common + " --out " + out);
+      INFO(options << "\nstderr: " << r.err);
+      REQUIRE(r.status == 0);
+      const std::string bytes = slurp(out);
+      CHECK(bytes.size() == 32 * 24 * 4 * sizeof(float));
+      auto sidecar = read_json(fs::path(out).replace_extension(".json").string());
+      CHECK(sidecar["width"] == 32);
+      CHECK(sidecar["height"] == 24);
+      CHECK((bytes != image));
+      // Not a blank picture: the volume has both empty and filled regions.
+      std::vector<float> px(bytes.size() / sizeof(float));
+      std::memcpy(px.data(), bytes.data(), px.size() * sizeof(float));
+      CHECK(*std::max_element(px.begin(), px.end()) > 0.0f);
+      CHECK(*std::min_element(px.begin(), px.end()) < *std::max_element(px.begin(), px.end()));
+    }
+  }
+  SECTION("boxes of the naive renderer") {
+    Run r = tvray("render " + vol + " --view boxes --structure naive --size 32x24 --no-progress --out " + dir +
+                  "/bad/x.raw");
+    require_one_line_error(r, "--view boxes");
+    CHECK_THAT(r.err, Catch::Contains("naive"));
+    require_no_output(dir + "/bad");
+  }
+  SECTION("unknown view") {
+    Run r = tvray("render " + vol + " --view nonsense --structure kdtree --size 32x24 --no-progress --out " + dir +
+                  "/bad/x.raw");
+    require_one_line_error(r, "nonsense");
+    CHECK_THAT(r.err, Catch::Contains("--view"));
+    require_no_output(dir + "/bad");
+  }
+}
+
+TEST_CASE("render rejects unknown structure names and combinations", "[cli][ess][bad-input]") {
+  const std::string vol = blobs_volume();
+  fs::remove_all(tmp("ess_bad"));
+  const std::string out = " --size 32x32 --out " + tmp("ess_bad/frame.raw") + " --no-progress";
+  SECTION("unknown structure") {
+    Run r = tvray("render " + vol + " --structure bvh" + out);
+    require_one_line_error(r, "'bvh'");
+    CHECK_THAT(r.err, Catch::Contains("--structure"));
+  }
+  SECTION("traversal the structure does not have") {
+    Run r = tvray("render " + vol + " --structure octree --traversal backtrack" + out);
+    require_one_line_error(r, "backtrack");
+    CHECK_THAT(r.err, Catch::Contains("octree"));
+  }
+  SECTION("traversal with the naive renderer") {
+    require_one_line_error(tvray("render " + vol + " --traversal dda" + out), "dda");
+  }
+  SECTION("unknown traversal") {
+    require_one_line_error(tvray("render " + vol + " --structure kdtree --traversal zigzag" + out), "zigzag");
+  }
+  SECTION("unknown node layout") {
+    Run r = tvray("render " + vol + " --structure kdtree --node-layout x" + out);
+    require_one_line_error(r, "--node-layout");
+    CHECK_THAT(r.err, Catch::Contains("'x'"));
+  }
+  SECTION("unknown slab search") {
+    require_one_line_error(tvray("render " + vol + " --structure kdtree --slab-search binary" + out), "binary");
+  }
+  SECTION("kd-tree deeper than it may be") {
+    Run r = tvray("render " + vol + " --structure kdtree --max-depth 40" + out);
+    require_one_line_error(r, "--max-depth");
+    CHECK_THAT(r.err, Catch::Contains("40"));
+  }
+  // No image, sidecar or stats file may be left behind by any failed run.
+  require_no_output(tmp("ess_bad"));
+}
+
+namespace {
+
+const std::string kBenchSmall = " --max-depths 6 --sizes 24x24 --orbit 2 --repeat 1 --build-repeat 1";
+
+}  // namespace
+
+TEST_CASE("bench measures every structure configuration against the naive renderer", "[cli][ess][bench]") {
+  const std::string vol = blobs_volume();
+  const std::string dir = tmp("ess_bench");
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string json_path = dir + "/bench.json";
+  Run r = tvray("bench " + vol + " --structures naive,octree,kdtree,macrocell,distmap" + kBenchSmall + " --json " +
+                json_path);
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const auto doc = read_json(json_path);
+  CHECK_FALSE(fs::exists(json_path + ".tmp"));
+  CHECK(doc["cameras"] == 2);
+  const auto& results = doc["results"];
+  REQUIRE(results.is_array());
+  // naive 1 + octree 2 traversals + kd-tree 3 traversals x 2 node layouts x 2
+  // slab searches x 1 depth + macrocell 1 + distmap 1.
+  REQUIRE(results.size() == 1 + 2 + 3 * 2 * 2 + 1 + 1);
+  std::map<std::string, int> per_structure;
+  std::set<std::string> distinct;
+  double naive_samples = -1;
+  for (const auto& e : results) {
+    INFO(e.dump());
+    for (const char* field :
+         {"structure", "traversal", "node_layout", "slab_search", "max_depth", "build_ms", "render_ms", "samples",
+          "ideal_samples", "bitwise_equal_naive", "nodes_visited_per_ray", "structure_bytes"})
+      CHECK(e.contains(field));
+    per_structure[e["structure"].get<std::string>()]++;
+    distinct.insert(e["structure"].get<std::string>() + "/" + e["traversal"].get<std::string>() + "/" +
+                    e["node_layout"].get<std::string>() + "/" + e["slab_search"].get<std::string>() + "/" +
+                    std::to_string(e["max_depth"].get<int>()));
+    CHECK(e["bitwise_equal_naive"] == true);
+    CHECK(e["build_ms"].get<double>() >= 0);
+    CHECK(e["render_ms"].get<double>() >= 0);
+    CHECK(e["ideal_samples"].get<double>() > 0);
+    CHECK(e["ideal_samples"].get<double>() <= e["samples"].get<double>());
+    if (e["structure"] == "naive") {
+      naive_samples = e["samples"].get<double>();
+      CHECK(e["structure_bytes"] == 0);
+    } else {
+      CHECK(e["structure_bytes"].get<uint64_t>() > 0);
+      CHECK(e["nodes_visited_per_ray"].get<double>() > 0);
+    }
+    if (e["structure"] == "kdtree") CHECK(e["max_depth"] == 6);
+  }
+  CHECK(distinct.size() == results.size());
+  CHECK(per_structure ==
+        std::map<std::string, int>{{"naive", 1}, {"octree", 2}, {"kdtree", 12}, {"macrocell", 1}, {"distmap", 1}});
+  REQUIRE(naive_samples > 0);
+  for (const auto& e : results) {
+    INFO(e.dump());
+    CHECK(e["samples"].get<double>() <= naive_samples);
+  }
+}
+
+TEST_CASE("bench lists select configurations; cameras come from a file", "[cli][ess][bench]") {
+  const std::string vol = blobs_volume();
+  const std::string dir = tmp("ess_bench_lists");
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string json_path = dir + "/bench.json";
+  SECTION("one kd-tree configuration") {
+    Run r =
+        tvray("bench " + vol + " --traversals stack --structures kdtree --node-layouts compact2 --slab-searches scan" +
+              kBenchSmall + " --json " + json_path);
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    const auto results = read_json(json_path)["results"];
+    REQUIRE(results.size() == 1);
+    CHECK(results[0]["structure"] == "kdtree");
+    CHECK(results[0]["traversal"] == "stack");
+    CHECK(results[0]["node_layout"] == "compact2");
+    CHECK(results[0]["slab_search"] == "scan");
+    CHECK(results[0]["max_depth"] == 6);
+    CHECK(results[0]["bitwise_equal_naive"] == true);
+  }
+  SECTION("a camera list: look-at, orbit, orthographic") {
+    const std::string cams = dir + "/cameras.json";
+    std::ofstream(cams)
+        << "[{\"eye\": [3, 1.5, 1], \"target\": [0, 0, 0], \"up\": [0, 0, 1], \"fov\": 35},\n"
+           " {\"azimuth\": 120, \"elevation\": -25, \"distance\": 4},\n"
+           " {\"azimuth\": 250, \"elevation\": 60, \"distance\": 4, \"projection\": \"orthographic\"}]\n";
+    Run r = tvray("bench " + vol + " --structures naive,octree,macrocell,distmap --cameras " + cams + kBenchSmall +
+                  " --json " + json_path);
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    const auto doc = read_json(json_path);
+    CHECK(doc["cameras"] == 3);
+    REQUIRE(doc["results"].size() == 5);
+    for (const auto& e : doc["results"]) {
+      INFO(e.dump());
+      CHECK(e["bitwise_equal_naive"] == true);
+      CHECK(e["render_ms_per_camera"].size() == 3);
+    }
+  }
+  // A failed run leaves no JSON and no temporary beside it.
+  auto require_bench_error = [&](const std::string& options, const std::string& needle) {
+    Run r = tvray("bench " + vol + options + " --json " + json_path);
+    require_one_line_error(r, needle);
+    CHECK_FALSE(fs::exists(json_path));
+    CHECK_FALSE(fs::exists(json_path + ".tmp"));
+    return r;
+  };
+  SECTION("malformed camera list") {
+    const std::string cams = dir + "/cameras_bad.json";
+    std::ofstream(cams) << "[{\"eye\": [3, 1, 1]},\n {\"azimuth\": \n";
+    require_bench_error(" --cameras " + cams + kBenchSmall, "cameras_bad.json");
+  }
+  SECTION("camera list that is not a list") {
+    const std::string cams = dir + "/cameras_object.json";
+    std::ofstream(cams) << "{\"eye\": [3, 1, 1]}";
+    require_bench_error(" --cameras " + cams + kBenchSmall, "cameras_object.json");
+  }
+  SECTION("bad camera in the list") {
+    const std::string cams = dir + "/cameras_entry.json";
+    std::ofstream(cams) << "[{\"azimuth\": 10}, {\"eye\": [3, 1]}]";
+    Run r = require_bench_error(" --cameras " + cams + kBenchSmall, "cameras_entry.json");
+    CHECK_THAT(r.err, Catch::Contains("eye"));
+  }
+  SECTION("missing camera list") {
+    require_bench_error(" --cameras " + dir + "/no_cameras.json" + kBenchSmall, "no_cameras.json");
+  }
+  SECTION("unknown structure") { require_bench_error(" --structures nonsense" + kBenchSmall, "nonsense"); }
+  SECTION("unknown traversal") { require_bench_error(" --traversals nonsense" + kBenchSmall, "nonsense"); }
+  SECTION("unknown node layout") { require_bench_error(" --node-layouts box16" + kBenchSmall, "box16"); }
+  SECTION("lists that select nothing") {
+    require_bench_error(" --structures octree --traversals leap" + kBenchSmall, "select no configuration");
+  }
+  SECTION("kd-tree deeper than it may be") {
+    require_bench_error(" --structures kdtree --max-depths 40 --sizes 24x24 --orbit 1 --repeat 1 --build-repeat 1",
+                        "40");
+  }
+  SECTION("depth that is not a number") {
+    Run r = require_bench_error(
+        " --structures kdtree --max-depths 6,deep --sizes 24x24 --orbit 1 --repeat 1 --build-repeat 1", "--max-depths");
+    CHECK_THAT(r.err, Catch::Contains("deep"));
+  }
+}
+
+TEST_CASE("bench --baseline still measures the naive renderer per sampler and layout", "[cli][bench]") {
+  const std::string vol = blobs_volume();
+  const std::string dir = tmp("bench_baseline");
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  SECTION("--baseline") {
+    Run r = tvray("bench " + vol + " --baseline --sizes 24x24 --orbit 2 --repeat 1 --json " + dir + "/b.json");
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    const auto results = read_json(dir + "/b.json")["results"];
+    REQUIRE(results.size() >= 2);  // buffer x (linear, bricked), and image where the device has images
+    std::set<std::string> layouts;
+    for (const auto& e : results) {
+      INFO(e.dump());
+      CHECK(e["structure"] == "naive");
+      REQUIRE(e.contains("sampler"));
+      REQUIRE(e.contains("layout"));
+      CHECK_FALSE(e.contains("bitwise_equal_naive"));
+      CHECK(e["samples"].get<double>() > 0);
+      if (e["sampler"] == "buffer") layouts.insert(e["layout"].get<std::string>());
+    }
+    CHECK(layouts == std::set<std::string>{"linear", "bricked"});
+  }
+  SECTION("--samplers implies the baseline") {
+    Run r = tvray("bench " + vol + " --samplers buffer --sizes 24x24 --orbit 2 --repeat 1 --json " + dir + "/b.json");
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    const auto results = read_json(dir + "/b.json")["results"];
+    REQUIRE(results.size() == 2);
+    for (const auto& e : results) {
+      INFO(e.dump());
+      CHECK(e["sampler"] == "buffer");
+      CHECK(e.contains("layout"));
+      CHECK_FALSE(e.contains("bitwise_equal_naive"));
+    }
+  }
 }

@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "tvray/ess.hpp"
@@ -36,8 +37,10 @@ struct EssOptions {
 
 // The --view image of a render that kept its per-pixel counts: "boxes"
 // (thesis fig 5.1: red for empty boxes crossed, blue-green for filled ones) or
-// "heat" (samples plus boxes visited per pixel).
-Image debug_view(const FrameStats& stats, int width, int height, const std::string& view);
+// "heat" (samples plus boxes visited per pixel; white at heat_full_scale, so
+// that heat maps of different structures compare; <= 0: the image's maximum).
+Image debug_view(const FrameStats& stats, int width, int height, const std::string& view,
+                 double heat_full_scale = 0);
 
 struct EssBenchOptions {
   std::string input, device, sampler = "auto", sizes = "512x512", json_path, cameras_file;
@@ -48,6 +51,10 @@ struct EssBenchOptions {
 // Every requested structure configuration on one volume and camera set, in
 // one process: build phases, render medians, samples against the ideal
 // count, visits, bytes, and bitwise equality with the naive image.
+// Writes PATH.tmp and renames it; removes the temporary and throws naming
+// the file on failure, so no half-written JSON is left.
+void write_json_atomically(const nlohmann::json& doc, const std::string& path);
+
 int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFunction& tf, RenderSettings base,
                   double fit_distance);
 

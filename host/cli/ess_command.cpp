@@ -45,12 +45,14 @@ EssConfig EssOptions::config() const {
   c.node_layout = parse_node_layout(node_layout);
   c.slab_search = parse_slab_search(slab_search);
   c.max_depth = max_depth;
+  if (max_depth < 1 || max_depth > 27)
+    throw Error("--max-depth " + std::to_string(max_depth) + ": a kd-tree's depth must be 1 .. 27");
   if (view != "image" && view != "boxes" && view != "heat")
     throw Error("--view: unknown view '" + view + "' (image, boxes, heat)");
   return normalized(c);
 }
 
-Image debug_view(const FrameStats& st, int width, int height, const std::string& view) {
+Image debug_view(const FrameStats& st, int width, int height, const std::string& view, double heat_full_scale) {
   Image img;
   img.width = width;
   img.height = height;
@@ -77,10 +79,10 @@ Image debug_view(const FrameStats& st, int width, int height, const std::string&
   }
   // heat: samples plus boxes visited, black -> red -> yellow -> white.
   std::vector<float> cost(n);
-  float max_cost = 1;
+  float max_cost = heat_full_scale > 0 ? float(heat_full_scale) : 1.0f;
   for (size_t i = 0; i < n; ++i) {
     cost[i] = float(st.pixel_samples[i]) + (skipping ? float(st.pixel_visited[i]) : 0.0f);
-    max_cost = std::max(max_cost, cost[i]);
+    if (!(heat_full_scale > 0)) max_cost = std::max(max_cost, cost[i]);
   }
   for (size_t i = 0; i < n; ++i) {
     const float x = 3.0f * cost[i] / max_cost;
@@ -113,17 +115,34 @@ double median(std::vector<double> v) {
 // search x depth named on the command line (all of them by default).
 std::vector<EssConfig> requested_configs(const EssBenchOptions& o) {
   std::vector<int> depths;
-  for (const std::string& d : split(o.max_depths)) depths.push_back(std::stoi(d));
+  for (const std::string& d : split(o.max_depths)) {
+    char tail = 0;
+    int depth = 0;
+    if (std::sscanf(d.c_str(), "%d%c", &depth, &tail) != 1 || depth < 1 || depth > 27)
+      throw Error("--max-depths: '" + d + "' is not a kd-tree depth 1 .. 27");
+    depths.push_back(depth);
+  }
   if (depths.empty()) throw Error("--max-depths: no depth given");
   const auto want = [](const std::string& list, const char* name) {
     const auto items = split(list);
     return list.empty() || std::find(items.begin(), items.end(), name) != items.end();
   };
   // Names are checked even when they select nothing.
-  for (const std::string& s : split(o.structures)) parse_structure(s);
-  for (const std::string& s : split(o.traversals)) parse_traversal(s);
-  for (const std::string& s : split(o.node_layouts)) parse_node_layout(s);
-  for (const std::string& s : split(o.slab_searches)) parse_slab_search(s);
+  const auto check = [](const std::string& list, const char* option, auto parse) {
+    for (const std::string& s : split(list)) {
+      try {
+        parse(s);
+      } catch (const Error& e) {  // name the list option, not the single one
+        std::string msg = e.what();
+        const size_t colon = msg.find(':');
+        throw Error(std::string(option) + (colon == std::string::npos ? ": " + msg : msg.substr(colon)));
+      }
+    }
+  };
+  check(o.structures, "--structures", parse_structure);
+  check(o.traversals, "--traversals", parse_traversal);
+  check(o.node_layouts, "--node-layouts", parse_node_layout);
+  check(o.slab_searches, "--slab-searches", parse_slab_search);
   std::vector<EssConfig> out;
   for (const EssConfig& c : all_configs(depths)) {
     if (!want(o.structures, structure_name(c.structure))) continue;
@@ -173,6 +192,16 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
     throw Error("bench: --repeat, --build-repeat and --orbit must be >= 1");
   const std::vector<EssConfig> configs = requested_configs(o);
   const std::vector<Camera> cams = bench_cameras(o, vol, fit_distance);
+  std::vector<std::pair<int, int>> sizes;
+  for (const std::string& size : split(o.sizes)) {
+    int w = 0, h = 0;
+    char tail = 0;
+    if (std::sscanf(size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w <= 0 || h <= 0 || w > 16384 || h > 16384)
+      throw Error("--sizes: expected WxH entries with 1..16384, got '" + size + "'");
+    sizes.push_back({w, h});
+  }
+  if (sizes.empty()) throw Error("--sizes: no image size given");
+  if (!o.json_path.empty()) ensure_output_folder(o.json_path);
   ClContext cl(o.device);
   Renderer renderer(cl, parse_sampler(o.sampler), VolumeLayout::Linear);
   const double upload_ms = renderer.upload(vol);
@@ -195,11 +224,11 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
                cl.info().name.c_str());
 
   json results = json::array();
-  for (const std::string& size : split(o.sizes)) {
+  for (const auto& wh : sizes) {
     RenderSettings st = base;
-    char tail = 0;
-    if (std::sscanf(size.c_str(), "%dx%d%c", &st.width, &st.height, &tail) != 2 || st.width <= 0 || st.height <= 0)
-      throw Error("--sizes: expected WxH entries, got '" + size + "'");
+    st.width = wh.first;
+    st.height = wh.second;
+    const std::string size = std::to_string(wh.first) + "x" + std::to_string(wh.second);
     const double rays = double(st.width) * st.height;
 
     // Naive images (the reference for bitwise equality) and the ideal sample
@@ -337,16 +366,21 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
               {"cameras", cams.size()},
               {"transfer_function", tf.name},
               {"results", results}};
-  if (!o.json_path.empty()) {
-    const std::string tmp = o.json_path + ".tmp";
-    {
-      std::ofstream out(tmp);
-      if (!(out << doc.dump(2) << "\n")) throw Error(o.json_path + ": cannot write the benchmark JSON");
-    }
-    if (std::rename(tmp.c_str(), o.json_path.c_str()) != 0)
-      throw Error(o.json_path + ": cannot write the benchmark JSON");
-  }
+  if (!o.json_path.empty()) write_json_atomically(doc, o.json_path);
   return 0;
+}
+
+void write_json_atomically(const nlohmann::json& doc, const std::string& path) {
+  const std::string tmp = path + ".tmp";
+  bool ok = false;
+  {
+    std::ofstream out(tmp);
+    ok = static_cast<bool>(out << doc.dump(2) << "\n");
+  }
+  if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw Error(path + ": cannot write the benchmark JSON");
+  }
 }
 
 }  // namespace tvray

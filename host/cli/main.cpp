@@ -176,12 +176,13 @@ int run_render(RenderOptions& o) {
   if (is_series && expand_output_pattern(o.out, series.time_index(0), true) ==
                        expand_output_pattern(o.out, series.time_index(series.step_count() - 1), true))
     throw Error("--out: pattern '" + o.out + "' gives every step the same file name");
-  ensure_output_folder(first_out);
-  o.settings.range = o.range == "auto" ? series.scan_range() : parse_range(o.range);
-
+  // Options first, so a bad one leaves nothing behind.
   const EssConfig ess_config = o.ess.config();
   const bool skipping = ess_config.structure != Structure::Naive;
   if (o.ess.view == "boxes" && !skipping) throw Error("--view boxes needs a --structure other than naive");
+  ensure_output_folder(first_out);
+  o.settings.range = o.range == "auto" ? series.scan_range() : parse_range(o.range);
+
   ClContext cl(o.device);
   Renderer renderer(cl, parse_sampler(o.sampler), parse_layout(o.layout));
   renderer.set_transfer_function(tf);
@@ -221,7 +222,14 @@ int run_render(RenderOptions& o) {
     st.keep_pixel_counts = o.ess.view != "image";
     Camera cam = o.orbit_step != 0 ? base_camera.orbited(o.orbit_step * i) : base_camera;
     Image img = renderer.render(cam, o.settings, &st, ess ? &view : nullptr);
-    if (o.ess.view != "image") img = debug_view(st, img.width, img.height, o.ess.view);
+    if (o.ess.view != "image") {
+      // Heat is white at the lattice samples of the box's diagonal, the same for every structure.
+      const VolumeBox b = volume_box(vol.dims, vol.spacing);
+      double diag = 0;
+      for (int a = 0; a < 3; ++a) diag += (b.max[a] - b.min[a]) * (b.max[a] - b.min[a]);
+      const double step = o.settings.step > 0 ? o.settings.step : default_step(vol.dims);
+      img = debug_view(st, img.width, img.height, o.ess.view, std::sqrt(diag) / step);
+    }
     write_image(img, out, background);
     json phases = json::object();
     for (const auto& ph : build.phases) phases[ph.first] = ph.second;
@@ -417,10 +425,7 @@ int run_bench(BenchOptions& o, bool baseline) {
               {"repeat", o.repeat},
               {"cameras", o.orbit},
               {"results", results}};
-  if (!o.json_path.empty()) {
-    std::ofstream out(o.json_path);
-    if (!(out << doc.dump(2) << "\n")) throw Error(o.json_path + ": cannot write the benchmark JSON");
-  }
+  if (!o.json_path.empty()) write_json_atomically(doc, o.json_path);
   return 0;
 }
 
