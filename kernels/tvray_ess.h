@@ -50,6 +50,16 @@ typedef struct tvray_ess_stack_entry {
   float t_end;
 } tvray_ess_stack_entry;
 
+/* Pushes (node, t_end) on a traversal stack; 0 if it is full. */
+TVRAY_INLINE int tvray_ess_push(TVRAY_LOCAL tvray_ess_stack_entry* stack, TVRAY_PRIVATE int* sp, int capacity,
+                                tvray_u32 node, float t_end) {
+  if (*sp >= capacity) return 0;
+  stack[*sp].node = node;
+  stack[*sp].t_end = t_end;
+  ++*sp;
+  return 1;
+}
+
 /* The cell-space ray of a world ray; cells_per_unit = voxels per unit / cell size. */
 TVRAY_INLINE tvray_cell_ray tvray_make_cell_ray(const float o[3], const float d[3], const float box_min[3],
                                                 const float cells_per_unit[3]) {
@@ -248,10 +258,7 @@ TVRAY_INLINE int tvray_kd_stack(const TVRAY_GLOBAL tvray_u8* nodes, int stride, 
                                 TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
   float t = t_lo;
   int sp = 0;
-  if (!(t_hi > t_lo)) return TVRAY_ESS_DONE;
-  stack[sp].node = 0u;
-  stack[sp].t_end = t_hi;
-  ++sp;
+  if (!(t_hi > t_lo) || !tvray_ess_push(stack, &sp, capacity, 0u, t_hi)) return TVRAY_ESS_DONE;
   int guard = tvray_ess_box_bound(cells) * (max_depth + 2);
   while (sp > 0) {
     --sp;
@@ -280,10 +287,7 @@ TVRAY_INLINE int tvray_kd_stack(const TVRAY_GLOBAL tvray_u8* nodes, int stride, 
       } else if (tp <= t) {
         i = far_child;
       } else {
-        if (sp >= capacity) return TVRAY_ESS_BOUND_HIT;
-        stack[sp].node = far_child;
-        stack[sp].t_end = t_end;
-        ++sp;
+        if (!tvray_ess_push(stack, &sp, capacity, far_child, t_end)) return TVRAY_ESS_BOUND_HIT;
         i = near_child;
         t_end = tp;
       }
@@ -360,10 +364,7 @@ TVRAY_INLINE int tvray_octree_stack(const TVRAY_GLOBAL tvray_u8* nodes, int dept
                                     TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
   float t = t_lo;
   int sp = 0;
-  if (!(t_hi > t_lo)) return TVRAY_ESS_DONE;
-  stack[sp].node = 0u;
-  stack[sp].t_end = t_hi;
-  ++sp;
+  if (!(t_hi > t_lo) || !tvray_ess_push(stack, &sp, capacity, 0u, t_hi)) return TVRAY_ESS_DONE;
   int guard = tvray_ess_box_bound(cells) * (depth + 2);
   while (sp > 0) {
     --sp;
@@ -419,12 +420,9 @@ TVRAY_INLINE int tvray_octree_stack(const TVRAY_GLOBAL tvray_u8* nodes, int dept
         }
       }
       start[n] = t_end;
-      if (sp + n - 1 > capacity) return TVRAY_ESS_BOUND_HIT;
-      for (int k = n - 1; k >= 1; --k) {
-        stack[sp].node = (tvray_u32)tvray_octree_child(level, node, child[k]);
-        stack[sp].t_end = start[k + 1];
-        ++sp;
-      }
+      for (int k = n - 1; k >= 1; --k)
+        if (!tvray_ess_push(stack, &sp, capacity, (tvray_u32)tvray_octree_child(level, node, child[k]), start[k + 1]))
+          return TVRAY_ESS_BOUND_HIT;
       for (int a = 0; a < 3; ++a) coord[a] = 2 * coord[a] + ((child[0] >> a) & 1);
       node = tvray_octree_child(level, node, child[0]);
       ++level;

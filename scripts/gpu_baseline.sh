@@ -3,20 +3,10 @@
 # CLI11 or Catch2: uses a build made elsewhere with -DTVRAY_WITH_OIIO=OFF
 # (BUILD, default build-gpu) and the ICD loader copied into .gpu/lib.
 # Writes the test log, benchmark JSON and comparison frames into OUT.
-set -u
-BUILD=${BUILD:-build-gpu}
-OUT=${OUT:-out/gpu}
-mkdir -p "$OUT"
-export LD_LIBRARY_PATH="$PWD/.gpu/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
-icd=$(mktemp -d)
-echo "${NVIDIA_OPENCL:-/usr/lib/libnvidia-opencl.so.1}" > "$icd/nvidia.icd"
-export OCL_ICD_VENDORS="$icd"
-export POCL_CACHE_DIR=$(mktemp -d)
-T=$BUILD/tvray
+source "$(dirname "$0")/gpu_env.sh"
 # LEAN=1 (little device time left): fewer cameras, no work-group sweep.
 cams=4
 [ "${LEAN:-0}" = 1 ] && cams=2
-nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader > "$OUT/gpu.txt" 2>&1
 $T devices | tee "$OUT/devices.txt"
 $BUILD/tests/test_render > "$OUT/test_render_gpu.txt" 2>&1; echo "test_render rc=$?" >> "$OUT/test_render_gpu.txt"
 tail -3 "$OUT/test_render_gpu.txt"

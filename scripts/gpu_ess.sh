@@ -9,19 +9,9 @@
 #      summed-table against scan slab search;
 #   3. the same structures on the real head CT (if .gpu holds it).
 # Writes bench JSON and logs into OUT.
-set -u
-BUILD=${BUILD:-build-gpu}
-OUT=${OUT:-out/gpu}
-mkdir -p "$OUT"
-export LD_LIBRARY_PATH="$PWD/.gpu/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
-icd=$(mktemp -d)
-echo "${NVIDIA_OPENCL:-/usr/lib/libnvidia-opencl.so.1}" > "$icd/nvidia.icd"
-export OCL_ICD_VENDORS="$icd"
-export POCL_CACHE_DIR=$(mktemp -d)
-T=$BUILD/tvray
+source "$(dirname "$0")/gpu_env.sh"
 REPEAT=${REPEAT:-5}
 CAMS=${CAMS:-4}
-nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader > "$OUT/gpu.txt" 2>&1
 $T devices | tee "$OUT/devices.txt"
 data=$(mktemp -d)
 if [ "${SKIP_TESTS:-0}" != 1 ]; then

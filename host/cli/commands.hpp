@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "tvray/ess.hpp"
 #include "tvray/image_io.hpp"
@@ -26,6 +27,9 @@ class GenerateCommand {
   uint32_t seed_ = 1;
   bool list_ = false;
 };
+
+// "a,b,,c" -> {"a", "b", "c"}: the comma lists of the command line.
+std::vector<std::string> split_list(const std::string& text);
 
 // The options that pick an empty-space skipping configuration (render, bench).
 struct EssOptions {

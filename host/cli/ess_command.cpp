@@ -94,9 +94,7 @@ Image debug_view(const FrameStats& st, int width, int height, const std::string&
   return img;
 }
 
-namespace {
-
-std::vector<std::string> split(const std::string& text) {
+std::vector<std::string> split_list(const std::string& text) {
   std::vector<std::string> out;
   std::stringstream ss(text);
   std::string item;
@@ -104,6 +102,10 @@ std::vector<std::string> split(const std::string& text) {
     if (!item.empty()) out.push_back(item);
   return out;
 }
+
+namespace {
+
+const auto split = split_list;
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0;

@@ -338,15 +338,6 @@ struct BenchOptions {
   int repeat = 5, orbit = 4;
 };
 
-std::vector<std::string> split_list(const std::string& text) {
-  std::vector<std::string> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
 // Naive-renderer baseline: median render ms (profiling events) over
 // `repeat` runs after a warm-up, per sampler and image size, on the same
 // data and cameras in one process, so ratios between rows are meaningful.

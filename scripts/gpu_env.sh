@@ -1,0 +1,15 @@
+# Sourced by the gpu_*.sh scripts: the environment of a GPU machine that has
+# NVIDIA's OpenCL driver but no registered ICD and no OpenImageIO, CLI11 or
+# Catch2. Uses a build made elsewhere with -DTVRAY_WITH_OIIO=OFF (BUILD,
+# default build-gpu) and the ICD loader copied into .gpu/lib; results go to OUT.
+set -u
+BUILD=${BUILD:-build-gpu}
+OUT=${OUT:-out/gpu}
+mkdir -p "$OUT"
+export LD_LIBRARY_PATH="$PWD/.gpu/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+icd=$(mktemp -d)
+echo "${NVIDIA_OPENCL:-/usr/lib/libnvidia-opencl.so.1}" > "$icd/nvidia.icd"
+export OCL_ICD_VENDORS="$icd"
+export POCL_CACHE_DIR=$(mktemp -d)
+T=$BUILD/tvray
+nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader > "$OUT/gpu.txt" 2>&1
