@@ -24,8 +24,13 @@ TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_CONSTA
                                           TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
                                           TVRAY_PRIVATE int* k_next, TVRAY_PRIVATE tvray_rgba* acc,
                                           TVRAY_PRIVATE int* samples) {
-  int k = tvray_lattice_first(t_entry, s->step, t_begin);
-  if (k < *k_next) k = *k_next;
+  /* Contiguous intervals resume at k_next without the division of
+   * tvray_lattice_first; both give the first k >= k_next with t_k >= t_begin. */
+  int k = *k_next;
+  if (tvray_lattice_t(t_entry, s->step, k) < t_begin) {
+    k = tvray_lattice_first(t_entry, s->step, t_begin);
+    if (k < *k_next) k = *k_next;
+  }
   for (;; ++k) {
     TVRAY_REAL t = tvray_lattice_t(t_entry, s->step, k);
     *k_next = k;
