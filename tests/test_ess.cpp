@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -407,6 +408,11 @@ std::vector<Scene> scenes() {
     gp.steps = 10;
     Generator gen(&device(), gp);
     s.push_back({"lambda2 40^3 (float)", gen.step(3), TransferFunction::preset("lambda2"), 4, 100});
+    // NaN voxels are transparent for the renderer and ignored by the min/max scan.
+    Volume holes = s.back().volume;
+    float* f = reinterpret_cast<float*>(holes.bytes.data());
+    for (size_t i = 0; i < holes.dims.count(); i += 37) f[i] = std::numeric_limits<float>::quiet_NaN();
+    s.push_back({"lambda2 40^3 with NaN voxels", std::move(holes), TransferFunction::preset("lambda2"), 4, 60});
   }
   {  // real data: the head CT, downsampled 4x into the repository (data/small/)
     SeriesSpec spec;
