@@ -13,6 +13,7 @@
 #include <random>
 #include <string>
 
+#include "occupancy_test_util.hpp"
 #include "kernels/tvray_distmap.h"
 #include "render_test_util.hpp"
 #include "tvray/distance_map.hpp"
@@ -20,6 +21,9 @@
 #include "tvray/error.hpp"
 
 using namespace tvray;
+using test::empty_occupancy;
+using test::Occupancy;
+using test::random_occupancy;
 
 namespace {
 
@@ -35,31 +39,6 @@ unsigned test_seed(const char* what) {
   const unsigned seed = Catch::rngSeed() != 0 ? Catch::rngSeed() : 20200u;
   std::printf("%s: seed %u (rerun with --rng-seed %u)\n", what, seed, seed);
   return seed;
-}
-
-struct Occupancy {
-  Dims cells;
-  std::vector<uint8_t> occ;  // one per cell, x fastest
-  size_t index(int64_t x, int64_t y, int64_t z) const {
-    return (size_t(z) * cells.y + size_t(y)) * cells.x + size_t(x);
-  }
-};
-
-Occupancy empty_occupancy(Dims d) { return {d, std::vector<uint8_t>(d.count(), 0)}; }
-
-// Occupied with probability p, decided per block of `block`^3 cells (block 1:
-// independent cells), as in test_octree.cpp.
-Occupancy random_occupancy(Dims d, double p, int block, std::mt19937& rng) {
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  const Dims b{(d.x + block - 1) / block, (d.y + block - 1) / block, (d.z + block - 1) / block};
-  std::vector<uint8_t> blocks(b.count());
-  for (auto& v : blocks) v = u(rng) < p;
-  Occupancy o = empty_occupancy(d);
-  for (uint32_t z = 0; z < d.z; ++z)
-    for (uint32_t y = 0; y < d.y; ++y)
-      for (uint32_t x = 0; x < d.x; ++x)
-        o.occ[o.index(x, y, z)] = blocks[(size_t(z / block) * b.y + y / block) * b.x + x / block];
-  return o;
 }
 
 // The definition, literally: per cell the minimum over all occupied cells of
@@ -88,13 +67,7 @@ std::vector<uint8_t> brute_force(const Occupancy& o) {
   return d;
 }
 
-cl::Buffer upload(const std::vector<uint8_t>& occ) {
-  cl_int err = CL_SUCCESS;
-  cl::Buffer b(device().context(), CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, occ.size(),
-               const_cast<uint8_t*>(occ.data()), &err);
-  cl_check(err, "clCreateBuffer", "test occupancy");
-  return b;
-}
+cl::Buffer upload(const std::vector<uint8_t>& occ) { return test::upload_occupancy(device(), occ); }
 
 std::vector<uint8_t> device_map(const Occupancy& o) {
   DistanceMap map(device());

@@ -21,6 +21,7 @@
 
 #include "kernels/kdtree.h"
 #include "kernels/octree.h"
+#include "occupancy_test_util.hpp"
 #include "render_test_util.hpp"
 #include "tvray/distance_map.hpp"
 #include "tvray/emptiness_grid.hpp"
@@ -54,34 +55,13 @@ using std::fmin;
 
 using namespace tvray;
 using host_ess::Interval;
+using Grid = test::Occupancy;
 
 namespace {
 
 ClContext& device() {
   static ClContext ctx;
   return ctx;
-}
-
-struct Grid {
-  Dims cells;
-  std::vector<uint8_t> occ;
-  bool at(int x, int y, int z) const {
-    if (x < 0 || y < 0 || z < 0 || x >= int(cells.x) || y >= int(cells.y) || z >= int(cells.z)) return false;
-    return occ[(size_t(z) * cells.y + size_t(y)) * cells.x + size_t(x)] != 0;
-  }
-};
-
-Grid random_grid(Dims d, double p, int block, std::mt19937& rng) {
-  Grid g{d, std::vector<uint8_t>(d.count(), 0)};
-  std::uniform_real_distribution<double> u(0, 1);
-  const int bx = int((d.x + block - 1) / block), by = int((d.y + block - 1) / block), bz = int((d.z + block - 1) / block);
-  std::vector<uint8_t> blocks(size_t(bx) * by * bz);
-  for (auto& b : blocks) b = u(rng) < p;
-  for (uint32_t z = 0; z < d.z; ++z)
-    for (uint32_t y = 0; y < d.y; ++y)
-      for (uint32_t x = 0; x < d.x; ++x)
-        g.occ[(size_t(z) * d.y + y) * d.x + x] = blocks[(size_t(z / block) * by + y / block) * bx + x / block];
-  return g;
 }
 
 // A cell-space ray and its part inside the grid's box [0, cells], by the
@@ -242,7 +222,7 @@ std::vector<Grid> test_grids(std::mt19937& rng) {
     for (double p : {0.0, 0.1, 0.5, 1.0})
       for (int block : {1, 3}) {
         if (block > 1 && (p == 0.0 || p == 1.0)) continue;
-        grids.push_back(random_grid(d, p, block, rng));
+        grids.push_back(test::random_occupancy(d, p, block, rng));
       }
   // A sphere shell: a large empty interior with the camera inside.
   Grid shell{Dims{20, 20, 20}, std::vector<uint8_t>(8000, 0)};

@@ -15,6 +15,7 @@
 #include <random>
 #include <string>
 
+#include "occupancy_test_util.hpp"
 #include "kernels/kdtree.h"
 #include "render_test_util.hpp"
 #include "tvray/emptiness_grid.hpp"
@@ -22,6 +23,8 @@
 #include "tvray/kdtree.hpp"
 
 using namespace tvray;
+using test::Occupancy;
+using test::random_occupancy;
 
 namespace {
 
@@ -39,30 +42,8 @@ unsigned test_seed() {
   return seed;
 }
 
-struct Occupancy {
-  Dims cells;
-  std::vector<uint8_t> occ;  // one per cell, x fastest
-  size_t index(int x, int y, int z) const { return (size_t(z) * cells.y + size_t(y)) * cells.x + size_t(x); }
-  bool at(int x, int y, int z) const { return occ[index(x, y, z)] != 0; }
-  void set(int x, int y, int z, bool v = true) { occ[index(x, y, z)] = v ? 1 : 0; }
-};
-
-Occupancy empty_grid(Dims d) { return Occupancy{d, std::vector<uint8_t>(d.count(), 0)}; }
-Occupancy full_grid(Dims d) { return Occupancy{d, std::vector<uint8_t>(d.count(), 1)}; }
-
-// Occupied with probability p, decided per block of `block`^3 cells.
-Occupancy random_occupancy(Dims d, double p, int block, std::mt19937& rng) {
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  const Dims b{(d.x + block - 1) / block, (d.y + block - 1) / block, (d.z + block - 1) / block};
-  std::vector<uint8_t> blocks(b.count());
-  for (auto& v : blocks) v = u(rng) < p;
-  Occupancy o = empty_grid(d);
-  for (uint32_t z = 0; z < d.z; ++z)
-    for (uint32_t y = 0; y < d.y; ++y)
-      for (uint32_t x = 0; x < d.x; ++x)
-        o.set(int(x), int(y), int(z), blocks[(size_t(z / block) * b.y + y / block) * b.x + x / block] != 0);
-  return o;
-}
+Occupancy empty_grid(Dims d) { return test::empty_occupancy(d); }
+Occupancy full_grid(Dims d) { return test::full_occupancy(d); }
 
 // Cells whose centre lies at distance [r0, r1) from c.
 Occupancy sphere_shell(Dims d, double cx, double cy, double cz, double r0, double r1) {

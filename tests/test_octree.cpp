@@ -10,46 +10,21 @@
 #include <string>
 
 #include "kernels/octree.h"
+#include "occupancy_test_util.hpp"
 #include "render_test_util.hpp"
 #include "tvray/emptiness_grid.hpp"
 #include "tvray/error.hpp"
 #include "tvray/octree.hpp"
 
 using namespace tvray;
+using test::Occupancy;
+using test::random_occupancy;
 
 namespace {
 
 ClContext& device() {
   static ClContext ctx;  // $TVRAY_DEVICE or the first GPU, else device 0 (PoCL in CI)
   return ctx;
-}
-
-struct Occupancy {
-  Dims cells;
-  std::vector<uint8_t> occ;  // one per cell, x fastest
-  bool at(int64_t x, int64_t y, int64_t z) const {
-    if (x < 0 || y < 0 || z < 0 || x >= cells.x || y >= cells.y || z >= cells.z) return false;
-    return occ[(size_t(z) * cells.y + size_t(y)) * cells.x + size_t(x)] != 0;
-  }
-  bool exists(int64_t x, int64_t y, int64_t z) const {
-    return x >= 0 && y >= 0 && z >= 0 && x < cells.x && y < cells.y && z < cells.z;
-  }
-};
-
-// Occupied with probability p, decided per block of `block`^3 cells (block 1:
-// independent cells). Blocks give FULL and EMPTY nodes above the finest level.
-Occupancy random_occupancy(Dims d, double p, int block, std::mt19937& rng) {
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  const Dims b{(d.x + block - 1) / block, (d.y + block - 1) / block, (d.z + block - 1) / block};
-  std::vector<uint8_t> blocks(b.count());
-  for (auto& v : blocks) v = u(rng) < p;
-  Occupancy o{d, std::vector<uint8_t>(d.count())};
-  for (uint32_t z = 0; z < d.z; ++z)
-    for (uint32_t y = 0; y < d.y; ++y)
-      for (uint32_t x = 0; x < d.x; ++x)
-        o.occ[(size_t(z) * d.y + y) * d.x + x] =
-            blocks[(size_t(z / block) * b.y + y / block) * b.x + x / block];
-  return o;
 }
 
 int expected_depth(Dims d) {
@@ -76,13 +51,7 @@ uint64_t reference(const Occupancy& o, int depth, int level, uint32_t x, uint32_
   return n;
 }
 
-cl::Buffer upload(const std::vector<uint8_t>& occ) {
-  cl_int err = CL_SUCCESS;
-  cl::Buffer b(device().context(), CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, occ.size(),
-               const_cast<uint8_t*>(occ.data()), &err);
-  cl_check(err, "clCreateBuffer", "test occupancy");
-  return b;
-}
+cl::Buffer upload(const std::vector<uint8_t>& occ) { return test::upload_occupancy(device(), occ); }
 
 struct Stats {
   size_t leaves = 0, full_above_finest = 0, empty_above_finest = 0, mixed = 0;
