@@ -99,16 +99,28 @@ TVRAY_INLINE tvray_u32 tvray_kd_box_volume(tvray_cell3 a, tvray_cell3 b) {
   return (tvray_u32)(b.x - a.x) * (tvray_u32)(b.y - a.y) * (tvray_u32)(b.z - a.z);
 }
 
+/* A box [a, b) as uchar corners: min and inclusive max (the exclusive corner
+ * can be 256), the form box8 nodes and live entries store. */
+TVRAY_INLINE void tvray_kd_pack_box(tvray_cell3 a, tvray_cell3 b, TVRAY_PRIVATE tvray_u8* box_min,
+                                    TVRAY_PRIVATE tvray_u8* box_max_incl) {
+  box_min[0] = (tvray_u8)a.x;
+  box_min[1] = (tvray_u8)a.y;
+  box_min[2] = (tvray_u8)a.z;
+  box_max_incl[0] = (tvray_u8)(b.x - 1);
+  box_max_incl[1] = (tvray_u8)(b.y - 1);
+  box_max_incl[2] = (tvray_u8)(b.z - 1);
+}
+TVRAY_INLINE void tvray_kd_unpack_box(const TVRAY_PRIVATE tvray_u8* box_min, const TVRAY_PRIVATE tvray_u8* box_max_incl,
+                                      TVRAY_PRIVATE tvray_cell3* a, TVRAY_PRIVATE tvray_cell3* b) {
+  *a = tvray_make_cell3(box_min[0], box_min[1], box_min[2]);
+  *b = tvray_make_cell3(box_max_incl[0] + 1, box_max_incl[1] + 1, box_max_incl[2] + 1);
+}
+
 TVRAY_INLINE tvray_kd_node_box8 tvray_kd_make_box8(int split_dim, int split_plane, tvray_cell3 a, tvray_cell3 b) {
   tvray_kd_node_box8 n;
   n.split_dim = (tvray_u8)split_dim;
   n.split_plane = (tvray_u8)split_plane;
-  n.box_min[0] = (tvray_u8)a.x;
-  n.box_min[1] = (tvray_u8)a.y;
-  n.box_min[2] = (tvray_u8)a.z;
-  n.box_max_incl[0] = (tvray_u8)(b.x - 1);
-  n.box_max_incl[1] = (tvray_u8)(b.y - 1);
-  n.box_max_incl[2] = (tvray_u8)(b.z - 1);
+  tvray_kd_pack_box(a, b, n.box_min, n.box_max_incl);
   return n;
 }
 TVRAY_INLINE tvray_kd_node_compact2 tvray_kd_make_compact2(int split_dim, int split_plane) {
@@ -120,24 +132,17 @@ TVRAY_INLINE tvray_kd_node_compact2 tvray_kd_make_compact2(int split_dim, int sp
 TVRAY_INLINE tvray_kd_live tvray_kd_make_live(tvray_u32 slot, tvray_cell3 a, tvray_cell3 b) {
   tvray_kd_live n;
   n.slot = slot;
-  n.box_min[0] = (tvray_u8)a.x;
-  n.box_min[1] = (tvray_u8)a.y;
-  n.box_min[2] = (tvray_u8)a.z;
-  n.box_max_incl[0] = (tvray_u8)(b.x - 1);
-  n.box_max_incl[1] = (tvray_u8)(b.y - 1);
-  n.box_max_incl[2] = (tvray_u8)(b.z - 1);
+  tvray_kd_pack_box(a, b, n.box_min, n.box_max_incl);
   n.pad[0] = 0;
   n.pad[1] = 0;
   return n;
 }
 /* [*a, *b) of a box8 node or a live entry. */
 TVRAY_INLINE void tvray_kd_box8_box(tvray_kd_node_box8 n, TVRAY_PRIVATE tvray_cell3* a, TVRAY_PRIVATE tvray_cell3* b) {
-  *a = tvray_make_cell3(n.box_min[0], n.box_min[1], n.box_min[2]);
-  *b = tvray_make_cell3(n.box_max_incl[0] + 1, n.box_max_incl[1] + 1, n.box_max_incl[2] + 1);
+  tvray_kd_unpack_box(n.box_min, n.box_max_incl, a, b);
 }
 TVRAY_INLINE void tvray_kd_live_box(tvray_kd_live n, TVRAY_PRIVATE tvray_cell3* a, TVRAY_PRIVATE tvray_cell3* b) {
-  *a = tvray_make_cell3(n.box_min[0], n.box_min[1], n.box_min[2]);
-  *b = tvray_make_cell3(n.box_max_incl[0] + 1, n.box_max_incl[1] + 1, n.box_max_incl[2] + 1);
+  tvray_kd_unpack_box(n.box_min, n.box_max_incl, a, b);
 }
 
 /* The children of [a, b) split on axis dim at plane: left [a, *left_b),

@@ -5,6 +5,7 @@
 #include <random>
 #include <vector>
 
+#include "render_test_util.hpp"
 #include "tvray/opencl.hpp"
 #include "tvray/volume.hpp"
 
@@ -48,6 +49,21 @@ inline cl::Buffer upload_occupancy(ClContext& cl, const std::vector<uint8_t>& oc
                &err);
   cl_check(err, "clCreateBuffer", "test occupancy");
   return b;
+}
+
+// Transparent below table entry 600, opaque white from it: with voxels of 0
+// and 255 (range 0..255) a cell is occupied iff a 255 lies in it or its apron.
+inline TransferFunction step_tf_600() {
+  TransferFunction tf = constant_tf(1, 1, 1, 0);
+  for (int i = 600; i < TransferFunction::kTableSize; ++i) tf.table[size_t(i)][3] = 1.0f;
+  return tf;
+}
+
+// A uint8 volume of 255 where `hot` is occupied and 0 elsewhere.
+inline Volume hot_volume(const Occupancy& hot) {
+  Volume v = make_volume<uint8_t>(hot.cells, VoxelType::UInt8, [](double, double, double) { return 0.0; });
+  for (size_t i = 0; i < hot.occ.size(); ++i) v.bytes[i] = hot.occ[i] ? 255 : 0;
+  return v;
 }
 
 }  // namespace tvray::test

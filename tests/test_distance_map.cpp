@@ -325,14 +325,12 @@ TEST_CASE("distance map from an EmptinessGrid of a step-TF volume", "[distance_m
   // entry 600 and opaque from it (as in test_octree.cpp): the map must follow
   // the grid's occupancy, whatever it is.
   std::mt19937 rng(99);
-  TransferFunction tf = test::constant_tf(1, 1, 1, 0);
-  for (int i = 600; i < TransferFunction::kTableSize; ++i) tf.table[size_t(i)][3] = 1.0f;
+  const TransferFunction tf = test::step_tf_600();
   RenderSettings settings;
   settings.range = {0, 255};
   for (Dims d : {Dims{40, 24, 16}, Dims{64, 64, 64}}) {
     const Occupancy hot = random_occupancy(d, 0.01, 3, rng);
-    Volume v = test::make_volume<uint8_t>(d, VoxelType::UInt8, [](double, double, double) { return 0.0; });
-    for (size_t i = 0; i < hot.occ.size(); ++i) v.bytes[i] = hot.occ[i] ? 255 : 0;
+    Volume v = test::hot_volume(hot);
     INFO("voxels " << to_string(d));
     EmptinessGrid grid(device(), 2);
     grid.build(v);

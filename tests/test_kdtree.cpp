@@ -636,14 +636,12 @@ TEST_CASE("kd-tree from an EmptinessGrid, max depth 24", "[kdtree]") {
   // Voxels 0 or 255; the TF is opaque only from entry 600, so with cell size
   // 2 a cell is occupied iff a 255 lies in it or its one-voxel apron.
   std::mt19937 rng(test_seed() + 1);
-  TransferFunction tf = test::constant_tf(1, 1, 1, 0);
-  for (int i = 600; i < TransferFunction::kTableSize; ++i) tf.table[size_t(i)][3] = 1.0f;
+  const TransferFunction tf = test::step_tf_600();
   RenderSettings settings;
   settings.range = {0, 255};
   const Dims dims{60, 45, 33};
   const Occupancy hot = random_occupancy(dims, 0.03, 4, rng);
-  Volume v = test::make_volume<uint8_t>(dims, VoxelType::UInt8, [](double, double, double) { return 0.0; });
-  for (size_t i = 0; i < hot.occ.size(); ++i) v.bytes[i] = hot.occ[i] ? 255 : 0;
+  Volume v = test::hot_volume(hot);
   EmptinessGrid grid(device(), 2);
   grid.build(v);
   grid.classify(tf, settings);

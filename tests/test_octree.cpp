@@ -237,14 +237,12 @@ TEST_CASE("octree from an EmptinessGrid of a step-TF volume", "[octree]") {
   // entry 600 and opaque from it, so with cell size 1 a cell is occupied iff
   // a 255 lies in its 3x3x3 apron neighbourhood (known on the host).
   std::mt19937 rng(99);
-  TransferFunction tf = test::constant_tf(1, 1, 1, 0);
-  for (int i = 600; i < TransferFunction::kTableSize; ++i) tf.table[size_t(i)][3] = 1.0f;
+  const TransferFunction tf = test::step_tf_600();
   RenderSettings settings;
   settings.range = {0, 255};
   for (Dims d : {Dims{1, 1, 1}, Dims{5, 3, 7}, Dims{8, 8, 8}, Dims{16, 16, 16}, Dims{33, 20, 9}}) {
     const Occupancy hot = random_occupancy(d, 0.08, 3, rng);  // voxels of 255
-    Volume v = test::make_volume<uint8_t>(d, VoxelType::UInt8, [](double, double, double) { return 0.0; });
-    for (size_t i = 0; i < hot.occ.size(); ++i) v.bytes[i] = hot.occ[i] ? 255 : 0;
+    Volume v = test::hot_volume(hot);
     Occupancy known{d, std::vector<uint8_t>(d.count(), 0)};
     for (int64_t z = 0; z < d.z; ++z)
       for (int64_t y = 0; y < d.y; ++y)
