@@ -25,9 +25,12 @@
 #include "tvray_emptiness.h"
 
 #define TVRAY_KD_EMPTY 3   /* leaf: no occupied cell (thesis BOX_IS_EMPTY) */
-#define TVRAY_KD_FULL 4    /* leaf: every cell occupied, or max depth reached with some occupied */
+#define TVRAY_KD_FULL 4    /* leaf: every cell occupied (thesis BOX_IS_FULL) */
 #define TVRAY_KD_CELL 5    /* leaf: a single occupied cell that cannot be split (BOX_IS_CELL) */
 #define TVRAY_KD_UNUSED 6  /* a slot below a leaf */
+#define TVRAY_KD_MIXED 7   /* leaf: max depth reached with occupied and empty cells; the thesis
+                              makes it FULL, and so does every traversal unless it is given the
+                              grid to walk the leaf's cells (tvray_kd_leaf) */
 #define TVRAY_KD_MAX_CELLS 256
 #define TVRAY_KD_MAX_DEPTH 30
 
@@ -42,9 +45,9 @@ typedef struct tvray_kd_node_compact2 {
 } tvray_kd_node_compact2;
 
 TVRAY_INLINE int tvray_kd_is_leaf(int split_dim) { return split_dim > 2; }
-/* Leaves that the renderer composites (thesis atomicBoundingBox). */
+/* Leaves that may hold non-empty samples (thesis atomicBoundingBox). */
 TVRAY_INLINE int tvray_kd_is_filled(int split_dim) {
-  return split_dim == TVRAY_KD_FULL || split_dim == TVRAY_KD_CELL;
+  return split_dim == TVRAY_KD_FULL || split_dim == TVRAY_KD_CELL || split_dim == TVRAY_KD_MIXED;
 }
 TVRAY_INLINE tvray_u32 tvray_kd_left(tvray_u32 i) { return 2u * i + 1u; }
 TVRAY_INLINE tvray_u32 tvray_kd_right(tvray_u32 i) { return 2u * i + 2u; }
@@ -263,8 +266,9 @@ TVRAY_INLINE tvray_u32 tvray_kd_max_empty_slabs_summed(const TVRAY_GLOBAL tvray_
  *
  *   1. no occupied cell                      -> leaf EMPTY
  *   2. every cell occupied                   -> leaf FULL (CELL if 1 cell)
- *   3. depth == max_depth (mixed)            -> leaf FULL: it contains
- *                                               occupied cells
+ *   3. depth == max_depth (mixed)            -> leaf MIXED (the thesis's
+ *                                               FULL): it contains occupied
+ *                                               and empty cells
  *   4. the run touches the lower boundary    -> split at run_max; the left
  *      (run_min == a[axis])                     child is EMPTY
  *   5. the run touches the upper boundary    -> split at run_min; the right
@@ -312,7 +316,7 @@ TVRAY_INLINE tvray_kd_split tvray_kd_choose_split_plane(tvray_cell3 a, tvray_cel
     return s;
   }
   if (depth >= max_depth) {
-    s.split_dim = TVRAY_KD_FULL;
+    s.split_dim = TVRAY_KD_MIXED;
     return s;
   }
   if (axis >= 0 && run_max > run_min) {

@@ -6,7 +6,8 @@
  *                    3 kd-restart       4 kd-backtrack   5 kd-stack
  *                    6 macrocell DDA    7 distance-map leap
  * The structure comes as bytes (octree codes, kd nodes of node_stride bytes,
- * cell occupancy or cell distances). Per pixel the kernel also writes the
+ * cell occupancy or cell distances); kd modes walk MIXED leaves cell by cell
+ * over cells_occ when mixed_dda is set. Per pixel the kernel also writes the
  * nodes or cells visited and the empty and filled boxes met (debug views). */
 #define TVRAY_REAL float
 #include "tvray_render_params.h"
@@ -48,7 +49,7 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, __cons
                          __global float4* image, __global uint* samples_per_pixel, __global uint4* counts_per_pixel,
                          __global uint* bound_hits, __global const uchar* structure, int node_stride, int cells_x,
                          int cells_y, int cells_z, int cell_size, int depth, __local tvray_ess_stack_entry* stacks,
-                         int stack_capacity) {
+                         int stack_capacity, __global const uchar* cells_occ, int mixed_dda) {
   const int px = (int)get_global_id(0), py = (int)get_global_id(1);
   const int lid = (int)(get_local_id(1) * get_local_size(0) + get_local_id(0));
   __local tvray_ess_stack_entry* stack = stacks + lid * stack_capacity;
@@ -79,19 +80,20 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, __cons
                                      p.voxels_per_unit[2] / (float)cell_size};
     const tvray_cell_ray r = tvray_make_cell_ray(o, d, p.box_min, cells_per_unit);
     const int cells[3] = {cells_x, cells_y, cells_z};
+    __global const uchar* mixed_occ = mixed_dda ? cells_occ : 0;
 #if TVRAY_ESS_MODE == 1
     traversal = tvray_octree_restart(structure, depth, cells, &r, v->t_entry, t1, &visited, TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_ESS_MODE == 2
     traversal = tvray_octree_stack(structure, depth, cells, &r, v->t_entry, t1, stack, stack_capacity, &visited,
                                    TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_ESS_MODE == 3
-    traversal = tvray_kd_restart(structure, node_stride, depth, cells, &r, v->t_entry, t1, &visited,
+    traversal = tvray_kd_restart(structure, node_stride, depth, mixed_occ, cells, &r, v->t_entry, t1, &visited,
                                  TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_ESS_MODE == 4
-    traversal = tvray_kd_backtrack(structure, node_stride, depth, cells, &r, v->t_entry, t1, &visited,
+    traversal = tvray_kd_backtrack(structure, node_stride, depth, mixed_occ, cells, &r, v->t_entry, t1, &visited,
                                    TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_ESS_MODE == 5
-    traversal = tvray_kd_stack(structure, node_stride, depth, cells, &r, v->t_entry, t1, stack, stack_capacity,
+    traversal = tvray_kd_stack(structure, node_stride, depth, mixed_occ, cells, &r, v->t_entry, t1, stack, stack_capacity,
                                &visited, TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_ESS_MODE == 6
     traversal = tvray_macrocell_dda(structure, cells, &r, v->t_entry, t1, &visited, TVRAY_ESS_VISITOR_ARGS);

@@ -124,8 +124,38 @@ TVRAY_INLINE int tvray_ess_box_bound(const TVRAY_PRIVATE int* cells) {
   return 2 * (cells[0] + cells[1] + cells[2]) + 16;
 }
 
+/* ---- macrocell grid ------------------------------------------------------*/
+
+/* Macrocell-grid 3-D DDA (Amanatides & Woo, as Open VKL walks its macrocells):
+ * cell by cell; the next cell's exits come from integer planes, not from
+ * accumulated increments. cells_occ: one uchar per cell, x fastest. */
+TVRAY_INLINE int tvray_macrocell_dda(const TVRAY_GLOBAL tvray_u8* cells_occ, const TVRAY_PRIVATE int* cells,
+                                     const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo, float t_hi,
+                                     TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
+  float t = t_lo;
+  if (!(t_hi > t_lo)) return TVRAY_ESS_DONE;
+  int c[3];
+  for (int a = 0; a < 3; ++a) c[a] = tvray_locate_cell(r, a, t, cells[a]);
+  for (int guard = tvray_ess_box_bound(cells); t < t_hi; --guard) {
+    if (guard <= 0) return TVRAY_ESS_BOUND_HIT;
+    ++*visited;
+    int lo[3] = {c[0], c[1], c[2]}, hi[3] = {c[0] + 1, c[1] + 1, c[2] + 1};
+    const float te = fmin(tvray_box_exit(r, lo, hi, cells), t_hi);
+    if (!(te > t)) return TVRAY_ESS_BOUND_HIT;
+    const size_t idx = ((size_t)c[2] * (size_t)cells[1] + (size_t)c[1]) * (size_t)cells[0] + (size_t)c[0];
+    if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, te, cells_occ[idx] != 0)) return TVRAY_ESS_STOPPED;
+    for (int a = 0; a < 3; ++a) { /* step every axis whose face the ray leaves through at te */
+      if (r->d[a] > 0.0f && hi[a] < cells[a] && tvray_plane_t(r, a, (float)hi[a]) == te) ++c[a];
+      if (r->d[a] < 0.0f && lo[a] > 0 && tvray_plane_t(r, a, (float)lo[a]) == te) --c[a];
+    }
+    t = te;
+  }
+  return TVRAY_ESS_DONE;
+}
+
 /* ---- kd-tree (thesis 4.3.1 - 4.3.3) --------------------------------------
- * nodes: the tree array as bytes, stride 8 (box8) or 2 (compact2). */
+ * nodes: the tree array as bytes, stride 8 (box8) or 2 (compact2);
+ * mixed_occ: the grid's occupancy to walk MIXED leaves with, or 0. */
 
 TVRAY_INLINE int tvray_kd_dim(const TVRAY_GLOBAL tvray_u8* nodes, int stride, tvray_u32 i) {
   return nodes[(size_t)i * (size_t)stride];
@@ -166,10 +196,24 @@ TVRAY_INLINE int tvray_kd_descend(const TVRAY_GLOBAL tvray_u8* nodes, int stride
   return -1;
 }
 
+/* A kd leaf's part [t, te] of the ray. A MIXED leaf (max depth reached with
+ * empty cells inside) is composited whole, as the thesis does, unless the
+ * grid's occupancy is given (mixed_occ != 0): then the macrocell DDA walks the
+ * leaf's cells, so its empty cells are skipped too and a ray takes exactly
+ * the lattice samples that lie in occupied cells. */
+TVRAY_INLINE int tvray_kd_leaf(int dim, const TVRAY_GLOBAL tvray_u8* mixed_occ, const TVRAY_PRIVATE int* cells,
+                               const TVRAY_PRIVATE tvray_cell_ray* r, float t, float te,
+                               TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
+  if (dim == TVRAY_KD_MIXED && mixed_occ)
+    return tvray_macrocell_dda(mixed_occ, cells, r, t, te, visited, TVRAY_ESS_VISITOR_ARGS);
+  return tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, te, tvray_kd_is_filled(dim)) ? TVRAY_ESS_STOPPED : TVRAY_ESS_DONE;
+}
+
 /* kd-restart (4.3.1): every next leaf is searched from the root. */
 TVRAY_INLINE int tvray_kd_restart(const TVRAY_GLOBAL tvray_u8* nodes, int stride, int max_depth,
-                                  const TVRAY_PRIVATE int* cells, const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo,
-                                  float t_hi, TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
+                                  const TVRAY_GLOBAL tvray_u8* mixed_occ, const TVRAY_PRIVATE int* cells,
+                                  const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo, float t_hi,
+                                  TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
   float t = t_lo;
   for (int guard = tvray_ess_box_bound(cells); t < t_hi; --guard) {
     if (guard <= 0) return TVRAY_ESS_BOUND_HIT;
@@ -179,7 +223,8 @@ TVRAY_INLINE int tvray_kd_restart(const TVRAY_GLOBAL tvray_u8* nodes, int stride
     if (dim < 0) return TVRAY_ESS_BOUND_HIT;
     const float te = fmin(tvray_box_exit(r, lo, hi, cells), t_hi);
     if (!(te > t)) return TVRAY_ESS_BOUND_HIT; /* cannot happen: exits lie strictly ahead */
-    if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, te, tvray_kd_is_filled(dim))) return TVRAY_ESS_STOPPED;
+    const int leaf = tvray_kd_leaf(dim, mixed_occ, cells, r, t, te, visited, TVRAY_ESS_VISITOR_ARGS);
+    if (leaf != TVRAY_ESS_DONE) return leaf;
     t = te;
   }
   return TVRAY_ESS_DONE;
@@ -227,8 +272,9 @@ TVRAY_INLINE void tvray_kd_parent_box(const TVRAY_GLOBAL tvray_u8* nodes, int st
 /* kd-backtrack (4.3.2): after a leaf, climb to the nearest ancestor that
  * holds the ray's new position (kdUpTraversal), then descend from there. */
 TVRAY_INLINE int tvray_kd_backtrack(const TVRAY_GLOBAL tvray_u8* nodes, int stride, int max_depth,
-                                    const TVRAY_PRIVATE int* cells, const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo,
-                                    float t_hi, TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
+                                    const TVRAY_GLOBAL tvray_u8* mixed_occ, const TVRAY_PRIVATE int* cells,
+                                    const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo, float t_hi,
+                                    TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
   float t = t_lo;
   tvray_u32 i = 0;
   int lo[3] = {0, 0, 0}, hi[3] = {cells[0], cells[1], cells[2]};
@@ -238,7 +284,8 @@ TVRAY_INLINE int tvray_kd_backtrack(const TVRAY_GLOBAL tvray_u8* nodes, int stri
     if (dim < 0) return TVRAY_ESS_BOUND_HIT;
     const float te = fmin(tvray_box_exit(r, lo, hi, cells), t_hi);
     if (!(te > t)) return TVRAY_ESS_BOUND_HIT;
-    if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, te, tvray_kd_is_filled(dim))) return TVRAY_ESS_STOPPED;
+    const int leaf = tvray_kd_leaf(dim, mixed_occ, cells, r, t, te, visited, TVRAY_ESS_VISITOR_ARGS);
+    if (leaf != TVRAY_ESS_DONE) return leaf;
     t = te;
     while (i != 0u) {
       tvray_kd_parent_box(nodes, stride, cells, i, lo, hi);
@@ -253,8 +300,9 @@ TVRAY_INLINE int tvray_kd_backtrack(const TVRAY_GLOBAL tvray_u8* nodes, int stri
 /* kd-stack (4.3.3): the far child is pushed with the ray's exit from it; the
  * stack (capacity >= max_depth + 1) lives in local memory on the device. */
 TVRAY_INLINE int tvray_kd_stack(const TVRAY_GLOBAL tvray_u8* nodes, int stride, int max_depth,
-                                const TVRAY_PRIVATE int* cells, const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo,
-                                float t_hi, TVRAY_LOCAL tvray_ess_stack_entry* stack, int capacity,
+                                const TVRAY_GLOBAL tvray_u8* mixed_occ, const TVRAY_PRIVATE int* cells,
+                                const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo, float t_hi,
+                                TVRAY_LOCAL tvray_ess_stack_entry* stack, int capacity,
                                 TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
   float t = t_lo;
   int sp = 0;
@@ -270,7 +318,8 @@ TVRAY_INLINE int tvray_kd_stack(const TVRAY_GLOBAL tvray_u8* nodes, int stride, 
       const int dim = tvray_kd_dim(nodes, stride, i);
       ++*visited;
       if (tvray_kd_is_leaf(dim)) {
-        if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, t_end, tvray_kd_is_filled(dim))) return TVRAY_ESS_STOPPED;
+        const int leaf = tvray_kd_leaf(dim, mixed_occ, cells, r, t, t_end, visited, TVRAY_ESS_VISITOR_ARGS);
+        if (leaf != TVRAY_ESS_DONE) return leaf;
         t = t_end;
         break;
       }
@@ -432,34 +481,7 @@ TVRAY_INLINE int tvray_octree_stack(const TVRAY_GLOBAL tvray_u8* nodes, int dept
   return TVRAY_ESS_DONE;
 }
 
-/* ---- baselines over the cell grid -----------------------------------------*/
-
-/* Macrocell-grid 3-D DDA (Amanatides & Woo, as Open VKL walks its macrocells):
- * cell by cell; the next cell's exits come from integer planes, not from
- * accumulated increments. cells_occ: one uchar per cell, x fastest. */
-TVRAY_INLINE int tvray_macrocell_dda(const TVRAY_GLOBAL tvray_u8* cells_occ, const TVRAY_PRIVATE int* cells,
-                                     const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo, float t_hi,
-                                     TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
-  float t = t_lo;
-  if (!(t_hi > t_lo)) return TVRAY_ESS_DONE;
-  int c[3];
-  for (int a = 0; a < 3; ++a) c[a] = tvray_locate_cell(r, a, t, cells[a]);
-  for (int guard = tvray_ess_box_bound(cells); t < t_hi; --guard) {
-    if (guard <= 0) return TVRAY_ESS_BOUND_HIT;
-    ++*visited;
-    int lo[3] = {c[0], c[1], c[2]}, hi[3] = {c[0] + 1, c[1] + 1, c[2] + 1};
-    const float te = fmin(tvray_box_exit(r, lo, hi, cells), t_hi);
-    if (!(te > t)) return TVRAY_ESS_BOUND_HIT;
-    const size_t idx = ((size_t)c[2] * (size_t)cells[1] + (size_t)c[1]) * (size_t)cells[0] + (size_t)c[0];
-    if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, te, cells_occ[idx] != 0)) return TVRAY_ESS_STOPPED;
-    for (int a = 0; a < 3; ++a) { /* step every axis whose face the ray leaves through at te */
-      if (r->d[a] > 0.0f && hi[a] < cells[a] && tvray_plane_t(r, a, (float)hi[a]) == te) ++c[a];
-      if (r->d[a] < 0.0f && lo[a] > 0 && tvray_plane_t(r, a, (float)lo[a]) == te) --c[a];
-    }
-    t = te;
-  }
-  return TVRAY_ESS_DONE;
-}
+/* ---- distance map ----------------------------------------------------------*/
 
 /* Chebyshev distance-map leaping (Deakin & Knackstedt 2020): in an empty cell
  * of distance d the cube of cells within d - 1 is empty, so the ray leaves

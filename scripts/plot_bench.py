@@ -6,7 +6,8 @@ samples taken next to the ideal samples. Usage:
 
   plot_bench.py bench.json [more.json ...] --out DIR
 
-Each bar is labelled structure/traversal/layout/search/depth (plus the image
+Each bar is labelled structure/traversal/layout/search/depth (+dda where
+kd MIXED leaves are walked by DDA; plus the image
 size when a file holds several); configurations whose image is not bitwise
 equal to the naive renderer's are hatched, outlined in red and marked "!=" in
 their label. One PNG per input (the results' "input", else the file's) is
@@ -71,6 +72,8 @@ def label(r, with_size):
     parts = [str(r.get("structure", "?")), str(r.get("traversal", "?")), str(r.get("node_layout", "none")),
              str(r.get("slab_search", "none")), f"d{depth}" if isinstance(depth, int) else "d-"]
     text = "/".join(parts)
+    if r.get("mixed_leaves") == "dda":
+        text += "+dda"
     if with_size and r.get("image_size"):
         text += f" @{r['image_size']}"
     if equal(r) is False:

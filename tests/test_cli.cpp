@@ -282,6 +282,9 @@ TEST_CASE("render --structure: every structure and traversal gives the naive ima
        "kdtree/backtrack/box8/scan/18"},
       {"--structure kdtree --traversal backtrack --node-layout compact2 --max-depth 6 --cell-size 4",
        "kdtree/backtrack/compact2/summed/6"},
+      {"--structure kdtree --traversal stack --max-depth 3 --mixed-leaves dda", "kdtree/stack/box8/summed/3+dda"},
+      {"--structure kdtree --traversal backtrack --node-layout compact2 --max-depth 3 --mixed-leaves dda",
+       "kdtree/backtrack/compact2/summed/3+dda"},
       {"--structure macrocell --traversal dda", "macrocell/dda"},
       {"--structure macrocell --cell-size 4", "macrocell/dda"},
       {"--structure distmap --traversal leap", "distmap/leap"},
@@ -386,6 +389,9 @@ TEST_CASE("render rejects unknown structure names and combinations", "[cli][ess]
   SECTION("unknown slab search") {
     require_one_line_error(tvray("render " + vol + " --structure kdtree --slab-search binary" + out), "binary");
   }
+  SECTION("unknown mixed-leaf mode") {
+    require_one_line_error(tvray("render " + vol + " --structure kdtree --mixed-leaves split" + out), "split");
+  }
   SECTION("kd-tree deeper than it may be") {
     Run r = tvray("render " + vol + " --structure kdtree --max-depth 40" + out);
     require_one_line_error(r, "--max-depth");
@@ -417,21 +423,21 @@ TEST_CASE("bench measures every structure configuration against the naive render
   const auto& results = doc["results"];
   REQUIRE(results.is_array());
   // naive 1 + octree 2 traversals + kd-tree 3 traversals x 2 node layouts x 2
-  // slab searches x 1 depth + macrocell 1 + distmap 1.
-  REQUIRE(results.size() == 1 + 2 + 3 * 2 * 2 + 1 + 1);
+  // slab searches x 2 mixed-leaf modes x 1 depth + macrocell 1 + distmap 1.
+  REQUIRE(results.size() == 1 + 2 + 3 * 2 * 2 * 2 + 1 + 1);
   std::map<std::string, int> per_structure;
   std::set<std::string> distinct;
   double naive_samples = -1;
   for (const auto& e : results) {
     INFO(e.dump());
     for (const char* field :
-         {"structure", "traversal", "node_layout", "slab_search", "max_depth", "build_ms", "render_ms", "samples",
-          "ideal_samples", "bitwise_equal_naive", "nodes_visited_per_ray", "structure_bytes"})
+         {"structure", "traversal", "node_layout", "slab_search", "mixed_leaves", "max_depth", "build_ms", "render_ms",
+          "samples", "ideal_samples", "bitwise_equal_naive", "nodes_visited_per_ray", "structure_bytes"})
       CHECK(e.contains(field));
     per_structure[e["structure"].get<std::string>()]++;
     distinct.insert(e["structure"].get<std::string>() + "/" + e["traversal"].get<std::string>() + "/" +
                     e["node_layout"].get<std::string>() + "/" + e["slab_search"].get<std::string>() + "/" +
-                    std::to_string(e["max_depth"].get<int>()));
+                    e["mixed_leaves"].get<std::string>() + "/" + std::to_string(e["max_depth"].get<int>()));
     CHECK(e["bitwise_equal_naive"] == true);
     CHECK(e["build_ms"].get<double>() >= 0);
     CHECK(e["render_ms"].get<double>() >= 0);
@@ -445,10 +451,12 @@ TEST_CASE("bench measures every structure configuration against the naive render
       CHECK(e["nodes_visited_per_ray"].get<double>() > 0);
     }
     if (e["structure"] == "kdtree") CHECK(e["max_depth"] == 6);
+    // Walking MIXED leaves by DDA takes exactly the ideal samples.
+    if (e["mixed_leaves"] == "dda") CHECK(e["samples"].get<double>() == e["ideal_samples"].get<double>());
   }
   CHECK(distinct.size() == results.size());
   CHECK(per_structure ==
-        std::map<std::string, int>{{"naive", 1}, {"octree", 2}, {"kdtree", 12}, {"macrocell", 1}, {"distmap", 1}});
+        std::map<std::string, int>{{"naive", 1}, {"octree", 2}, {"kdtree", 24}, {"macrocell", 1}, {"distmap", 1}});
   REQUIRE(naive_samples > 0);
   for (const auto& e : results) {
     INFO(e.dump());
@@ -465,7 +473,7 @@ TEST_CASE("bench lists select configurations; cameras come from a file", "[cli][
   SECTION("one kd-tree configuration") {
     Run r =
         tvray("bench " + vol + " --traversals stack --structures kdtree --node-layouts compact2 --slab-searches scan" +
-              kBenchSmall + " --json " + json_path);
+              " --mixed-leaves dda" + kBenchSmall + " --json " + json_path);
     INFO(r.err);
     REQUIRE(r.status == 0);
     const auto results = read_json(json_path)["results"];
@@ -474,6 +482,7 @@ TEST_CASE("bench lists select configurations; cameras come from a file", "[cli][
     CHECK(results[0]["traversal"] == "stack");
     CHECK(results[0]["node_layout"] == "compact2");
     CHECK(results[0]["slab_search"] == "scan");
+    CHECK(results[0]["mixed_leaves"] == "dda");
     CHECK(results[0]["max_depth"] == 6);
     CHECK(results[0]["bitwise_equal_naive"] == true);
   }
@@ -526,6 +535,7 @@ TEST_CASE("bench lists select configurations; cameras come from a file", "[cli][
   SECTION("unknown structure") { require_bench_error(" --structures nonsense" + kBenchSmall, "nonsense"); }
   SECTION("unknown traversal") { require_bench_error(" --traversals nonsense" + kBenchSmall, "nonsense"); }
   SECTION("unknown node layout") { require_bench_error(" --node-layouts box16" + kBenchSmall, "box16"); }
+  SECTION("unknown mixed-leaf mode") { require_bench_error(" --mixed-leaves split" + kBenchSmall, "--mixed-leaves"); }
   SECTION("lists that select nothing") {
     require_bench_error(" --structures octree --traversals leap" + kBenchSmall, "select no configuration");
   }

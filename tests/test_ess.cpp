@@ -169,13 +169,14 @@ void check_tiling(const std::vector<Interval>& iv, const TestRay& ray) {
   }
 }
 
-// No point well inside an interval reported empty lies in an occupied cell.
-// Points within 1e-3 cells of a cell face are skipped (either side is right).
-int check_empty_intervals(const std::vector<Interval>& iv, const TestRay& ray, const Grid& g) {
+// No point well inside an interval reported empty (filled = 0) lies in an
+// occupied cell, or inside one reported filled (1) in an empty cell. Points
+// within 1e-3 cells of a cell face are skipped (either side is right).
+int check_interval_cells(const std::vector<Interval>& iv, const TestRay& ray, const Grid& g, int filled) {
   INFO(describe(ray));
   int checked = 0;
   for (const Interval& i : iv) {
-    if (i.filled) continue;
+    if (i.filled != filled) continue;
     for (int k = 1; k < 8; ++k) {
       const double t = double(i.t0) + (double(i.t1) - double(i.t0)) * k / 8.0;
       int c[3];
@@ -187,14 +188,21 @@ int check_empty_intervals(const std::vector<Interval>& iv, const TestRay& ray, c
       }
       if (near_face) continue;
       ++checked;
-      if (g.at(c[0], c[1], c[2])) {
-        FAIL_CHECK("occupied cell (" << c[0] << "," << c[1] << "," << c[2] << ") inside an empty interval [" << i.t0
-                                     << ", " << i.t1 << "] at t = " << t);
+      if (bool(g.at(c[0], c[1], c[2])) != bool(filled)) {
+        FAIL_CHECK((filled ? "empty" : "occupied") << " cell (" << c[0] << "," << c[1] << "," << c[2] << ") inside "
+                                                   << (filled ? "a filled" : "an empty") << " interval [" << i.t0
+                                                   << ", " << i.t1 << "] at t = " << t);
         return checked;
       }
     }
   }
   return checked;
+}
+int check_empty_intervals(const std::vector<Interval>& iv, const TestRay& ray, const Grid& g) {
+  return check_interval_cells(iv, ray, g, 0);
+}
+int check_filled_intervals(const std::vector<Interval>& iv, const TestRay& ray, const Grid& g) {
+  return check_interval_cells(iv, ray, g, 1);
 }
 
 struct KdArrays {
@@ -241,7 +249,7 @@ std::vector<Grid> test_grids(std::mt19937& rng) {
 TEST_CASE("kd-restart, kd-backtrack and kd-stack report the same intervals, both node layouts", "[ess][kdtree]") {
   std::mt19937 rng(4242);
   std::printf("test_ess: kd traversals seed 4242\n");
-  int rays_total = 0, checked = 0;
+  int rays_total = 0, checked = 0, checked_filled = 0;
   for (const Grid& g : test_grids(rng)) {
     for (int depth : {16, 3}) {
       const KdArrays kd = host_kd(g, depth);
@@ -249,33 +257,43 @@ TEST_CASE("kd-restart, kd-backtrack and kd-stack report the same intervals, both
       host_ess::tvray_ess_stack_entry stack[32];
       for (const TestRay& ray : test_rays(g.cells, rng, 60)) {
         INFO("cells " << to_string(g.cells) << " depth " << depth << " " << describe(ray));
-        std::vector<Interval> lists[6];
-        uint32_t visited = 0;
-        for (int layout = 0; layout < 2; ++layout) {
-          const uint8_t* nodes = layout == 0 ? kd.box8.data() : kd.compact2.data();
-          const int stride = layout == 0 ? 8 : 2;
-          host_ess::tvray_ess_visitor v0{&lists[3 * layout + 0]}, v1{&lists[3 * layout + 1]},
-              v2{&lists[3 * layout + 2]};
-          REQUIRE(host_ess::tvray_kd_restart(nodes, stride, depth, cells, &ray.r, ray.t_lo, ray.t_hi, &visited,
-                                             &v0) == host_ess::TVRAY_ESS_DONE);
-          REQUIRE(host_ess::tvray_kd_backtrack(nodes, stride, depth, cells, &ray.r, ray.t_lo, ray.t_hi, &visited,
-                                               &v1) == host_ess::TVRAY_ESS_DONE);
-          REQUIRE(host_ess::tvray_kd_stack(nodes, stride, depth, cells, &ray.r, ray.t_lo, ray.t_hi, stack, depth + 1,
-                                           &visited, &v2) == host_ess::TVRAY_ESS_DONE);
+        // Twice: MIXED leaves composited whole (thesis), then walked by DDA.
+        for (int mixed = 0; mixed < 2; ++mixed) {
+          const uint8_t* mixed_occ = mixed ? g.occ.data() : nullptr;
+          std::vector<Interval> lists[6];
+          uint32_t visited = 0;
+          for (int layout = 0; layout < 2; ++layout) {
+            const uint8_t* nodes = layout == 0 ? kd.box8.data() : kd.compact2.data();
+            const int stride = layout == 0 ? 8 : 2;
+            host_ess::tvray_ess_visitor v0{&lists[3 * layout + 0]}, v1{&lists[3 * layout + 1]},
+                v2{&lists[3 * layout + 2]};
+            REQUIRE(host_ess::tvray_kd_restart(nodes, stride, depth, mixed_occ, cells, &ray.r, ray.t_lo, ray.t_hi,
+                                               &visited, &v0) == host_ess::TVRAY_ESS_DONE);
+            REQUIRE(host_ess::tvray_kd_backtrack(nodes, stride, depth, mixed_occ, cells, &ray.r, ray.t_lo, ray.t_hi,
+                                                 &visited, &v1) == host_ess::TVRAY_ESS_DONE);
+            REQUIRE(host_ess::tvray_kd_stack(nodes, stride, depth, mixed_occ, cells, &ray.r, ray.t_lo, ray.t_hi,
+                                             stack, depth + 1, &visited, &v2) == host_ess::TVRAY_ESS_DONE);
+          }
+          for (int k = 1; k < 6; ++k) {
+            INFO("mixed leaves " << (mixed ? "dda" : "composite") << ", traversal " << k
+                                 << " (0-2: restart, backtrack, stack on box8; 3-5 on compact2)");
+            CHECK(lists[k] == lists[0]);
+          }
+          check_tiling(lists[0], ray);
+          checked += check_empty_intervals(lists[0], ray, g);
+          // With MIXED leaves walked, every filled interval lies in occupied
+          // cells only: the ray takes exactly the ideal samples.
+          if (mixed) checked_filled += check_filled_intervals(lists[0], ray, g);
         }
-        for (int k = 1; k < 6; ++k) {
-          INFO("traversal " << k << " (0-2: restart, backtrack, stack on box8; 3-5 on compact2)");
-          CHECK(lists[k] == lists[0]);
-        }
-        check_tiling(lists[0], ray);
-        checked += check_empty_intervals(lists[0], ray, g);
         ++rays_total;
       }
     }
   }
-  std::printf("test_ess: %d rays, %d points of empty intervals checked\n", rays_total, checked);
+  std::printf("test_ess: %d rays, %d points of empty and %d of filled intervals checked\n", rays_total, checked,
+              checked_filled);
   CHECK(rays_total > 2000);
   CHECK(checked > 1000);
+  CHECK(checked_filled > 1000);
 }
 
 TEST_CASE("octree, macrocell DDA and distance-map traversals tile the ray and skip only empty cells", "[ess]") {
@@ -475,7 +493,12 @@ void check_bitwise(SamplerKind sampler, int camera_limit) {
   std::mt19937 rng(31337);
   const int W = 21, H = 21;
   const std::vector<EssConfig> configs = bitwise_configs();
-  REQUIRE(configs.size() == 16);  // octree x2, kd x3 x2 layouts x2 depths, DDA, leap
+  REQUIRE(configs.size() == 28);  // octree x2, kd x3 x2 layouts x2 depths x2 mixed-leaf modes, DDA, leap
+  size_t dda_config = configs.size();
+  for (size_t k = 0; k < configs.size(); ++k)
+    if (configs[k].structure == Structure::Macrocell) dda_config = k;
+  REQUIRE(dda_config < configs.size());
+  uint64_t ideal_mismatches = 0, ideal_compared = 0;
   uint64_t renders = 0, differing = 0, frames_with_samples = 0, skipped_samples = 0;
   for (Scene& sc : scenes()) {
     RenderSettings st;
@@ -500,9 +523,11 @@ void check_bitwise(SamplerKind sampler, int camera_limit) {
       const Image naive = renderer.render(cams[c], st, &naive_stats);
       CHECK(naive_stats.bound_hits == 0);
       frames_with_samples += naive_stats.samples > 0;
+      std::vector<uint64_t> samples(configs.size());
       for (size_t k = 0; k < configs.size(); ++k) {
         FrameStats fs;
         const Image img = renderer.render(cams[c], st, &fs, &views[k]);
+        samples[k] = fs.samples;
         ++renders;
         const bool same = std::memcmp(img.rgba.data(), naive.rgba.data(), img.rgba.size() * sizeof(float)) == 0;
         if (!same || fs.bound_hits != 0) {
@@ -522,8 +547,19 @@ void check_bitwise(SamplerKind sampler, int camera_limit) {
         CHECK(fs.samples <= naive_stats.samples);
         skipped_samples += naive_stats.samples - std::min(naive_stats.samples, fs.samples);
       }
+      // kd-trees whose MIXED leaves are walked take exactly the cell-exact
+      // DDA's samples (the benchmark's ideal count).
+      for (size_t k = 0; k < configs.size(); ++k) {
+        if (configs[k].mixed_leaves != MixedLeaves::Dda) continue;
+        ++ideal_compared;
+        if (samples[k] != samples[dda_config] && ++ideal_mismatches <= 5)
+          FAIL_CHECK(sc.name << ", " << configs[k].label() << ", camera " << c << ": " << samples[k]
+                             << " samples, the DDA " << samples[dda_config]);
+      }
     }
   }
+  CHECK(ideal_compared > 0);
+  CHECK(ideal_mismatches == 0);
   std::printf("test_ess: %s sampler: %llu skipping renders, %llu differ from naive; %llu lattice samples skipped\n",
               sampler_name(sampler), (unsigned long long)renders, (unsigned long long)differing,
               (unsigned long long)skipped_samples);
@@ -548,7 +584,7 @@ TEST_CASE("every structure and traversal renders bitwise the naive image (image 
 }
 
 TEST_CASE("configuration names and combinations", "[ess]") {
-  CHECK(all_configs({24}).size() == 1 + 2 + 3 * 2 * 2 + 1 + 1);
+  CHECK(all_configs({24}).size() == 1 + 2 + 3 * 2 * 2 * 2 + 1 + 1);
   EssConfig c;
   c.structure = Structure::KdTree;
   c = normalized(c);
@@ -556,6 +592,10 @@ TEST_CASE("configuration names and combinations", "[ess]") {
   CHECK(c.node_layout == NodeLayout::Box8);
   CHECK(c.max_depth == 24);
   CHECK(c.label() == "kdtree/stack/box8/summed/24");
+  CHECK(c.mixed_leaves == MixedLeaves::Composite);  // the thesis's default
+  c.mixed_leaves = parse_mixed_leaves("dda");
+  CHECK(c.label() == "kdtree/stack/box8/summed/24+dda");
+  CHECK_THROWS_WITH(parse_mixed_leaves("split"), Catch::Contains("--mixed-leaves: unknown name 'split'"));
   EssConfig bad;
   bad.structure = Structure::Octree;
   bad.traversal = Traversal::Backtrack;

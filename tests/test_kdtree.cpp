@@ -4,7 +4,8 @@
 // 4.2/4.3 written here from the definitions: slab emptiness by counting the
 // slab's cells, maximal runs enumerated, then the split rules. Also the tree
 // invariants (leaves tile the root, EMPTY leaves hold no occupied cell, FULL
-// leaves, children partition the parent, unused slots UNUSED), the
+// leaves only occupied ones, MIXED leaves both and only at max depth, children
+// partition the parent, unused slots UNUSED), the
 // hand-worked cases of fig 4.2/4.3, the live counts per depth, the
 // EmptinessGrid path, bad input, and construct_depth times at 128^3 cells.
 #include <catch2/catch.hpp>
@@ -117,7 +118,7 @@ Decision oracle(const Occupancy& o, const Box& box, int depth, int max_depth) {
   const uint64_t n = brute_count(o, box), vol = box.volume();
   if (n == 0) return Decision{TVRAY_KD_EMPTY};
   if (n == vol) return Decision{vol == 1 ? TVRAY_KD_CELL : TVRAY_KD_FULL};
-  if (depth >= max_depth) return Decision{TVRAY_KD_FULL};
+  if (depth >= max_depth) return Decision{TVRAY_KD_MIXED};
   const Run r = oracle_run(o, box);
   if (r.axis >= 0) {
     const int lo = box.a[r.axis], hi = box.b[r.axis];
@@ -159,7 +160,7 @@ size_t first_difference(const std::vector<tvray_kd_node_box8>& a, const std::vec
 }
 
 struct TreeStats {
-  size_t inner = 0, empty = 0, full = 0, cell = 0, full_at_max = 0, unused = 0;
+  size_t inner = 0, empty = 0, full = 0, cell = 0, mixed = 0, unused = 0;
   std::vector<uint32_t> launched;  // per depth: nodes construct_depth must have decided
 };
 
@@ -172,7 +173,8 @@ TreeStats check_tree(const std::vector<tvray_kd_node_box8>& t, const Occupancy& 
   TreeStats s;
   s.launched.assign(size_t(max_depth) + 1, 0);
   std::vector<uint8_t> visited(slots, 0), covered(o.occ.size(), 0);
-  size_t bad_box = 0, bad_oracle = 0, bad_inner = 0, bad_empty = 0, bad_full = 0, bad_cell = 0, bad_leaf_plane = 0;
+  size_t bad_box = 0, bad_oracle = 0, bad_inner = 0, bad_empty = 0, bad_full = 0, bad_cell = 0, bad_mixed = 0,
+         bad_leaf_plane = 0;
   size_t first_bad = SIZE_MAX;
   auto fail = [&](size_t& counter, uint32_t slot) {
     if (counter++ == 0 && first_bad == SIZE_MAX) first_bad = slot;
@@ -226,9 +228,13 @@ TreeStats check_tree(const std::vector<tvray_kd_node_box8>& t, const Occupancy& 
         break;
       case TVRAY_KD_FULL:
         ++s.full;
-        // Contains an occupied cell; below max depth entirely occupied; never one cell (that is CELL).
-        if (count == 0 || vol < 2 || (it.depth < max_depth && count != vol)) fail(bad_full, it.slot);
-        if (count != vol) ++s.full_at_max;
+        // Entirely occupied; never one cell (that is CELL).
+        if (count != vol || vol < 2) fail(bad_full, it.slot);
+        break;
+      case TVRAY_KD_MIXED:
+        ++s.mixed;
+        // Only at max depth, and holds both occupied and empty cells.
+        if (it.depth != max_depth || count == 0 || count == vol) fail(bad_mixed, it.slot);
         break;
       case TVRAY_KD_CELL:
         ++s.cell;
@@ -258,6 +264,7 @@ TreeStats check_tree(const std::vector<tvray_kd_node_box8>& t, const Occupancy& 
   CHECK(bad_inner == 0);
   CHECK(bad_empty == 0);
   CHECK(bad_full == 0);
+  CHECK(bad_mixed == 0);
   CHECK(bad_cell == 0);
   CHECK(bad_leaf_plane == 0);
   CHECK(bad_cover == 0);
@@ -520,13 +527,13 @@ TEST_CASE("kd-tree split rules on hand-worked 2-D-like boxes (figs 4.2, 4.3)", "
     CHECK(root_split(full_grid({5, 3, 2})).split_dim == TVRAY_KD_FULL);
     CHECK(root_split(empty_grid({5, 3, 2})).split_dim == TVRAY_KD_EMPTY);
     const Occupancy diag = from_rows({"#...", ".#..", "..#.", "...#"});
-    CHECK(root_split(diag, 0).split_dim == TVRAY_KD_FULL);  // mixed at max depth
+    CHECK(root_split(diag, 0).split_dim == TVRAY_KD_MIXED);  // mixed at max depth
     const auto t = device_tree(diag, 1);
     check_node(t, 0, 0, 2, Box{{0, 0, 0}, {4, 4, 1}});
-    check_node(t, 1, TVRAY_KD_FULL, 0, Box{{0, 0, 0}, {2, 4, 1}});
-    check_node(t, 2, TVRAY_KD_FULL, 0, Box{{2, 0, 0}, {4, 4, 1}});
+    check_node(t, 1, TVRAY_KD_MIXED, 0, Box{{0, 0, 0}, {2, 4, 1}});
+    check_node(t, 2, TVRAY_KD_MIXED, 0, Box{{2, 0, 0}, {4, 4, 1}});
     const TreeStats st = check_tree(t, diag, 1);
-    CHECK(st.full_at_max == 2);
+    CHECK(st.mixed == 2);
   }
 }
 
@@ -570,7 +577,7 @@ TEST_CASE("device kd-tree equals the host build and the oracle on many grids", "
     total.empty += s.empty;
     total.full += s.full;
     total.cell += s.cell;
-    total.full_at_max += s.full_at_max;
+    total.mixed += s.mixed;
   };
   SECTION("random occupancy") {
     for (Dims d : {Dims{1, 1, 1}, Dims{5, 3, 7}, Dims{16, 16, 16}, Dims{33, 20, 9}, Dims{1, 40, 23},
@@ -583,19 +590,19 @@ TEST_CASE("device kd-tree equals the host build and the oracle on many grids", "
         }
       }
     }
-    // Shallow trees: mixed nodes at the max depth become FULL.
+    // Shallow trees: mixed nodes at the max depth become MIXED leaves.
     for (int D : {0, 1, 3, 6}) add(check_all(random_occupancy({19, 13, 11}, 0.3, 2, rng), D));
     CHECK(total.inner > 0);
     CHECK(total.empty > 0);
     CHECK(total.full > 0);
     CHECK(total.cell > 0);
-    CHECK(total.full_at_max > 0);
+    CHECK(total.mixed > 0);
   }
   SECTION("sphere shells") {
     add(check_all(sphere_shell({40, 40, 40}, 20, 20, 20, 14, 16), 18));
     add(check_all(sphere_shell({37, 25, 30}, 10, 12, 20, 6, 7.5), 18));  // off centre, clipped by the box
     add(check_all(sphere_shell({24, 24, 24}, 12, 12, 12, 5, 9), 8));     // max depth reached
-    CHECK(total.full_at_max > 0);
+    CHECK(total.mixed > 0);
   }
   SECTION("single occupied cell") {
     const Dims d{17, 9, 12};

@@ -34,6 +34,7 @@ std::vector<std::string> split_list(const std::string& text);
 // The options that pick an empty-space skipping configuration (render, bench).
 struct EssOptions {
   std::string structure = "naive", traversal, node_layout = "box8", slab_search = "summed", view = "image";
+  std::string mixed_leaves = "composite";
   int max_depth = 24, cell_size = 8;
   void add(CLI::App* cmd, bool with_view);
   EssConfig config() const;  // validated; throws tvray::Error on bad names or combinations
@@ -48,7 +49,7 @@ Image debug_view(const FrameStats& stats, int width, int height, const std::stri
 
 struct EssBenchOptions {
   std::string input, device, sampler = "auto", sizes = "512x512", json_path, cameras_file;
-  std::string structures, traversals, node_layouts, slab_searches, max_depths = "14,18,24";
+  std::string structures, traversals, node_layouts, slab_searches, mixed_leaves, max_depths = "14,18,24";
   int repeat = 5, build_repeat = 3, orbit = 4, cell_size = 8, cells_per_axis = 0;
 };
 

@@ -28,6 +28,10 @@ void EssOptions::add(CLI::App* cmd, bool with_view) {
   cmd->add_option("--slab-search", slab_search, "kd-tree build: summed (O(1) per slab) or scan (thesis)")
       ->capture_default_str();
   cmd->add_option("--max-depth", max_depth, "kd-tree max depth (thesis: 14, 18, 24)")->capture_default_str();
+  cmd->add_option("--mixed-leaves", mixed_leaves,
+                  "kd-tree leaves at max depth that hold empty cells: composite (thesis: sample them whole) or dda "
+                  "(walk their cells on the emptiness grid)")
+      ->capture_default_str();
   cmd->add_option("--cell-size", cell_size, "Emptiness cell size in voxels (thesis 4.6: 8)")
       ->capture_default_str()
       ->check(CLI::Range(1, 256));
@@ -45,6 +49,7 @@ EssConfig EssOptions::config() const {
   c.node_layout = parse_node_layout(node_layout);
   c.slab_search = parse_slab_search(slab_search);
   c.max_depth = max_depth;
+  c.mixed_leaves = parse_mixed_leaves(mixed_leaves);
   if (max_depth < 1 || max_depth > 27)
     throw Error("--max-depth " + std::to_string(max_depth) + ": a kd-tree's depth must be 1 .. 27");
   if (view != "image" && view != "boxes" && view != "heat")
@@ -145,13 +150,15 @@ std::vector<EssConfig> requested_configs(const EssBenchOptions& o) {
   check(o.traversals, "--traversals", parse_traversal);
   check(o.node_layouts, "--node-layouts", parse_node_layout);
   check(o.slab_searches, "--slab-searches", parse_slab_search);
+  check(o.mixed_leaves, "--mixed-leaves", parse_mixed_leaves);
   std::vector<EssConfig> out;
   for (const EssConfig& c : all_configs(depths)) {
     if (!want(o.structures, structure_name(c.structure))) continue;
     if (c.structure != Structure::Naive && !want(o.traversals, traversal_name(c.traversal))) continue;
     if (c.structure == Structure::KdTree &&
         (!want(o.node_layouts, node_layout_name(c.node_layout)) ||
-         !want(o.slab_searches, slab_search_name(c.slab_search))))
+         !want(o.slab_searches, slab_search_name(c.slab_search)) ||
+         !want(o.mixed_leaves, mixed_leaves_name(c.mixed_leaves))))
       continue;
     out.push_back(c);
   }
@@ -328,6 +335,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
                          {"traversal", traversal_name(cfg.traversal)},
                          {"node_layout", node_layout_name(cfg.node_layout)},
                          {"slab_search", slab_search_name(cfg.slab_search)},
+                         {"mixed_leaves", mixed_leaves_name(cfg.mixed_leaves)},
                          {"max_depth", cfg.max_depth},
                          {"cell_size", cell_size},
                          {"sampler", sampler_name(renderer.sampler())},

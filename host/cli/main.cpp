@@ -506,6 +506,8 @@ int main(int argc, char** argv) {
                     "Traversals, comma separated: restart,backtrack,stack,dda,leap (default: all)");
   bench->add_option("--node-layouts", bo.ess.node_layouts, "kd-tree node layouts: box8,compact2 (default: both)");
   bench->add_option("--slab-searches", bo.ess.slab_searches, "kd-tree slab searches: scan,summed (default: both)");
+  bench->add_option("--mixed-leaves", bo.ess.mixed_leaves,
+                    "kd-tree MIXED leaves (max depth, empty cells inside): composite,dda (default: both)");
   bench->add_option("--max-depths", bo.ess.max_depths, "kd-tree max depths")->capture_default_str();
   bench->add_option("--cell-size", bo.ess.cell_size, "Emptiness cell size in voxels")->capture_default_str()
       ->check(CLI::Range(1, 256));

@@ -29,6 +29,8 @@ const NameTable<NodeLayout> kLayouts[] = {
     {NodeLayout::None, "none"}, {NodeLayout::Box8, "box8"}, {NodeLayout::Compact2, "compact2"}};
 const NameTable<SlabSearch> kSearches[] = {
     {SlabSearch::None, "none"}, {SlabSearch::Scan, "scan"}, {SlabSearch::Summed, "summed"}};
+const NameTable<MixedLeaves> kMixed[] = {
+    {MixedLeaves::None, "none"}, {MixedLeaves::Composite, "composite"}, {MixedLeaves::Dda, "dda"}};
 
 template <typename E, size_t N>
 E parse_name(const NameTable<E> (&table)[N], const std::string& name, const char* what) {
@@ -55,10 +57,12 @@ Structure parse_structure(const std::string& n) { return parse_name(kStructures,
 Traversal parse_traversal(const std::string& n) { return parse_name(kTraversals, n, "--traversal"); }
 NodeLayout parse_node_layout(const std::string& n) { return parse_name(kLayouts, n, "--node-layout"); }
 SlabSearch parse_slab_search(const std::string& n) { return parse_name(kSearches, n, "--slab-search"); }
+MixedLeaves parse_mixed_leaves(const std::string& n) { return parse_name(kMixed, n, "--mixed-leaves"); }
 const char* structure_name(Structure s) { return name_of(kStructures, s); }
 const char* traversal_name(Traversal t) { return name_of(kTraversals, t); }
 const char* node_layout_name(NodeLayout l) { return name_of(kLayouts, l); }
 const char* slab_search_name(SlabSearch s) { return name_of(kSearches, s); }
+const char* mixed_leaves_name(MixedLeaves m) { return name_of(kMixed, m); }
 
 std::string EssConfig::label() const {
   std::string s = structure_name(structure);
@@ -66,7 +70,7 @@ std::string EssConfig::label() const {
   s += std::string("/") + traversal_name(traversal);
   if (structure == Structure::KdTree)
     s += std::string("/") + node_layout_name(node_layout) + "/" + slab_search_name(slab_search) + "/" +
-         std::to_string(max_depth);
+         std::to_string(max_depth) + (mixed_leaves == MixedLeaves::Dda ? "+dda" : "");
   return s;
 }
 
@@ -101,12 +105,14 @@ EssConfig normalized(EssConfig c) {
     if (c.node_layout == NodeLayout::None) c.node_layout = NodeLayout::Box8;
     if (c.slab_search == SlabSearch::None) c.slab_search = SlabSearch::Summed;
     if (c.max_depth == 0) c.max_depth = 24;
+    if (c.mixed_leaves == MixedLeaves::None) c.mixed_leaves = MixedLeaves::Composite;
     if (c.max_depth < 1 || c.max_depth > 27)
       throw Error("--max-depth " + std::to_string(c.max_depth) + ": a kd-tree's depth must be 1 .. 27");
   } else {
     c.node_layout = NodeLayout::None;
     c.slab_search = SlabSearch::None;
     c.max_depth = 0;
+    c.mixed_leaves = MixedLeaves::None;
   }
   return c;
 }
@@ -124,12 +130,14 @@ std::vector<EssConfig> all_configs(const std::vector<int>& kd_depths) {
       }
       for (int depth : kd_depths)
         for (NodeLayout l : {NodeLayout::Box8, NodeLayout::Compact2})
-          for (SlabSearch search : {SlabSearch::Summed, SlabSearch::Scan}) {
-            c.node_layout = l;
-            c.slab_search = search;
-            c.max_depth = depth;
-            out.push_back(normalized(c));
-          }
+          for (SlabSearch search : {SlabSearch::Summed, SlabSearch::Scan})
+            for (MixedLeaves mixed : {MixedLeaves::Composite, MixedLeaves::Dda}) {
+              c.node_layout = l;
+              c.slab_search = search;
+              c.max_depth = depth;
+              c.mixed_leaves = mixed;
+              out.push_back(normalized(c));
+            }
     }
   }
   return out;
@@ -250,6 +258,7 @@ bool EmptySpaceSkipping::view(const EssConfig& config, SkipView& v) const {
       v.node_stride = box8 ? 8 : 2;
       v.depth = c.max_depth;
       v.stack_capacity = c.max_depth + 1;
+      if (c.mixed_leaves == MixedLeaves::Dda) v.mixed_cells = &m.grid.occupied_buffer();
       break;
     }
     case Structure::Macrocell:
@@ -276,7 +285,8 @@ uint64_t EmptySpaceSkipping::structure_bytes(const EssConfig& config) const {
     case Structure::KdTree: {
       auto it = m.kdtrees.find({c.max_depth, int(c.slab_search)});
       if (it == m.kdtrees.end()) return 0;
-      return uint64_t(it->second->slot_count()) * (c.node_layout == NodeLayout::Box8 ? 8u : 2u);
+      const uint64_t nodes = uint64_t(it->second->slot_count()) * (c.node_layout == NodeLayout::Box8 ? 8u : 2u);
+      return nodes + (c.mixed_leaves == MixedLeaves::Dda ? m.grid.cells().count() : 0u);
     }
     case Structure::Macrocell:
       return m.grid.cells().count();

@@ -287,6 +287,9 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     // One stack per work-item in local memory (thesis: shared memory).
     cl_check(k.setArg(arg++, cl::Local(lx * ly * size_t(skip->stack_capacity) * 8)), "clSetKernelArg", "stacks");
     set_kernel_arg(k, arg++, cl_int(skip->stack_capacity), "stack capacity");
+    // A valid buffer either way: the kernel reads it only when mixed_dda is set.
+    set_kernel_arg(k, arg++, skip->mixed_cells ? *skip->mixed_cells : *skip->bytes, "mixed-leaf occupancy");
+    set_kernel_arg(k, arg++, cl_int(skip->mixed_cells ? 1 : 0), "mixed_dda");
   }
   const cl::NDRange global((settings.width + lx - 1) / lx * lx, (settings.height + ly - 1) / ly * ly);
   cl::Event ev;

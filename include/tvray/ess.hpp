@@ -19,15 +19,20 @@ enum class Structure { Naive, Octree, KdTree, Macrocell, DistMap };
 enum class Traversal { None, Restart, Backtrack, Stack, Dda, Leap };
 enum class NodeLayout { None, Box8, Compact2 };
 enum class SlabSearch { None, Scan, Summed };
+// What a kd traversal does in a MIXED leaf (max depth reached with empty
+// cells inside): composite it whole (the thesis) or walk its cells by DDA.
+enum class MixedLeaves { None, Composite, Dda };
 
 Structure parse_structure(const std::string& name);  // naive|octree|kdtree|macrocell|distmap
 Traversal parse_traversal(const std::string& name);  // none|restart|backtrack|stack|dda|leap
 NodeLayout parse_node_layout(const std::string& name);  // box8|compact2|none
 SlabSearch parse_slab_search(const std::string& name);  // scan|summed|none
+MixedLeaves parse_mixed_leaves(const std::string& name);  // composite|dda|none
 const char* structure_name(Structure s);
 const char* traversal_name(Traversal t);
 const char* node_layout_name(NodeLayout l);
 const char* slab_search_name(SlabSearch s);
+const char* mixed_leaves_name(MixedLeaves m);
 
 struct EssConfig {
   Structure structure = Structure::Naive;
@@ -35,7 +40,9 @@ struct EssConfig {
   NodeLayout node_layout = NodeLayout::None;  // kd-tree only
   SlabSearch slab_search = SlabSearch::None;  // kd-tree only
   int max_depth = 0;                          // kd-tree only (thesis: 14, 18, 24)
-  // "kdtree/stack/box8/summed/24", "octree/restart", "naive"
+  MixedLeaves mixed_leaves = MixedLeaves::None;  // kd-tree only
+  // "kdtree/stack/box8/summed/24" (+dda when MIXED leaves are walked by DDA),
+  // "octree/restart", "naive"
   std::string label() const;
 };
 
@@ -44,8 +51,8 @@ std::vector<Traversal> traversals_of(Structure s);
 // Fills the defaults of a structure's unset fields and throws tvray::Error
 // for combinations that do not exist (e.g. octree with backtrack).
 EssConfig normalized(EssConfig c);
-// Every structure x traversal x node layout x slab search for the given
-// kd-tree depths, naive first.
+// Every structure x traversal x node layout x slab search x mixed-leaf
+// handling for the given kd-tree depths, naive first.
 std::vector<EssConfig> all_configs(const std::vector<int>& kd_depths);
 
 // What the ESS render kernel needs of a built structure (non-owning).
@@ -57,6 +64,7 @@ struct SkipView {
   int cell_size = 8;
   int depth = 0;                // octree depth D or kd max depth
   int stack_capacity = 1;       // entries per work-item (stack traversals)
+  const cl::Buffer* mixed_cells = nullptr;  // kd-tree: cell occupancy to walk MIXED leaves by DDA
 };
 
 // Build times of one configuration's structures, phase by phase (ms).
