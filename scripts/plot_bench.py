@@ -91,7 +91,7 @@ def groups(results):
 
 def print_table(by_input):
     head = ("input", "configuration", "build_ms", "render_ms", "speedup", "samples", "ideal", "ratio", "equal",
-            "visited", "bytes")
+            "visited/ray", "bytes")
     rows = []
     for name, rs in by_input.items():
         sizes = {r.get("image_size") for r in rs}
@@ -106,7 +106,8 @@ def print_table(by_input):
                          f"{render:.3f}", f"{base / render:.2f}" if base > 0 and render > 0 else "-",
                          f"{samples:.0f}", f"{ideal:.0f}" if "ideal_samples" in r else "-",
                          f"{samples / ideal:.3f}" if ideal > 0 else "-", "-" if eq is None else "yes" if eq else "NO",
-                         str(r.get("nodes_visited", "-")), str(r.get("structure_bytes", "-"))))
+                         f"{number(r, 'nodes_visited_per_ray'):.2f}" if "nodes_visited_per_ray" in r else "-",
+                         str(r.get("structure_bytes", "-"))))
     widths = [max(len(h), *(len(row[i]) for row in rows)) if rows else len(h) for i, h in enumerate(head)]
     left = {0, 1}
     for row in [head] + rows:

@@ -270,7 +270,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       ideal_mean += ideal[c] / double(cams.size());
     }
 
-    std::printf("%-34s %-9s %10s %10s %9s %12s %8s %8s %6s\n", "configuration", "size", "build_ms", "render_ms",
+    std::printf("%-40s %-9s %10s %10s %9s %12s %8s %8s %6s\n", "configuration", "size", "build_ms", "render_ms",
                 "speedup", "samples", "/ideal", "visits", "exact");
     for (const EssConfig& cfg : configs) {
       // Structure builds: warm-up, then the median of build_repeat builds per phase.
@@ -326,7 +326,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       double render_ms = 0;
       for (double m : per_cam_ms) render_ms += m / double(per_cam_ms.size());
       const double speedup = render_ms > 0 ? naive_ms / render_ms : 0;
-      std::printf("%-34s %-9s %10.2f %10.2f %8.2fx %12.0f %8.3f %8.2f %6s\n", cfg.label().c_str(), size.c_str(),
+      std::printf("%-40s %-9s %10.2f %10.2f %8.2fx %12.0f %8.3f %8.2f %6s\n", cfg.label().c_str(), size.c_str(),
                   build_ms, render_ms, speedup, samples, ideal_mean > 0 ? samples / ideal_mean : 0.0,
                   visited / rays, equal ? "yes" : "NO");
       std::fflush(stdout);
