@@ -4,7 +4,8 @@
 # -DTVRAY_WITH_OIIO=OFF in BUILD, the ICD loader in .gpu/lib):
 #   1. thesis 5.1's table at 1024^2 on the flower-like 1024^3 set: naive,
 #      octree stack/restart, kd-tree depth 18 and 24 (restart, backtrack,
-#      stack; both node layouts), macrocell DDA, distance map;
+#      stack; both node layouts; MIXED leaves composited or walked by DDA),
+#      macrocell DDA, distance map;
 #   2. kd-tree build on the lambda2-like 529^3 set at 64 cells per axis,
 #      summed-table against scan slab search;
 #   3. the same structures on the real head CT (if .gpu holds it).
@@ -23,7 +24,7 @@ $T bench "$data/flower.raw" --sizes 1024x1024 --max-depths 18,24 --slab-searches
    --repeat $REPEAT --json "$OUT/ess_flower_1024.json" 2>&1 | tee "$OUT/ess_flower_1024.txt"
 rm -f "$data/flower.raw"
 $T generate lambda2 --time 40:40 --out "$data/l2_%02d.raw" 2>&1 | tail -1
-$T bench "$data/l2_40.raw" --structures kdtree --traversals stack --node-layouts box8 --slab-searches scan,summed \
+$T bench "$data/l2_40.raw" --structures kdtree --traversals stack --node-layouts box8 --mixed-leaves composite --slab-searches scan,summed \
    --max-depths 14,18,24 --cells-per-axis 64 --sizes 1024x1024 --orbit 1 --repeat 3 --build-repeat 5 \
    --json "$OUT/ess_lambda2_build.json" 2>&1 | tee "$OUT/ess_lambda2_build.txt"
 $T bench "$data/l2_40.raw" --sizes 1024x1024 --max-depths 18,24 --slab-searches summed --orbit $CAMS \
