@@ -93,8 +93,8 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, __cons
     traversal = tvray_kd_backtrack(structure, node_stride, depth, mixed_occ, cells, &r, v->t_entry, t1, &visited,
                                    TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_ESS_MODE == 5
-    traversal = tvray_kd_stack(structure, node_stride, depth, mixed_occ, cells, &r, v->t_entry, t1, stack, stack_capacity,
-                               &visited, TVRAY_ESS_VISITOR_ARGS);
+    traversal = tvray_kd_stack(structure, node_stride, depth, mixed_occ, cells, &r, v->t_entry, t1, stack,
+                               stack_capacity, &visited, TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_ESS_MODE == 6
     traversal = tvray_macrocell_dda(structure, cells, &r, v->t_entry, t1, &visited, TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_ESS_MODE == 7
