@@ -1,6 +1,7 @@
 #include "tvray/opencl.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -210,8 +211,15 @@ cl::Program& ClContext::program(const std::string& file, const std::string& opti
   cl_int err = CL_SUCCESS;
   cl::Program program(context_, source, false, &err);
   cl_check(err, "clCreateProgramWithSource", file);
+  // Developer knobs for tuning on a device: extra compiler options (e.g.
+  // -cl-nv-verbose, -cl-nv-maxrregcount=64) and the build log on success.
+  if (const char* env = std::getenv("TVRAY_BUILD_OPTIONS")) extra += std::string(" ") + env;
   const std::string opts = options + extra;
   err = program.build(std::vector<cl::Device>{device_}, opts.c_str());
+  if (err == CL_SUCCESS && std::getenv("TVRAY_BUILD_LOG")) {
+    const std::string log = program.getBuildInfo<CL_PROGRAM_BUILD_LOG>(device_);
+    std::fprintf(stderr, "tvray: build log of kernels/%s [%s]:\n%s\n", file.c_str(), opts.c_str(), log.c_str());
+  }
   if (err != CL_SUCCESS) {
     std::string log = program.getBuildInfo<CL_PROGRAM_BUILD_LOG>(device_);
     // The log is multi-line by nature: print it first, then the one-line error.
