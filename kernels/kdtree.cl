@@ -4,7 +4,10 @@
  * launches construct_depth over exactly those, reads back next_count (4
  * bytes) and launches the next depth over the children appended to `next`.
  * Build options: -DTVRAY_KD_SLAB_SCAN selects the thesis's cell scan
- * (occupied is read), else the summed-table search (summed is read). */
+ * (occupied is read), else the summed-table search (summed is read).
+ * construct_depth_group decides the same nodes with the summed table, a
+ * work-group per node: for the first depths, where a GPU would otherwise run
+ * a handful of work-items each looping over hundreds of slabs. */
 #include "kdtree.h"
 
 /* One work-item per live node (the global size may be rounded up): decides
@@ -32,3 +35,39 @@ __kernel void construct_depth(__global const uchar* occupied, __global const uin
   const uint at = atomic_add(next_count, (uint)n);
   for (int c = 0; c < n; ++c) next[at + (uint)c] = children[c];
 }
+
+#ifndef TVRAY_KD_SLAB_SCAN
+/* A work-group per live node (the host launches live_count groups): its
+ * work-items ask the summed table about one slab each, then work-item 0 runs
+ * compute_maxEmptySlabs over the flags and decides the node as
+ * construct_depth does. */
+__kernel void construct_depth_group(__global const uint* summed, int ncx, int ncy, int ncz,
+                                    __global const tvray_kd_live* live, uint live_count, __global tvray_kd_live* next,
+                                    __global uint* next_count, int depth, int max_depth, int layouts,
+                                    __global tvray_kd_node_box8* box8, __global tvray_kd_node_compact2* compact2) {
+  __local uchar empty[3 * TVRAY_KD_MAX_CELLS];
+  const uint g = (uint)get_group_id(0);
+  if (g >= live_count) return; /* the whole group */
+  const tvray_kd_live node = live[g];
+  const tvray_cell3 d = tvray_make_cell3(ncx, ncy, ncz);
+  tvray_cell3 a, b;
+  tvray_kd_live_box(node, &a, &b);
+  const int slabs = depth < max_depth ? tvray_kd_slab_count(a, b) : 0;
+  for (int j = (int)get_local_id(0); j < slabs; j += (int)get_local_size(0)) {
+    int k, i;
+    tvray_kd_slab_of(a, b, j, &k, &i);
+    empty[j] = (uchar)tvray_kd_slab_empty_summed(summed, d, a, b, k, i);
+  }
+  barrier(CLK_LOCAL_MEM_FENCE);
+  if (get_local_id(0) != 0) return;
+  int axis = -1, run_min = 0, run_max = 0;
+  const tvray_u32 n = tvray_count_occupied(summed, d, a, b);
+  if (slabs > 0) tvray_kd_thickest_run(empty, a, b, &axis, &run_min, &run_max);
+  const tvray_kd_split s = tvray_kd_choose_split_plane(a, b, n, axis, run_min, run_max, depth, max_depth);
+  tvray_kd_live children[2];
+  const int c = tvray_kd_write_node(node, s, layouts, box8, compact2, children);
+  if (c == 0) return;
+  const uint at = atomic_add(next_count, (uint)c);
+  for (int e = 0; e < c; ++e) next[at + (uint)e] = children[e];
+}
+#endif

@@ -237,6 +237,14 @@ TVRAY_INLINE tvray_u32 tvray_kd_max_empty_slabs_scan(const TVRAY_GLOBAL tvray_u8
   return n;
 }
 
+/* Slab i of axis k of [a, b) holds no occupied cell: one summed-table query. */
+TVRAY_INLINE int tvray_kd_slab_empty_summed(const TVRAY_GLOBAL tvray_u32* table, tvray_cell3 d, tvray_cell3 a,
+                                            tvray_cell3 b, int k, int i) {
+  tvray_kd_set(&a, k, i);
+  tvray_kd_set(&b, k, i + 1);
+  return tvray_count_occupied(table, d, a, b) == 0u;
+}
+
 /* summed: one tvray_count_occupied per slab, O(extent) per axis. A box with
  * every cell occupied has no empty slab and skips the slab queries. */
 TVRAY_INLINE tvray_u32 tvray_kd_max_empty_slabs_summed(const TVRAY_GLOBAL tvray_u32* table, tvray_cell3 d,
@@ -250,14 +258,41 @@ TVRAY_INLINE tvray_u32 tvray_kd_max_empty_slabs_summed(const TVRAY_GLOBAL tvray_
   for (int k = 0; k < 3; ++k) {
     const int lo = tvray_kd_get(a, k), hi = tvray_kd_get(b, k);
     int start = -1;
-    for (int i = lo; i < hi; ++i) {
-      tvray_cell3 sa = a, sb = b;
-      tvray_kd_set(&sa, k, i);
-      tvray_kd_set(&sb, k, i + 1);
-      tvray_kd_run_step(k, i, tvray_count_occupied(table, d, sa, sb) == 0u, &start, axis, run_min, run_max);
-    }
+    for (int i = lo; i < hi; ++i)
+      tvray_kd_run_step(k, i, tvray_kd_slab_empty_summed(table, d, a, b, k, i), &start, axis, run_min, run_max);
   }
   return n;
+}
+
+/* The slabs of [a, b) numbered axis by axis (x slabs first, then y, z):
+ * slab j is slab *i of axis *k. tvray_kd_slab_count gives how many. */
+TVRAY_INLINE int tvray_kd_slab_count(tvray_cell3 a, tvray_cell3 b) { return (b.x - a.x) + (b.y - a.y) + (b.z - a.z); }
+TVRAY_INLINE void tvray_kd_slab_of(tvray_cell3 a, tvray_cell3 b, int j, TVRAY_PRIVATE int* k, TVRAY_PRIVATE int* i) {
+  int kk = 0;
+  for (; kk < 2; ++kk) {
+    const int extent = tvray_kd_get(b, kk) - tvray_kd_get(a, kk);
+    if (j < extent) break;
+    j -= extent;
+  }
+  *k = kk;
+  *i = tvray_kd_get(a, kk) + j;
+}
+
+/* compute_maxEmptySlabs over slab flags computed in parallel (empty[j] for
+ * slab j as numbered above): the same run rule, in the same order, as the
+ * two searches above, so every search builds the same tree. */
+TVRAY_INLINE void tvray_kd_thickest_run(const TVRAY_LOCAL tvray_u8* empty, tvray_cell3 a, tvray_cell3 b,
+                                        TVRAY_PRIVATE int* axis, TVRAY_PRIVATE int* run_min,
+                                        TVRAY_PRIVATE int* run_max) {
+  *axis = -1;
+  *run_min = 0;
+  *run_max = 0;
+  int j = 0;
+  for (int k = 0; k < 3; ++k) {
+    const int lo = tvray_kd_get(a, k), hi = tvray_kd_get(b, k);
+    int start = -1;
+    for (int i = lo; i < hi; ++i, ++j) tvray_kd_run_step(k, i, empty[j] != 0, &start, axis, run_min, run_max);
+  }
 }
 
 /* Thesis chooseSplitPlane (figs 4.2, 4.3) for the node [a, b) at `depth`

@@ -281,9 +281,19 @@ TreeStats check_all(const Occupancy& o, int max_depth) {
   CHECK(same_bytes(host, host_scan));
   const TreeStats stats = check_tree(host, o, max_depth);
   const Uploaded u = upload(o);
-  for (KdSlabSearch search : {KdSlabSearch::Scan, KdSlabSearch::Summed}) {
-    INFO("search " << kd_slab_search_name(search));
+  // The summed search runs a work-item per node, a work-group per node, or
+  // groups for the depths with at most 3 live nodes and items below.
+  struct Variant {
+    KdSlabSearch search;
+    uint32_t group_nodes_max;
+  };
+  for (Variant var : {Variant{KdSlabSearch::Scan, 0}, Variant{KdSlabSearch::Summed, 0},
+                      Variant{KdSlabSearch::Summed, UINT32_MAX}, Variant{KdSlabSearch::Summed, 3}}) {
+    const KdSlabSearch search = var.search;
+    INFO("search " << kd_slab_search_name(search) << ", work-groups for depths of <= " << var.group_nodes_max
+                   << " live nodes");
     KdTree tree(device());
+    tree.set_group_nodes_max(var.group_nodes_max);
     tree.build(u.occupied, u.summed, o.cells, max_depth, search);
     REQUIRE(tree.max_depth() == max_depth);
     REQUIRE(tree.cells() == o.cells);

@@ -1,6 +1,7 @@
 #include "tvray/kdtree.hpp"
 
 #include <algorithm>
+#include <cstdlib>
 #include <string>
 
 #include "tvray/emptiness_grid.hpp"
@@ -10,7 +11,8 @@ namespace tvray {
 
 namespace {
 
-// Work-items per launch are rounded up to this (construct_depth checks the count).
+// Work-items per launch are rounded up to this (construct_depth checks the
+// count); also construct_depth_group's work-group size.
 constexpr uint32_t kGroupMultiple = 64;
 
 tvray_kd_node_box8 unused_box8() {
@@ -53,7 +55,10 @@ void KdTree::check_build(const Dims& cells, int max_depth) {
                 std::to_string(kKdMaxBuildDepth));
 }
 
-KdTree::KdTree(ClContext& cl) : cl_(cl) {}
+KdTree::KdTree(ClContext& cl) : cl_(cl) {
+  group_nodes_max_ = cl.is_cpu() ? 0u : 4096u;
+  if (const char* env = std::getenv("TVRAY_KD_GROUP_NODES")) group_nodes_max_ = uint32_t(std::strtoul(env, nullptr, 10));
+}
 
 bool KdTree::has(KdLayout layout) const {
   const int bit = layout == KdLayout::Box8 ? TVRAY_KD_LAYOUT_BOX8 : TVRAY_KD_LAYOUT_COMPACT2;
@@ -145,21 +150,45 @@ void KdTree::build(const cl::Buffer& occupied, const cl::Buffer& summed, const D
   set_kernel_arg(k, 12, (bits & TVRAY_KD_LAYOUT_BOX8) ? box8_ : dummy_, "box8");
   set_kernel_arg(k, 13, (bits & TVRAY_KD_LAYOUT_COMPACT2) ? compact2_ : dummy_, "compact2");
 
+  cl::Kernel kg;  // construct_depth_group: same arguments less the occupancy
+  if (!scan && group_nodes_max_ > 0) {
+    kg = cl_.kernel("kdtree.cl", options, "construct_depth_group");
+    set_kernel_arg(kg, 0, summed, "summed");
+    set_kernel_arg(kg, 1, cl_int(cells.x), "ncx");
+    set_kernel_arg(kg, 2, cl_int(cells.y), "ncy");
+    set_kernel_arg(kg, 3, cl_int(cells.z), "ncz");
+    set_kernel_arg(kg, 7, counter_, "next_count");
+    set_kernel_arg(kg, 9, cl_int(max_depth), "max_depth");
+    set_kernel_arg(kg, 10, cl_int(bits), "layouts");
+    set_kernel_arg(kg, 11, (bits & TVRAY_KD_LAYOUT_BOX8) ? box8_ : dummy_, "box8");
+    set_kernel_arg(kg, 12, (bits & TVRAY_KD_LAYOUT_COMPACT2) ? compact2_ : dummy_, "compact2");
+  }
+
   cl_uint live = 1;
   for (int d = 0; d <= max_depth && live > 0; ++d) {
     const int cur = d & 1, nxt = cur ^ 1;
     ensure(nxt, d < max_depth ? 2 * size_t(live) : 1);  // max depth: leaves only
     const cl_uint zero = 0;
     cl_check(q.enqueueFillBuffer(counter_, zero, 0, sizeof(cl_uint)), "clEnqueueFillBuffer", "kd-tree live counter");
-    set_kernel_arg(k, 5, live_[cur], "live");
-    set_kernel_arg(k, 6, live, "live_count");
-    set_kernel_arg(k, 7, live_[nxt], "next");
-    set_kernel_arg(k, 9, cl_int(d), "depth");
     const std::string name = "construct_depth[" + std::to_string(d) + "]";
-    const size_t global = (size_t(live) + kGroupMultiple - 1) / kGroupMultiple * kGroupMultiple;
     cl::Event ev;
-    cl_check(q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global), cl::NullRange, nullptr, &ev),
-             "clEnqueueNDRangeKernel", name);
+    if (kg() != nullptr && live <= group_nodes_max_) {
+      set_kernel_arg(kg, 4, live_[cur], "live");
+      set_kernel_arg(kg, 5, live, "live_count");
+      set_kernel_arg(kg, 6, live_[nxt], "next");
+      set_kernel_arg(kg, 8, cl_int(d), "depth");
+      cl_check(q.enqueueNDRangeKernel(kg, cl::NullRange, cl::NDRange(size_t(live) * kGroupMultiple),
+                                      cl::NDRange(kGroupMultiple), nullptr, &ev),
+               "clEnqueueNDRangeKernel", name);
+    } else {
+      set_kernel_arg(k, 5, live_[cur], "live");
+      set_kernel_arg(k, 6, live, "live_count");
+      set_kernel_arg(k, 7, live_[nxt], "next");
+      set_kernel_arg(k, 9, cl_int(d), "depth");
+      const size_t global = (size_t(live) + kGroupMultiple - 1) / kGroupMultiple * kGroupMultiple;
+      cl_check(q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global), cl::NullRange, nullptr, &ev),
+               "clEnqueueNDRangeKernel", name);
+    }
     cl_uint next = 0;
     cl_check(q.enqueueReadBuffer(counter_, CL_TRUE, 0, sizeof(next), &next), "clEnqueueReadBuffer",
              "kd-tree live counter");

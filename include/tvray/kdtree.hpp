@@ -74,6 +74,14 @@ class KdTree {
   // Throws the build's tvray::Error for a bad grid or depth.
   static void check_build(const Dims& cells, int max_depth);
 
+  // Summed search: depths with at most this many live nodes run
+  // construct_depth_group (a work-group per node) instead of construct_depth
+  // (a work-item per node); both build the same tree. Default: 4096 on GPUs,
+  // 0 on CPUs (where one work-item per node is already fastest); the
+  // developer variable TVRAY_KD_GROUP_NODES overrides the default.
+  void set_group_nodes_max(uint32_t nodes) { group_nodes_max_ = nodes; }
+  uint32_t group_nodes_max() const { return group_nodes_max_; }
+
  private:
   ClContext& cl_;
   Dims cells_{0, 0, 0};
@@ -84,6 +92,7 @@ class KdTree {
   bool built_ = false;
   cl::Buffer box8_, compact2_, live_[2], counter_, dummy_;
   size_t live_capacity_[2] = {0, 0};
+  uint32_t group_nodes_max_ = 0;
   KdTreeTimes times_;
 };
 
