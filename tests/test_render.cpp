@@ -183,6 +183,34 @@ TEST_CASE("opacity correction keeps a constant volume's opacity when the step ch
   CHECK(a40 == Approx(1 - std::pow(1 - 0.02, 40)).epsilon(1e-5));
 }
 
+// The device's linear image filter against exact linear interpolation: the
+// largest error of the interpolation weight, probed at 4097 fractions of a
+// voxel on a float image whose values go 0, 1 along x.
+double linear_filter_weight_error(ClContext& cl) {
+  const char* source = R"CL(
+    __constant sampler_t s = CLK_NORMALIZED_COORDS_FALSE | CLK_ADDRESS_CLAMP_TO_EDGE | CLK_FILTER_LINEAR;
+    __kernel void probe(__read_only image3d_t img, __global float* out, int n) {
+      const int i = (int)get_global_id(0);
+      if (i < n) out[i] = read_imagef(img, s, (float4)(0.5f + (float)i / (float)(n - 1), 1.0f, 1.0f, 0.0f)).x;
+    })CL";
+  const int n = 4097;
+  const float texels[8] = {0, 1, 0, 1, 0, 1, 0, 1};  // 2x2x2, x fastest
+  cl::Image3D img(cl.context(), CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, cl::ImageFormat(CL_R, CL_FLOAT), 2, 2, 2, 0,
+                  0, const_cast<float*>(texels));
+  cl::Buffer out(cl.context(), CL_MEM_WRITE_ONLY, n * sizeof(float));
+  cl::Program program(cl.context(), source, true);
+  cl::Kernel k(program, "probe");
+  k.setArg(0, img);
+  k.setArg(1, out);
+  k.setArg(2, n);
+  cl.queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(n), cl::NullRange);
+  std::vector<float> got(n);
+  cl.queue().enqueueReadBuffer(out, CL_TRUE, 0, n * sizeof(float), got.data());
+  double worst = 0;
+  for (int i = 0; i < n; ++i) worst = std::max(worst, std::fabs(double(got[i]) - double(i) / (n - 1)));
+  return worst;
+}
+
 TEST_CASE("device renderer matches the reference renderer", "[device][reference]") {
   // Error bound, and why: the device works in float, the reference in double.
   // (1) Positions and weights differ by ~1e-7 relative, which moves a sample's
@@ -198,7 +226,19 @@ TEST_CASE("device renderer matches the reference renderer", "[device][reference]
   // So per channel: max abs <= alpha_max (the one-sample case of (2)), such
   // pixels are rare, and the RMSE stays near float rounding: buffer <= 1e-4
   // (PoCL measures ~6e-7), image <= 2e-3 (PoCL measures ~3e-4).
+  // For (3) the filter's weight error e_w is measured. Trilinear filtering
+  // errs by at most 3 e_w of the largest jump between neighbours, which is
+  // the whole TF range for the checkerboard. A pixel is a transmittance-
+  // weighted sum over its samples; the ramp TF's colour and opacity move by
+  // at most that much per sample, and the transmittance of these volumes sums
+  // to a few samples' worth (opacity up to 0.2 per sample), so a pixel moves
+  // by about filter_dev = 10 * 3 e_w at most: the image sampler's "rare"
+  // threshold and RMSE bound grow by that (NVIDIA: e_w = 2^-9, so 0.059;
+  // PoCL: ~1e-7, so the bounds stay as they were).
   const float alpha_max = 0.2f;
+  const double e_w = device().info().image_support ? linear_filter_weight_error(device()) : 0.0;
+  const double filter_dev = 10 * 3 * e_w;
+  std::printf("linear image filter on %s: weight error %.3g\n", device().info().name.c_str(), e_w);
   const TransferFunction tf = ramp_tf(alpha_max);
   double worst_max_abs[2] = {0, 0}, worst_rmse[2] = {0, 0}, worst_fraction[2] = {0, 0};  // buffer, image
   std::vector<std::pair<SamplerKind, VolumeLayout>> configs = {{SamplerKind::Buffer, VolumeLayout::Linear},
@@ -218,18 +258,19 @@ TEST_CASE("device renderer matches the reference renderer", "[device][reference]
         Image got = r.render(nc.cam, st, &fs);
         uint64_t ref_samples = 0;
         Image want = render_reference(nv.vol, tf, nc.cam, st, &ref_samples);
-        ImageError e = image_error(got, want, 2e-3);
+        const double rare = sk == SamplerKind::Image ? 2e-3 + filter_dev : 2e-3;
+        ImageError e = image_error(got, want, rare);
         const std::string name =
             std::string(nv.name) + "_" + sampler_name(sk) + "_" + layout_name(layout) + "_" + nc.name;
         INFO(name << ": max abs RGBA " << e.max_abs[0] << " " << e.max_abs[1] << " " << e.max_abs[2] << " "
                   << e.max_abs[3] << ", rmse RGBA " << e.rmse[0] << " " << e.rmse[1] << " " << e.rmse[2] << " "
-                  << e.rmse[3] << ", fraction above 2e-3 " << e.fraction_above << ", samples " << fs.samples
+                  << e.rmse[3] << ", fraction above " << rare << " " << e.fraction_above << ", samples " << fs.samples
                   << " vs " << ref_samples);
         const int si = sk == SamplerKind::Image;
         worst_max_abs[si] = std::max(worst_max_abs[si], e.worst_max_abs());
         worst_rmse[si] = std::max(worst_rmse[si], e.worst_rmse());
         worst_fraction[si] = std::max(worst_fraction[si], e.fraction_above);
-        const double rmse_bound = sk == SamplerKind::Image ? 2e-3 : 1e-4;
+        const double rmse_bound = sk == SamplerKind::Image ? 2e-3 + filter_dev : 1e-4;
         const double fraction_bound = sk == SamplerKind::Image ? 0.02 : 0.005;
         const bool ok = e.worst_max_abs() <= alpha_max && e.fraction_above <= fraction_bound &&
                         e.worst_rmse() <= rmse_bound;
@@ -243,7 +284,7 @@ TEST_CASE("device renderer matches the reference renderer", "[device][reference]
   }
   for (int si = 0; si < 1 + int(device().info().image_support); ++si)
     std::printf("device vs reference on %s, %s sampler: worst max abs %.3g, worst RMSE %.3g, worst fraction of "
-                "pixels > 2e-3 %.3g\n",
+                "pixels above the rare threshold %.3g\n",
                 device().info().name.c_str(), si ? "image" : "buffer", worst_max_abs[si], worst_rmse[si],
                 worst_fraction[si]);
 }
