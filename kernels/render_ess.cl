@@ -5,6 +5,7 @@
  *   -DTVRAY_ESS_MODE=1 octree-restart   2 octree-stack
  *                    3 kd-restart       4 kd-backtrack   5 kd-stack
  *                    6 macrocell DDA    7 distance-map leap
+ * and -DTVRAY_ESS_INLINE for the thesis's compositing schedule (see below).
  * The structure comes as bytes (octree codes, kd nodes of node_stride bytes,
  * cell occupancy or cell distances); kd modes walk MIXED leaves cell by cell
  * over cells_occ when mixed_dda is set. Per pixel the kernel also writes the
@@ -27,25 +28,78 @@ typedef struct tvray_ess_visitor {
   int k_next, samples, status;
   tvray_rgba acc;
   uint empty_boxes, filled_boxes;
+  int have_run;       /* deferred schedule: a run of filled intervals is pending */
+  float run_t0, run_t1;
 } tvray_ess_visitor;
 
-#define TVRAY_ESS_VISITOR_PARAMS TVRAY_VOLUME_PARAM, __constant float *tf, __private tvray_ess_visitor *v
+#define TVRAY_ESS_VISITOR_PARAMS TVRAY_VOLUME_PARAM, TVRAY_TF_SPACE const float *tf, __private tvray_ess_visitor *v
 #define TVRAY_ESS_VISITOR_ARGS TVRAY_VOLUME_ARG, tf, v
 
+/* Two schedules, the same samples in the same order, so the same image:
+ * - deferred (default; the "while-while" form of GPU ray tracers): the
+ *   visitor only gathers the next run of contiguous filled intervals and
+ *   stops the traversal at the empty box after it; the kernel composites the
+ *   run and resumes the traversal at the run's end. The rays of a SIMD group
+ *   then sample together instead of one after another inside the traversal.
+ * - -DTVRAY_ESS_INLINE, the thesis's: every filled interval is composited
+ *   inside the traversal loop. */
 inline int tvray_ess_visit(TVRAY_ESS_VISITOR_PARAMS, float t0, float t1, int filled) {
   if (!filled) {
+#ifndef TVRAY_ESS_INLINE
+    if (v->have_run) return 1; /* revisited when the traversal resumes: not counted now */
+#endif
     ++v->empty_boxes;
     return 0;
   }
   ++v->filled_boxes;
+#ifdef TVRAY_ESS_TRAVERSAL_ONLY /* developer: time the traversal alone (the image is not the naive one) */
+  return 0;
+#endif
+#ifndef TVRAY_ESS_INLINE
+  if (!v->have_run) v->run_t0 = t0;
+  v->run_t1 = t1;
+  v->have_run = 1;
+  return 0;
+#else
   v->status = tvray_composite_interval(TVRAY_VOLUME_ARG, tf, &v->s, v->o, v->d, v->t_entry, t0, t1, &v->k_next,
                                        &v->acc, &v->samples);
   return v->status != TVRAY_RAY_OPEN;
+#endif
 }
 
 #include "tvray_ess.h"
 
-__kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, __constant float* tf,
+/* One traversal of the structure from T_FROM to t1, per TVRAY_ESS_MODE. */
+#if TVRAY_ESS_MODE == 1
+#define TVRAY_ESS_TRAVERSE(T_FROM) \
+  traversal = tvray_octree_restart(structure, depth, cells, &r, (T_FROM), t1, &visited, TVRAY_ESS_VISITOR_ARGS);
+#elif TVRAY_ESS_MODE == 2
+#define TVRAY_ESS_TRAVERSE(T_FROM) \
+  traversal = tvray_octree_stack(structure, depth, cells, &r, (T_FROM), t1, stack, stack_capacity, &visited, \
+      TVRAY_ESS_VISITOR_ARGS);
+#elif TVRAY_ESS_MODE == 3
+#define TVRAY_ESS_TRAVERSE(T_FROM) \
+  traversal = tvray_kd_restart(structure, node_stride, depth, mixed_occ, cells, &r, (T_FROM), t1, &visited, \
+      TVRAY_ESS_VISITOR_ARGS);
+#elif TVRAY_ESS_MODE == 4
+#define TVRAY_ESS_TRAVERSE(T_FROM) \
+  traversal = tvray_kd_backtrack(structure, node_stride, depth, mixed_occ, cells, &r, (T_FROM), t1, &visited, \
+      TVRAY_ESS_VISITOR_ARGS);
+#elif TVRAY_ESS_MODE == 5
+#define TVRAY_ESS_TRAVERSE(T_FROM) \
+  traversal = tvray_kd_stack(structure, node_stride, depth, mixed_occ, cells, &r, (T_FROM), t1, stack, \
+      stack_capacity, &visited, TVRAY_ESS_VISITOR_ARGS);
+#elif TVRAY_ESS_MODE == 6
+#define TVRAY_ESS_TRAVERSE(T_FROM) \
+  traversal = tvray_macrocell_dda(structure, cells, &r, (T_FROM), t1, &visited, TVRAY_ESS_VISITOR_ARGS);
+#elif TVRAY_ESS_MODE == 7
+#define TVRAY_ESS_TRAVERSE(T_FROM) \
+  traversal = tvray_distmap_leap(structure, cells, &r, (T_FROM), t1, &visited, TVRAY_ESS_VISITOR_ARGS);
+#else
+#error "unknown TVRAY_ESS_MODE"
+#endif
+
+__kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_TF_SPACE const float* tf,
                          __global float4* image, __global uint* samples_per_pixel, __global uint4* counts_per_pixel,
                          __global uint* bound_hits, __global const uchar* structure, int node_stride, int cells_x,
                          int cells_y, int cells_z, int cell_size, int depth, __local tvray_ess_stack_entry* stacks,
@@ -81,26 +135,25 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, __cons
     const tvray_cell_ray r = tvray_make_cell_ray(o, d, p.box_min, cells_per_unit);
     const int cells[3] = {cells_x, cells_y, cells_z};
     __global const uchar* mixed_occ = mixed_dda ? cells_occ : 0;
-#if TVRAY_ESS_MODE == 1
-    traversal = tvray_octree_restart(structure, depth, cells, &r, v->t_entry, t1, &visited, TVRAY_ESS_VISITOR_ARGS);
-#elif TVRAY_ESS_MODE == 2
-    traversal = tvray_octree_stack(structure, depth, cells, &r, v->t_entry, t1, stack, stack_capacity, &visited,
-                                   TVRAY_ESS_VISITOR_ARGS);
-#elif TVRAY_ESS_MODE == 3
-    traversal = tvray_kd_restart(structure, node_stride, depth, mixed_occ, cells, &r, v->t_entry, t1, &visited,
-                                 TVRAY_ESS_VISITOR_ARGS);
-#elif TVRAY_ESS_MODE == 4
-    traversal = tvray_kd_backtrack(structure, node_stride, depth, mixed_occ, cells, &r, v->t_entry, t1, &visited,
-                                   TVRAY_ESS_VISITOR_ARGS);
-#elif TVRAY_ESS_MODE == 5
-    traversal = tvray_kd_stack(structure, node_stride, depth, mixed_occ, cells, &r, v->t_entry, t1, stack,
-                               stack_capacity, &visited, TVRAY_ESS_VISITOR_ARGS);
-#elif TVRAY_ESS_MODE == 6
-    traversal = tvray_macrocell_dda(structure, cells, &r, v->t_entry, t1, &visited, TVRAY_ESS_VISITOR_ARGS);
-#elif TVRAY_ESS_MODE == 7
-    traversal = tvray_distmap_leap(structure, cells, &r, v->t_entry, t1, &visited, TVRAY_ESS_VISITOR_ARGS);
+#ifndef TVRAY_ESS_INLINE
+    v->have_run = 0;
+    float t_from = v->t_entry;
+    for (int runs = tvray_ess_box_bound(cells);; --runs) {
+      if (runs <= 0) {
+        traversal = TVRAY_ESS_BOUND_HIT;
+        break;
+      }
+      TVRAY_ESS_TRAVERSE(t_from);
+      if (!v->have_run) break;
+      v->have_run = 0;
+      v->status = tvray_composite_interval(TVRAY_VOLUME_ARG, tf, &v->s, v->o, v->d, v->t_entry, v->run_t0, v->run_t1,
+                                           &v->k_next, &v->acc, &v->samples);
+      if (v->status != TVRAY_RAY_OPEN || traversal != TVRAY_ESS_STOPPED) break;
+      t_from = v->run_t1;
+    }
+    if (traversal == TVRAY_ESS_STOPPED) traversal = TVRAY_ESS_DONE;
 #else
-#error "unknown TVRAY_ESS_MODE"
+    TVRAY_ESS_TRAVERSE(v->t_entry);
 #endif
     if (traversal == TVRAY_ESS_BOUND_HIT || v->status == TVRAY_RAY_BOUND_HIT) atomic_inc(bound_hits);
   }

@@ -27,4 +27,11 @@ typedef uint8_t tvray_u8;
 #define TVRAY_LOCAL
 #endif
 
+/* Address space of the transfer-function table: __constant by default (thesis:
+ * constant memory); -DTVRAY_TF_SPACE=__global lets a device be measured with
+ * it in global memory, where divergent lookups need not serialise. */
+#ifndef TVRAY_TF_SPACE
+#define TVRAY_TF_SPACE TVRAY_CONSTANT
+#endif
+
 #endif /* TVRAY_COMPAT_H */

@@ -19,7 +19,7 @@ enum { TVRAY_RAY_OPEN = 0, TVRAY_RAY_TERMINATED = 1, TVRAY_RAY_BOUND_HIT = 2 };
  * Returns TVRAY_RAY_TERMINATED once the opacity reaches the early-termination
  * threshold, TVRAY_RAY_BOUND_HIT if the per-ray sample bound stops it
  * (counted by the caller), else TVRAY_RAY_OPEN. */
-TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_CONSTANT float* tf,
+TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE float* tf,
                                           const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
                                           TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
                                           TVRAY_PRIVATE int* k_next, TVRAY_PRIVATE tvray_rgba* acc,

@@ -134,7 +134,7 @@ TVRAY_INLINE TVRAY_REAL tvray_trilerp(const TVRAY_PRIVATE TVRAY_REAL* v, TVRAY_R
 }
 
 /* Linear lookup in an RGBA table of n entries spanning u in [0, 1]. */
-TVRAY_INLINE tvray_rgba tvray_tf_lookup(const TVRAY_CONSTANT float* table, int n, TVRAY_REAL u) {
+TVRAY_INLINE tvray_rgba tvray_tf_lookup(const TVRAY_TF_SPACE float* table, int n, TVRAY_REAL u) {
   TVRAY_REAL x = fmin(fmax(u, (TVRAY_REAL)0), (TVRAY_REAL)1) * (TVRAY_REAL)(n - 1);
   TVRAY_REAL fl = floor(x);
   int i0 = (int)fl;

@@ -489,7 +489,7 @@ std::vector<EssConfig> bitwise_configs() {
   return out;
 }
 
-void check_bitwise(SamplerKind sampler, int camera_limit) {
+void check_bitwise(SamplerKind sampler, int camera_limit, bool inline_composite = false) {
   std::mt19937 rng(31337);
   const int W = 21, H = 21;
   const std::vector<EssConfig> configs = bitwise_configs();
@@ -515,6 +515,7 @@ void check_bitwise(SamplerKind sampler, int camera_limit) {
     for (size_t k = 0; k < configs.size(); ++k) {
       ess.prepare(configs[k]);
       REQUIRE(ess.view(configs[k], views[k]));
+      views[k].inline_composite = inline_composite;
     }
     std::vector<Camera> cams = cameras(sc, W, rng);
     if (camera_limit > 0 && int(cams.size()) > camera_limit) cams.resize(size_t(camera_limit));
@@ -560,8 +561,10 @@ void check_bitwise(SamplerKind sampler, int camera_limit) {
   }
   CHECK(ideal_compared > 0);
   CHECK(ideal_mismatches == 0);
-  std::printf("test_ess: %s sampler: %llu skipping renders, %llu differ from naive; %llu lattice samples skipped\n",
-              sampler_name(sampler), (unsigned long long)renders, (unsigned long long)differing,
+  std::printf("test_ess: %s sampler, %s schedule: %llu skipping renders, %llu differ from naive; %llu lattice "
+              "samples skipped\n",
+              sampler_name(sampler), inline_composite ? "inline" : "deferred", (unsigned long long)renders,
+              (unsigned long long)differing,
               (unsigned long long)skipped_samples);
   CHECK(differing == 0);
   CHECK(frames_with_samples > 0);
@@ -581,6 +584,10 @@ TEST_CASE("every structure and traversal renders bitwise the naive image (image 
     return;
   }
   check_bitwise(SamplerKind::Image, 40);
+}
+
+TEST_CASE("the thesis's inline compositing schedule renders bitwise the naive image too", "[ess][bitwise]") {
+  check_bitwise(SamplerKind::Buffer, 40, true);
 }
 
 TEST_CASE("configuration names and combinations", "[ess]") {

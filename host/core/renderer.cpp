@@ -107,7 +107,7 @@ struct Renderer::Impl {
 
   Impl(ClContext& c, SamplerKind s, VolumeLayout l) : cl(c), requested(s), layout_requested(l) {}
 
-  cl::Kernel kernel(int ess_mode) {
+  cl::Kernel kernel(int ess_mode, bool inline_composite = false) {
     std::string opts = "-cl-std=CL1.2";
     if (active == SamplerKind::Image)
       opts += " -DTVRAY_SAMPLER_IMAGE";
@@ -115,7 +115,9 @@ struct Renderer::Impl {
       opts += std::string(" -DTVRAY_VOXEL_T=") + cl_voxel_type(type) +
               (layout == VolumeLayout::Bricked ? " -DTVRAY_BRICKED" : "");
     if (ess_mode == 0) return cl.kernel("render_naive.cl", opts, "render_naive");
-    return cl.kernel("render_ess.cl", opts + " -DTVRAY_ESS_MODE=" + std::to_string(ess_mode), "render_ess");
+    opts += " -DTVRAY_ESS_MODE=" + std::to_string(ess_mode);
+    if (inline_composite) opts += " -DTVRAY_ESS_INLINE";
+    return cl.kernel("render_ess.cl", opts, "render_ess");
   }
 };
 
@@ -257,7 +259,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   cl_check(m.cl.queue().enqueueWriteBuffer(m.bound_buffer, CL_TRUE, 0, sizeof zero, &zero), "clEnqueueWriteBuffer");
 
   const int mode = skip ? skip->mode : 0;
-  cl::Kernel k = m.kernel(mode);
+  cl::Kernel k = m.kernel(mode, skip && skip->inline_composite);
   const char* kernel_name = mode ? "render_ess" : "render_naive";
   int arg = 0;
   cl_check(k.setArg(arg++, sizeof p, &p), "clSetKernelArg", "render params");

@@ -65,6 +65,10 @@ struct SkipView {
   int depth = 0;                // octree depth D or kd max depth
   int stack_capacity = 1;       // entries per work-item (stack traversals)
   const cl::Buffer* mixed_cells = nullptr;  // kd-tree: cell occupancy to walk MIXED leaves by DDA
+  // The thesis's schedule, compositing each filled interval inside the
+  // traversal loop; by default runs of filled intervals are gathered and
+  // composited after it (same image, faster on GPUs). For tests and tuning.
+  bool inline_composite = false;
 };
 
 // Build times of one configuration's structures, phase by phase (ms).
