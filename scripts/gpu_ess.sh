@@ -1,38 +1,47 @@
 #!/usr/bin/env bash
 # The empty-space skipping acceptance runs of issue #4 on a GPU machine (same
 # setup as scripts/gpu_baseline.sh: a build made elsewhere with
-# -DTVRAY_WITH_OIIO=OFF in BUILD, the ICD loader in .gpu/lib):
+# -DTVRAY_WITH_OIIO=OFF in BUILD, the ICD loader in .gpu/lib), most important
+# first, each step under its own timeout so that one call of a few minutes
+# brings back what finished (in OUT/results.tgz):
 #   1. thesis 5.1's table at 1024^2 on the flower-like 1024^3 set: naive,
 #      octree stack/restart, kd-tree depth 18 and 24 (restart, backtrack,
 #      stack; both node layouts; MIXED leaves composited or walked by DDA),
 #      macrocell DDA, distance map;
 #   2. kd-tree build on the lambda2-like 529^3 set at 64 cells per axis,
-#      summed-table against scan slab search;
-#   3. the same structures on the real head CT (if .gpu holds it).
-# Writes bench JSON and logs into OUT.
+#      summed-table against scan slab search (and the summed search without
+#      construct_depth_group, TVRAY_KD_GROUP_NODES=0);
+#   3. test_ess's bitwise identity and test_render on the GPU;
+#   4. the flower table with the thesis's inline compositing schedule;
+#   5. the same structures on lambda2 and on the real head CT (if .gpu holds it).
 source "$(dirname "$0")/gpu_env.sh"
 REPEAT=${REPEAT:-5}
-CAMS=${CAMS:-4}
-$T devices | tee "$OUT/devices.txt"
+CAMS=${CAMS:-2}
+R=$OUT/log.txt
+step() { echo "== $(date +%T) $*" | tee -a "$R"; }
+timeout 30 $T devices > "$OUT/devices.txt" 2>&1
 data=$(mktemp -d)
-if [ "${SKIP_TESTS:-0}" != 1 ]; then
-  $BUILD/tests/test_ess "[bitwise]" > "$OUT/test_ess_gpu.txt" 2>&1; echo "test_ess rc=$?" >> "$OUT/test_ess_gpu.txt"
-  tail -4 "$OUT/test_ess_gpu.txt"
-fi
-$T generate flower --out "$data/flower.raw" 2>&1 | tail -1
-$T bench "$data/flower.raw" --sizes 1024x1024 --max-depths 18,24 --slab-searches summed --orbit $CAMS \
-   --repeat $REPEAT --json "$OUT/ess_flower_1024.json" 2>&1 | tee "$OUT/ess_flower_1024.txt"
+timeout 60 $T generate flower --out "$data/flower.raw" >> "$R" 2>&1
+timeout 60 $T generate lambda2 --time 40:40 --out "$data/l2_%02d.raw" >> "$R" 2>&1
+FULL="--sizes 1024x1024 --max-depths 18,24 --slab-searches summed --orbit $CAMS --repeat $REPEAT"
+step flower table
+timeout 120 $T bench "$data/flower.raw" $FULL --json "$OUT/ess_flower_1024.json" > "$OUT/ess_flower_1024.txt" 2>&1
+step lambda2 build
+KB="--structures kdtree --traversals stack --node-layouts box8 --mixed-leaves composite --slab-searches scan,summed
+    --max-depths 14,18,24 --cells-per-axis 64 --sizes 1024x1024 --orbit 1 --repeat 3 --build-repeat 5"
+timeout 60 $T bench "$data/l2_40.raw" $KB --json "$OUT/ess_lambda2_build.json" > "$OUT/ess_lambda2_build.txt" 2>&1
+TVRAY_KD_GROUP_NODES=0 timeout 60 $T bench "$data/l2_40.raw" $KB >> "$OUT/ess_lambda2_build.txt" 2>&1
+step tests
+timeout 120 $BUILD/tests/test_ess "[bitwise]" > "$OUT/tests.txt" 2>&1; echo "test_ess rc=$?" >> "$OUT/tests.txt"
+timeout 60 $BUILD/tests/test_render >> "$OUT/tests.txt" 2>&1; echo "test_render rc=$?" >> "$OUT/tests.txt"
+step flower inline schedule
+TVRAY_BUILD_OPTIONS=-DTVRAY_ESS_INLINE timeout 120 $T bench "$data/flower.raw" $FULL > "$OUT/ess_flower_1024_inline.txt" 2>&1
 rm -f "$data/flower.raw"
-$T generate lambda2 --time 40:40 --out "$data/l2_%02d.raw" 2>&1 | tail -1
-$T bench "$data/l2_40.raw" --structures kdtree --traversals stack --node-layouts box8 --mixed-leaves composite --slab-searches scan,summed \
-   --max-depths 14,18,24 --cells-per-axis 64 --sizes 1024x1024 --orbit 1 --repeat 3 --build-repeat 5 \
-   --json "$OUT/ess_lambda2_build.json" 2>&1 | tee "$OUT/ess_lambda2_build.txt"
-$T bench "$data/l2_40.raw" --sizes 1024x1024 --max-depths 18,24 --slab-searches summed --orbit $CAMS \
-   --repeat $REPEAT --json "$OUT/ess_lambda2_1024.json" 2>&1 | tee "$OUT/ess_lambda2_1024.txt"
+step lambda2 and head CT tables
+timeout 90 $T bench "$data/l2_40.raw" $FULL --json "$OUT/ess_lambda2_1024.json" > "$OUT/ess_lambda2_1024.txt" 2>&1
 if [ -f .gpu/cranium_ct_256x256x108_uint16.raw ]; then
-  $T bench .gpu/cranium_ct_256x256x108_uint16.raw --tf ct-bone --range 0:4095 --sizes 1024x1024 --max-depths 18,24 \
-     --slab-searches summed --orbit $CAMS --repeat $REPEAT --json "$OUT/ess_cranium_1024.json" 2>&1 |
-    tee "$OUT/ess_cranium_1024.txt"
+  timeout 90 $T bench .gpu/cranium_ct_256x256x108_uint16.raw --tf ct-bone --range 0:4095 $FULL \
+     --json "$OUT/ess_cranium_1024.json" > "$OUT/ess_cranium_1024.txt" 2>&1
 fi
+step done
 rm -rf "$data"
-ls -la "$OUT"
