@@ -40,9 +40,10 @@ __kernel void construct_depth(__global const uchar* occupied, __global const uin
 /* A work-group per live node (the host launches live_count groups): its
  * work-items ask the summed table about one slab each, then work-item 0 runs
  * compute_maxEmptySlabs over the flags and decides the node as
- * construct_depth does. */
-__kernel void construct_depth_group(__global const uint* summed, int ncx, int ncy, int ncz,
-                                    __global const tvray_kd_live* live, uint live_count, __global tvray_kd_live* next,
+ * construct_depth does. construct_depth's arguments (occupied is not read). */
+__kernel void construct_depth_group(__global const uchar* occupied, __global const uint* summed, int ncx, int ncy,
+                                    int ncz, __global const tvray_kd_live* live, uint live_count,
+                                    __global tvray_kd_live* next,
                                     __global uint* next_count, int depth, int max_depth, int layouts,
                                     __global tvray_kd_node_box8* box8, __global tvray_kd_node_compact2* compact2) {
   __local uchar empty[3 * TVRAY_KD_MAX_CELLS];

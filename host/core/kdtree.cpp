@@ -138,30 +138,24 @@ void KdTree::build(const cl::Buffer& occupied, const cl::Buffer& summed, const D
 
   std::string options = "-cl-std=CL1.2";
   if (scan) options += " -DTVRAY_KD_SLAB_SCAN";
-  cl::Kernel k = cl_.kernel("kdtree.cl", options, "construct_depth");
-  set_kernel_arg(k, 0, scan ? occupied : dummy_, "occupied");
-  set_kernel_arg(k, 1, scan ? dummy_ : summed, "summed");
-  set_kernel_arg(k, 2, cl_int(cells.x), "ncx");
-  set_kernel_arg(k, 3, cl_int(cells.y), "ncy");
-  set_kernel_arg(k, 4, cl_int(cells.z), "ncz");
-  set_kernel_arg(k, 8, counter_, "next_count");
-  set_kernel_arg(k, 10, cl_int(max_depth), "max_depth");
-  set_kernel_arg(k, 11, cl_int(bits), "layouts");
-  set_kernel_arg(k, 12, (bits & TVRAY_KD_LAYOUT_BOX8) ? box8_ : dummy_, "box8");
-  set_kernel_arg(k, 13, (bits & TVRAY_KD_LAYOUT_COMPACT2) ? compact2_ : dummy_, "compact2");
-
-  cl::Kernel kg;  // construct_depth_group: same arguments less the occupancy
+  // construct_depth and construct_depth_group take the same arguments.
+  auto set_fixed_args = [&](cl::Kernel& kernel) {
+    set_kernel_arg(kernel, 0, scan ? occupied : dummy_, "occupied");
+    set_kernel_arg(kernel, 1, scan ? dummy_ : summed, "summed");
+    set_kernel_arg(kernel, 2, cl_int(cells.x), "ncx");
+    set_kernel_arg(kernel, 3, cl_int(cells.y), "ncy");
+    set_kernel_arg(kernel, 4, cl_int(cells.z), "ncz");
+    set_kernel_arg(kernel, 8, counter_, "next_count");
+    set_kernel_arg(kernel, 10, cl_int(max_depth), "max_depth");
+    set_kernel_arg(kernel, 11, cl_int(bits), "layouts");
+    set_kernel_arg(kernel, 12, (bits & TVRAY_KD_LAYOUT_BOX8) ? box8_ : dummy_, "box8");
+    set_kernel_arg(kernel, 13, (bits & TVRAY_KD_LAYOUT_COMPACT2) ? compact2_ : dummy_, "compact2");
+  };
+  cl::Kernel item = cl_.kernel("kdtree.cl", options, "construct_depth"), group;
+  set_fixed_args(item);
   if (!scan && group_nodes_max_ > 0) {
-    kg = cl_.kernel("kdtree.cl", options, "construct_depth_group");
-    set_kernel_arg(kg, 0, summed, "summed");
-    set_kernel_arg(kg, 1, cl_int(cells.x), "ncx");
-    set_kernel_arg(kg, 2, cl_int(cells.y), "ncy");
-    set_kernel_arg(kg, 3, cl_int(cells.z), "ncz");
-    set_kernel_arg(kg, 7, counter_, "next_count");
-    set_kernel_arg(kg, 9, cl_int(max_depth), "max_depth");
-    set_kernel_arg(kg, 10, cl_int(bits), "layouts");
-    set_kernel_arg(kg, 11, (bits & TVRAY_KD_LAYOUT_BOX8) ? box8_ : dummy_, "box8");
-    set_kernel_arg(kg, 12, (bits & TVRAY_KD_LAYOUT_COMPACT2) ? compact2_ : dummy_, "compact2");
+    group = cl_.kernel("kdtree.cl", options, "construct_depth_group");
+    set_fixed_args(group);
   }
 
   cl_uint live = 1;
@@ -172,23 +166,18 @@ void KdTree::build(const cl::Buffer& occupied, const cl::Buffer& summed, const D
     cl_check(q.enqueueFillBuffer(counter_, zero, 0, sizeof(cl_uint)), "clEnqueueFillBuffer", "kd-tree live counter");
     const std::string name = "construct_depth[" + std::to_string(d) + "]";
     cl::Event ev;
-    if (kg() != nullptr && live <= group_nodes_max_) {
-      set_kernel_arg(kg, 4, live_[cur], "live");
-      set_kernel_arg(kg, 5, live, "live_count");
-      set_kernel_arg(kg, 6, live_[nxt], "next");
-      set_kernel_arg(kg, 8, cl_int(d), "depth");
-      cl_check(q.enqueueNDRangeKernel(kg, cl::NullRange, cl::NDRange(size_t(live) * kGroupMultiple),
-                                      cl::NDRange(kGroupMultiple), nullptr, &ev),
-               "clEnqueueNDRangeKernel", name);
-    } else {
-      set_kernel_arg(k, 5, live_[cur], "live");
-      set_kernel_arg(k, 6, live, "live_count");
-      set_kernel_arg(k, 7, live_[nxt], "next");
-      set_kernel_arg(k, 9, cl_int(d), "depth");
-      const size_t global = (size_t(live) + kGroupMultiple - 1) / kGroupMultiple * kGroupMultiple;
-      cl_check(q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global), cl::NullRange, nullptr, &ev),
-               "clEnqueueNDRangeKernel", name);
-    }
+    const bool by_group = group() != nullptr && live <= group_nodes_max_;
+    cl::Kernel& k = by_group ? group : item;
+    set_kernel_arg(k, 5, live_[cur], "live");
+    set_kernel_arg(k, 6, live, "live_count");
+    set_kernel_arg(k, 7, live_[nxt], "next");
+    set_kernel_arg(k, 9, cl_int(d), "depth");
+    // A work-group per node, or a work-item per node rounded up to whole groups.
+    const size_t global = by_group ? size_t(live) * kGroupMultiple
+                                   : (size_t(live) + kGroupMultiple - 1) / kGroupMultiple * kGroupMultiple;
+    const cl::NDRange local = by_group ? cl::NDRange(kGroupMultiple) : cl::NullRange;
+    cl_check(q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global), local, nullptr, &ev),
+             "clEnqueueNDRangeKernel", name);
     cl_uint next = 0;
     cl_check(q.enqueueReadBuffer(counter_, CL_TRUE, 0, sizeof(next), &next), "clEnqueueReadBuffer",
              "kd-tree live counter");
