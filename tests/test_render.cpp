@@ -195,17 +195,25 @@ double linear_filter_weight_error(ClContext& cl) {
     })CL";
   const int n = 4097;
   const float texels[8] = {0, 1, 0, 1, 0, 1, 0, 1};  // 2x2x2, x fastest
+  cl_int err = CL_SUCCESS;
   cl::Image3D img(cl.context(), CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, cl::ImageFormat(CL_R, CL_FLOAT), 2, 2, 2, 0,
-                  0, const_cast<float*>(texels));
-  cl::Buffer out(cl.context(), CL_MEM_WRITE_ONLY, n * sizeof(float));
-  cl::Program program(cl.context(), source, true);
-  cl::Kernel k(program, "probe");
-  k.setArg(0, img);
-  k.setArg(1, out);
-  k.setArg(2, n);
-  cl.queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(n), cl::NullRange);
+                  0, const_cast<float*>(texels), &err);
+  cl_check(err, "clCreateImage", "filter probe image");
+  cl::Buffer out(cl.context(), CL_MEM_WRITE_ONLY, n * sizeof(float), nullptr, &err);
+  cl_check(err, "clCreateBuffer", "filter probe output");
+  cl::Program program(cl.context(), source, false, &err);
+  cl_check(err, "clCreateProgramWithSource", "filter probe");
+  cl_check(program.build(std::vector<cl::Device>{cl.device()}), "clBuildProgram", "filter probe");
+  cl::Kernel k(program, "probe", &err);
+  cl_check(err, "clCreateKernel", "filter probe");
+  cl_check(k.setArg(0, img), "clSetKernelArg", "filter probe");
+  cl_check(k.setArg(1, out), "clSetKernelArg", "filter probe");
+  cl_check(k.setArg(2, n), "clSetKernelArg", "filter probe");
+  cl_check(cl.queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(n), cl::NullRange),
+           "clEnqueueNDRangeKernel", "filter probe");
   std::vector<float> got(n);
-  cl.queue().enqueueReadBuffer(out, CL_TRUE, 0, n * sizeof(float), got.data());
+  cl_check(cl.queue().enqueueReadBuffer(out, CL_TRUE, 0, n * sizeof(float), got.data()), "clEnqueueReadBuffer",
+           "filter probe");
   double worst = 0;
   for (int i = 0; i < n; ++i) worst = std::max(worst, std::fabs(double(got[i]) - double(i) / (n - 1)));
   return worst;
@@ -237,6 +245,9 @@ TEST_CASE("device renderer matches the reference renderer", "[device][reference]
   // PoCL: ~1e-7, so the bounds stay as they were).
   const float alpha_max = 0.2f;
   const double e_w = device().info().image_support ? linear_filter_weight_error(device()) : 0.0;
+  // Coarser than 8-bit weights (an error above 2^-8) would be a broken probe
+  // or filter: it must fail here, not quietly widen the bounds below.
+  REQUIRE(e_w <= 1.0 / 256);
   const double filter_dev = 10 * 3 * e_w;
   std::printf("linear image filter on %s: weight error %.3g\n", device().info().name.c_str(), e_w);
   const TransferFunction tf = ramp_tf(alpha_max);
