@@ -8,6 +8,7 @@
 #      octree stack/restart, kd-tree depth 18 and 24 (restart, backtrack,
 #      stack; both node layouts; MIXED leaves composited or walked by DDA),
 #      macrocell DDA, distance map;
+#   1b. diagnosis variants of a smaller flower table (see below);
 #   2. kd-tree build on the lambda2-like 529^3 set at 64 cells per axis,
 #      summed-table against scan slab search (and the summed search without
 #      construct_depth_group, TVRAY_KD_GROUP_NODES=0);
@@ -26,6 +27,23 @@ timeout 60 $T generate lambda2 --time 40:40 --out "$data/l2_%02d.raw" >> "$R" 2>
 FULL="--sizes 1024x1024 --max-depths 18,24 --slab-searches summed --orbit $CAMS --repeat $REPEAT"
 step flower table
 timeout 120 $T bench "$data/flower.raw" $FULL --json "$OUT/ess_flower_1024.json" > "$OUT/ess_flower_1024.txt" 2>&1
+step flower diagnosis
+# Where the time goes: ptxas's registers and spills (build log), the
+# traversal without compositing, the transfer function in __global instead of
+# __constant memory, other work-group shapes, capped registers.
+DIAG="--structures naive,octree,kdtree,macrocell,distmap --traversals restart,dda,leap --node-layouts box8
+      --slab-searches summed --max-depths 24 --sizes 1024x1024 --orbit $CAMS --repeat $REPEAT --build-repeat 1"
+diag() { # NAME ENV... : one diagnosis bench with the given environment
+  local name=$1; shift
+  env "$@" timeout 60 $T bench "$data/flower.raw" $DIAG > "$OUT/diag_$name.txt" 2>&1
+}
+diag verbose TVRAY_BUILD_LOG=1 TVRAY_BUILD_OPTIONS=-cl-nv-verbose
+diag traversal_only TVRAY_BUILD_OPTIONS=-DTVRAY_ESS_TRAVERSAL_ONLY
+diag tf_global TVRAY_BUILD_OPTIONS=-DTVRAY_TF_SPACE=__global
+diag local8x8 TVRAY_LOCAL_SIZE=8x8
+diag local32x4 TVRAY_LOCAL_SIZE=32x4
+diag local8x4 TVRAY_LOCAL_SIZE=8x4
+diag regs64 TVRAY_BUILD_OPTIONS=-cl-nv-maxrregcount=64
 step lambda2 build
 KB="--structures kdtree --traversals stack --node-layouts box8 --mixed-leaves composite --slab-searches scan,summed
     --max-depths 14,18,24 --cells-per-axis 64 --sizes 1024x1024 --orbit 1 --repeat 3 --build-repeat 5"

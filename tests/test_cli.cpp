@@ -443,7 +443,13 @@ TEST_CASE("bench measures every structure configuration against the naive render
     CHECK(e["render_ms"].get<double>() >= 0);
     CHECK(e["ideal_samples"].get<double>() > 0);
     CHECK(e["ideal_samples"].get<double>() <= e["samples"].get<double>());
+    // A warp costs its busiest lane's samples times its lanes: never fewer
+    // than the samples, and the ideal (cell-exact) frame pads the least.
+    CHECK(e["simd_samples"].get<double>() >= e["samples"].get<double>());
+    CHECK(e["ideal_simd_samples"].get<double>() <= e["simd_samples"].get<double>());
+    CHECK(e["naive_simd_samples"].get<double>() >= e["simd_samples"].get<double>());
     if (e["structure"] == "naive") {
+      CHECK(e["simd_samples"] == e["naive_simd_samples"]);
       naive_samples = e["samples"].get<double>();
       CHECK(e["structure_bytes"] == 0);
     } else {

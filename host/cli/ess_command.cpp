@@ -187,6 +187,28 @@ std::vector<Camera> bench_cameras(const EssBenchOptions& o, const Volume& vol, d
   return cams;
 }
 
+// Samples as a SIMD machine executes them: a group of rays advances together,
+// so each group costs its busiest ray's samples times its lanes. Groups are
+// the 32-lane warps of the GPU work-group shape (16x8 pixels, x fastest:
+// 16x2-pixel tiles). samples / simd_samples is the lanes' sampling efficiency;
+// naive's simd_samples over a structure's bounds the speedup sampling allows.
+double simd_samples(const std::vector<uint32_t>& pixel_samples, int width, int height) {
+  constexpr int tile_w = 16, tile_h = 2;
+  double total = 0;
+  for (int y0 = 0; y0 < height; y0 += tile_h)
+    for (int x0 = 0; x0 < width; x0 += tile_w) {
+      uint32_t most = 0;
+      int lanes = 0;
+      for (int y = y0; y < std::min(height, y0 + tile_h); ++y)
+        for (int x = x0; x < std::min(width, x0 + tile_w); ++x) {
+          most = std::max(most, pixel_samples[size_t(y) * size_t(width) + size_t(x)]);
+          ++lanes;
+        }
+      total += double(most) * lanes;
+    }
+  return total;
+}
+
 float max_abs_diff(const Image& a, const Image& b) {
   float m = 0;
   for (size_t i = 0; i < a.rgba.size(); ++i) m = std::max(m, std::fabs(a.rgba[i] - b.rgba[i]));
@@ -244,7 +266,8 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
     // count: the cell-exact DDA samples exactly the lattice samples in
     // non-empty cells up to the (identical) termination point.
     std::vector<Image> naive(cams.size());
-    std::vector<double> naive_ms_per_cam(cams.size()), naive_samples(cams.size()), ideal(cams.size());
+    std::vector<double> naive_ms_per_cam(cams.size()), naive_samples(cams.size()), ideal(cams.size()),
+        naive_simd(cams.size()), ideal_simd(cams.size());
     EssConfig dda;
     dda.structure = Structure::Macrocell;
     dda = normalized(dda);
@@ -253,7 +276,10 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
     ess.view(dda, dda_view);
     for (size_t c = 0; c < cams.size(); ++c) {
       FrameStats fs;
+      fs.keep_pixel_counts = true;
       naive[c] = renderer.render(cams[c], st, &fs);
+      naive_simd[c] = simd_samples(fs.pixel_samples, st.width, st.height);
+      fs.keep_pixel_counts = false;
       std::vector<double> ms;
       for (int k = 0; k < o.repeat; ++k) {
         renderer.render(cams[c], st, &fs);
@@ -261,17 +287,24 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       }
       naive_ms_per_cam[c] = median(ms);
       naive_samples[c] = double(fs.samples);
+      fs.keep_pixel_counts = true;
       renderer.render(cams[c], st, &fs, &dda_view);
       ideal[c] = double(fs.samples);
+      ideal_simd[c] = simd_samples(fs.pixel_samples, st.width, st.height);
     }
-    double naive_ms = 0, ideal_mean = 0;
+    double naive_ms = 0, ideal_mean = 0, naive_simd_mean = 0, ideal_simd_mean = 0;
     for (size_t c = 0; c < cams.size(); ++c) {
       naive_ms += naive_ms_per_cam[c] / double(cams.size());
       ideal_mean += ideal[c] / double(cams.size());
+      naive_simd_mean += naive_simd[c] / double(cams.size());
+      ideal_simd_mean += ideal_simd[c] / double(cams.size());
     }
+    std::printf("%s: SIMD-lane samples (16x2 warps): naive %.0f, ideal %.0f: sampling bounds the speedup at %.2fx\n",
+                size.c_str(), naive_simd_mean, ideal_simd_mean,
+                ideal_simd_mean > 0 ? naive_simd_mean / ideal_simd_mean : 0.0);
 
-    std::printf("%-40s %-9s %10s %10s %9s %12s %8s %8s %6s\n", "configuration", "size", "build_ms", "render_ms",
-                "speedup", "samples", "/ideal", "visits", "exact");
+    std::printf("%-40s %-9s %10s %10s %9s %12s %8s %8s %8s %6s\n", "configuration", "size", "build_ms", "render_ms",
+                "speedup", "samples", "/ideal", "simd_x", "visits", "exact");
     for (const EssConfig& cfg : configs) {
       // Structure builds: warm-up, then the median of build_repeat builds per phase.
       std::map<std::string, std::vector<double>> phase_runs;
@@ -297,17 +330,21 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
         build_ms += m;
       }
       std::vector<double> per_cam_ms;
-      double samples = 0, visited = 0, empty_boxes = 0, filled_boxes = 0, worst_diff = 0;
+      double samples = 0, lane_samples = 0, visited = 0, empty_boxes = 0, filled_boxes = 0, worst_diff = 0;
       uint64_t bound_hits = 0;
       bool equal = true;
       for (size_t c = 0; c < cams.size(); ++c) {
         if (!skipping) {  // the baseline measured above, so naive's speedup is exactly 1
           per_cam_ms.push_back(naive_ms_per_cam[c]);
           samples += naive_samples[c] / double(cams.size());
+          lane_samples += naive_simd[c] / double(cams.size());
           continue;
         }
         FrameStats fs;
+        fs.keep_pixel_counts = true;
         const Image img = renderer.render(cams[c], st, &fs, &view);  // warm-up
+        lane_samples += simd_samples(fs.pixel_samples, st.width, st.height) / double(cams.size());
+        fs.keep_pixel_counts = false;
         equal = equal && img.rgba.size() == naive[c].rgba.size() &&
                 std::memcmp(img.rgba.data(), naive[c].rgba.data(), img.rgba.size() * sizeof(float)) == 0;
         worst_diff = std::max(worst_diff, double(max_abs_diff(img, naive[c])));
@@ -326,9 +363,9 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       double render_ms = 0;
       for (double m : per_cam_ms) render_ms += m / double(per_cam_ms.size());
       const double speedup = render_ms > 0 ? naive_ms / render_ms : 0;
-      std::printf("%-40s %-9s %10.2f %10.2f %8.2fx %12.0f %8.3f %8.2f %6s\n", cfg.label().c_str(), size.c_str(),
-                  build_ms, render_ms, speedup, samples, ideal_mean > 0 ? samples / ideal_mean : 0.0,
-                  visited / rays, equal ? "yes" : "NO");
+      std::printf("%-40s %-9s %10.2f %10.2f %8.2fx %12.0f %8.3f %7.2fx %8.2f %6s\n", cfg.label().c_str(),
+                  size.c_str(), build_ms, render_ms, speedup, samples, ideal_mean > 0 ? samples / ideal_mean : 0.0,
+                  lane_samples > 0 ? naive_simd_mean / lane_samples : 0.0, visited / rays, equal ? "yes" : "NO");
       std::fflush(stdout);
       results.push_back({{"input", o.input},
                          {"structure", structure_name(cfg.structure)},
@@ -349,6 +386,9 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
                          {"speedup_vs_naive", speedup},
                          {"samples", samples},
                          {"ideal_samples", ideal_mean},
+                         {"simd_samples", lane_samples},
+                         {"naive_simd_samples", naive_simd_mean},
+                         {"ideal_simd_samples", ideal_simd_mean},
                          {"nodes_visited", visited},
                          {"nodes_visited_per_ray", visited / rays},
                          {"empty_boxes_per_ray", empty_boxes / rays},

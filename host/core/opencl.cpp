@@ -219,6 +219,16 @@ cl::Program& ClContext::program(const std::string& file, const std::string& opti
   if (err == CL_SUCCESS && std::getenv("TVRAY_BUILD_LOG")) {
     const std::string log = program.getBuildInfo<CL_PROGRAM_BUILD_LOG>(device_);
     std::fprintf(stderr, "tvray: build log of kernels/%s [%s]:\n%s\n", file.c_str(), opts.c_str(), log.c_str());
+    // Per kernel: private memory (on NVIDIA: spilled "local memory" bytes
+    // per work-item) and the local memory the kernel declares itself.
+    std::vector<cl::Kernel> kernels;
+    if (program.createKernels(&kernels) == CL_SUCCESS)
+      for (const cl::Kernel& k : kernels)
+        std::fprintf(stderr, "tvray:   kernel %s: private %llu B, local %llu B, max work-group %zu\n",
+                     k.getInfo<CL_KERNEL_FUNCTION_NAME>().c_str(),
+                     (unsigned long long)k.getWorkGroupInfo<CL_KERNEL_PRIVATE_MEM_SIZE>(device_),
+                     (unsigned long long)k.getWorkGroupInfo<CL_KERNEL_LOCAL_MEM_SIZE>(device_),
+                     k.getWorkGroupInfo<CL_KERNEL_WORK_GROUP_SIZE>(device_));
   }
   if (err != CL_SUCCESS) {
     std::string log = program.getBuildInfo<CL_PROGRAM_BUILD_LOG>(device_);
