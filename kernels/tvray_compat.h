@@ -8,7 +8,14 @@ typedef uint tvray_u32;
 typedef int tvray_i32;
 typedef ushort tvray_u16;
 typedef uchar tvray_u8;
+/* -DTVRAY_FORCE_INLINE (the host sets it for GPUs): shared functions take
+ * the ray state by pointer; inlined, it stays in registers instead of a
+ * per-work-item stack frame. */
+#ifdef TVRAY_FORCE_INLINE
+#define TVRAY_INLINE inline __attribute__((always_inline))
+#else
 #define TVRAY_INLINE inline
+#endif
 #define TVRAY_GLOBAL __global
 #define TVRAY_CONSTANT __constant
 #define TVRAY_PRIVATE __private

@@ -38,6 +38,7 @@ diag() { # NAME ENV... : one diagnosis bench with the given environment
   env "$@" timeout 60 $T bench "$data/flower.raw" $DIAG > "$OUT/diag_$name.txt" 2>&1
 }
 diag verbose TVRAY_BUILD_LOG=1 TVRAY_BUILD_OPTIONS=-cl-nv-verbose
+diag no_force_inline TVRAY_BUILD_OPTIONS=-UTVRAY_FORCE_INLINE
 diag traversal_only TVRAY_BUILD_OPTIONS=-DTVRAY_ESS_TRAVERSAL_ONLY
 diag tf_global TVRAY_BUILD_OPTIONS=-DTVRAY_TF_SPACE=__global
 diag local8x8 TVRAY_LOCAL_SIZE=8x8

@@ -213,6 +213,9 @@ cl::Program& ClContext::program(const std::string& file, const std::string& opti
   cl_check(err, "clCreateProgramWithSource", file);
   // Developer knobs for tuning on a device: extra compiler options (e.g.
   // -cl-nv-verbose, -cl-nv-maxrregcount=64) and the build log on success.
+  // GPUs: shared functions always inlined (see kernels/tvray_compat.h); on
+  // PoCL render times measured the same either way.
+  if (!is_cpu()) extra += " -DTVRAY_FORCE_INLINE";
   if (const char* env = std::getenv("TVRAY_BUILD_OPTIONS")) extra += std::string(" ") + env;
   const std::string opts = options + extra;
   err = program.build(std::vector<cl::Device>{device_}, opts.c_str());
