@@ -39,8 +39,10 @@ typedef struct tvray_ess_visitor {
  * - deferred (default; the "while-while" form of GPU ray tracers): the
  *   visitor only gathers the next run of contiguous filled intervals and
  *   stops the traversal at the empty box after it; the kernel composites the
- *   run and resumes the traversal at the run's end. The rays of a SIMD group
- *   then sample together instead of one after another inside the traversal.
+ *   run and resumes the traversal at the run's end (the stack traversals
+ *   from the stack they left, the others from the root). The rays of a SIMD
+ *   group then sample together instead of one after another inside the
+ *   traversal.
  * - -DTVRAY_ESS_INLINE, the thesis's: every filled interval is composited
  *   inside the traversal loop. */
 inline int tvray_ess_visit(TVRAY_ESS_VISITOR_PARAMS, float t0, float t1, int filled) {
@@ -75,7 +77,7 @@ inline int tvray_ess_visit(TVRAY_ESS_VISITOR_PARAMS, float t0, float t1, int fil
   traversal = tvray_octree_restart(structure, depth, cells, &r, (T_FROM), t1, &visited, TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_ESS_MODE == 2
 #define TVRAY_ESS_TRAVERSE(T_FROM) \
-  traversal = tvray_octree_stack(structure, depth, cells, &r, (T_FROM), t1, stack, stack_capacity, &visited, \
+  traversal = tvray_octree_stack(structure, depth, cells, &r, (T_FROM), t1, stack, stack_capacity, &sp, &visited, \
       TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_ESS_MODE == 3
 #define TVRAY_ESS_TRAVERSE(T_FROM) \
@@ -88,7 +90,7 @@ inline int tvray_ess_visit(TVRAY_ESS_VISITOR_PARAMS, float t0, float t1, int fil
 #elif TVRAY_ESS_MODE == 5
 #define TVRAY_ESS_TRAVERSE(T_FROM) \
   traversal = tvray_kd_stack(structure, node_stride, depth, mixed_occ, cells, &r, (T_FROM), t1, stack, \
-      stack_capacity, &visited, TVRAY_ESS_VISITOR_ARGS);
+      stack_capacity, &sp, &visited, TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_ESS_MODE == 6
 #define TVRAY_ESS_TRAVERSE(T_FROM) \
   traversal = tvray_macrocell_dda(structure, cells, &r, (T_FROM), t1, &visited, TVRAY_ESS_VISITOR_ARGS);
@@ -124,6 +126,7 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_
   v->empty_boxes = v->filled_boxes = 0;
   uint visited = 0;
   int traversal = TVRAY_ESS_DONE;
+  int sp = 0; /* stack traversals: the depth a stopped walk resumes from */
 
   float t0, t1;
   if (tvray_intersect_box(v->o, v->d, v->s.box_min, tvray_make_vec3(p.box_max[0], p.box_max[1], p.box_max[2]), &t0,

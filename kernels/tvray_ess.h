@@ -297,16 +297,29 @@ TVRAY_INLINE int tvray_kd_backtrack(const TVRAY_GLOBAL tvray_u8* nodes, int stri
   return TVRAY_ESS_DONE;
 }
 
+/* Starts a stack traversal at the root, or resumes a stopped one: *sp_io is
+ * the stack depth a traversal left when its visitor stopped it (its leaf put
+ * back on top, so the resumed walk meets that leaf again from t_lo), 0 for a
+ * fresh start over [t_lo, t_hi]. Returns 0 if there is nothing to walk. */
+TVRAY_INLINE int tvray_ess_stack_begin(TVRAY_LOCAL tvray_ess_stack_entry* stack, TVRAY_PRIVATE int* sp, int capacity,
+                                       float t_lo, float t_hi) {
+  if (*sp > 0) return 1;
+  return t_hi > t_lo && tvray_ess_push(stack, sp, capacity, 0u, t_hi);
+}
+
 /* kd-stack (4.3.3): the far child is pushed with the ray's exit from it; the
- * stack (capacity >= max_depth + 1) lives in local memory on the device. */
+ * stack (capacity >= max_depth + 1) lives in local memory on the device.
+ * *sp_io: see tvray_ess_stack_begin; left at the depth to resume from when the
+ * visitor stops the walk, else 0. */
 TVRAY_INLINE int tvray_kd_stack(const TVRAY_GLOBAL tvray_u8* nodes, int stride, int max_depth,
                                 const TVRAY_GLOBAL tvray_u8* mixed_occ, const TVRAY_PRIVATE int* cells,
                                 const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo, float t_hi,
-                                TVRAY_LOCAL tvray_ess_stack_entry* stack, int capacity,
+                                TVRAY_LOCAL tvray_ess_stack_entry* stack, int capacity, TVRAY_PRIVATE int* sp_io,
                                 TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
   float t = t_lo;
-  int sp = 0;
-  if (!(t_hi > t_lo) || !tvray_ess_push(stack, &sp, capacity, 0u, t_hi)) return TVRAY_ESS_DONE;
+  int sp = *sp_io;
+  *sp_io = 0;
+  if (!tvray_ess_stack_begin(stack, &sp, capacity, t_lo, t_hi)) return TVRAY_ESS_DONE;
   int guard = tvray_ess_box_bound(cells) * (max_depth + 2);
   while (sp > 0) {
     --sp;
@@ -319,6 +332,7 @@ TVRAY_INLINE int tvray_kd_stack(const TVRAY_GLOBAL tvray_u8* nodes, int stride, 
       ++*visited;
       if (tvray_kd_is_leaf(dim)) {
         const int leaf = tvray_kd_leaf(dim, mixed_occ, cells, r, t, t_end, visited, TVRAY_ESS_VISITOR_ARGS);
+        if (leaf == TVRAY_ESS_STOPPED && tvray_ess_push(stack, &sp, capacity, i, t_end)) *sp_io = sp;
         if (leaf != TVRAY_ESS_DONE) return leaf;
         t = t_end;
         break;
@@ -409,11 +423,12 @@ TVRAY_INLINE int tvray_octree_level_of(tvray_oct_index node) {
  * go on the stack with their exit parameters; capacity >= 3 D + 1. */
 TVRAY_INLINE int tvray_octree_stack(const TVRAY_GLOBAL tvray_u8* nodes, int depth, const TVRAY_PRIVATE int* cells,
                                     const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo, float t_hi,
-                                    TVRAY_LOCAL tvray_ess_stack_entry* stack, int capacity,
+                                    TVRAY_LOCAL tvray_ess_stack_entry* stack, int capacity, TVRAY_PRIVATE int* sp_io,
                                     TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
   float t = t_lo;
-  int sp = 0;
-  if (!(t_hi > t_lo) || !tvray_ess_push(stack, &sp, capacity, 0u, t_hi)) return TVRAY_ESS_DONE;
+  int sp = *sp_io;
+  *sp_io = 0;
+  if (!tvray_ess_stack_begin(stack, &sp, capacity, t_lo, t_hi)) return TVRAY_ESS_DONE;
   int guard = tvray_ess_box_bound(cells) * (depth + 2);
   while (sp > 0) {
     --sp;
@@ -429,7 +444,10 @@ TVRAY_INLINE int tvray_octree_stack(const TVRAY_GLOBAL tvray_u8* nodes, int dept
       const int code = nodes[node];
       ++*visited;
       if (code != TVRAY_OCT_MIXED || level >= depth) {
-        if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, t_end, code != TVRAY_OCT_EMPTY)) return TVRAY_ESS_STOPPED;
+        if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, t_end, code != TVRAY_OCT_EMPTY)) {
+          if (tvray_ess_push(stack, &sp, capacity, node, t_end)) *sp_io = sp;
+          return TVRAY_ESS_STOPPED;
+        }
         t = t_end;
         break;
       }

@@ -39,10 +39,16 @@ struct Interval {
 };
 struct tvray_ess_visitor {
   std::vector<Interval>* out;
+  // As render_ess's deferred schedule: stop at the first empty box after a
+  // filled one (not recorded: the resumed walk meets it again).
+  bool stop_after_run = false;
+  bool have_run = false;
 };
 #define TVRAY_ESS_VISITOR_PARAMS tvray_ess_visitor* v
 #define TVRAY_ESS_VISITOR_ARGS v
 static inline int tvray_ess_visit(tvray_ess_visitor* v, float t0, float t1, int filled) {
+  if (!filled && v->stop_after_run && v->have_run) return 1;
+  v->have_run = v->have_run || filled;
   v->out->push_back({t0, t1, filled});
   return 0;
 }
@@ -56,6 +62,25 @@ using std::fmin;
 using namespace tvray;
 using host_ess::Interval;
 using Grid = test::Occupancy;
+
+// The intervals of a walk that stops after every run of filled boxes and is
+// resumed where the run ended, as render_ess schedules it by default.
+// traverse(t_from, &sp, &visitor) walks from t_from (stack traversals resume
+// from sp). Stops after `max_resumes` resumes (the caller checks the count).
+template <class Traverse>
+std::vector<Interval> resumed_walk(float t_lo, Traverse traverse, int max_resumes = 100000) {
+  std::vector<Interval> list;
+  host_ess::tvray_ess_visitor v{&list, true};
+  float t = t_lo;
+  int sp = 0;
+  for (int k = 0; k < max_resumes; ++k) {
+    v.have_run = false;
+    const int status = traverse(t, &sp, &v);
+    if (status != host_ess::TVRAY_ESS_STOPPED) break;
+    t = list.back().t1;
+  }
+  return list;
+}
 
 namespace {
 
@@ -262,6 +287,7 @@ TEST_CASE("kd-restart, kd-backtrack and kd-stack report the same intervals, both
           const uint8_t* mixed_occ = mixed ? g.occ.data() : nullptr;
           std::vector<Interval> lists[6];
           uint32_t visited = 0;
+          int sp = 0;
           for (int layout = 0; layout < 2; ++layout) {
             const uint8_t* nodes = layout == 0 ? kd.box8.data() : kd.compact2.data();
             const int stride = layout == 0 ? 8 : 2;
@@ -272,12 +298,30 @@ TEST_CASE("kd-restart, kd-backtrack and kd-stack report the same intervals, both
             REQUIRE(host_ess::tvray_kd_backtrack(nodes, stride, depth, mixed_occ, cells, &ray.r, ray.t_lo, ray.t_hi,
                                                  &visited, &v1) == host_ess::TVRAY_ESS_DONE);
             REQUIRE(host_ess::tvray_kd_stack(nodes, stride, depth, mixed_occ, cells, &ray.r, ray.t_lo, ray.t_hi,
-                                             stack, depth + 1, &visited, &v2) == host_ess::TVRAY_ESS_DONE);
+                                             stack, depth + 1, &sp, &visited, &v2) == host_ess::TVRAY_ESS_DONE);
+            CHECK(sp == 0);
           }
           for (int k = 1; k < 6; ++k) {
             INFO("mixed leaves " << (mixed ? "dda" : "composite") << ", traversal " << k
                                  << " (0-2: restart, backtrack, stack on box8; 3-5 on compact2)");
             CHECK(lists[k] == lists[0]);
+          }
+          // Stopped after each filled run and resumed (kd-stack from the
+          // stack it left, the others from the root): the same intervals.
+          {
+            const uint8_t* nodes = kd.box8.data();
+            const std::vector<Interval> stacked =
+                resumed_walk(ray.t_lo, [&](float t, int* sp_io, host_ess::tvray_ess_visitor* v) {
+                  return host_ess::tvray_kd_stack(nodes, 8, depth, mixed_occ, cells, &ray.r, t, ray.t_hi, stack,
+                                                  depth + 1, sp_io, &visited, v);
+                });
+            const std::vector<Interval> restarted =
+                resumed_walk(ray.t_lo, [&](float t, int*, host_ess::tvray_ess_visitor* v) {
+                  return host_ess::tvray_kd_restart(kd.compact2.data(), 2, depth, mixed_occ, cells, &ray.r, t,
+                                                    ray.t_hi, &visited, v);
+                });
+            CHECK(stacked == lists[0]);
+            CHECK(restarted == lists[0]);
           }
           check_tiling(lists[0], ray);
           checked += check_empty_intervals(lists[0], ray, g);
@@ -312,17 +356,30 @@ TEST_CASE("octree, macrocell DDA and distance-map traversals tile the ray and sk
       INFO("cells " << to_string(g.cells) << " " << describe(ray));
       std::vector<Interval> restart, stacked, dda, leap;
       uint32_t visited = 0;
+      int sp = 0;
       host_ess::tvray_ess_visitor v0{&restart}, v1{&stacked}, v2{&dda}, v3{&leap};
       const int D = octree.depth();
       REQUIRE(host_ess::tvray_octree_restart(oct.data(), D, cells, &ray.r, ray.t_lo, ray.t_hi, &visited, &v0) ==
               host_ess::TVRAY_ESS_DONE);
-      REQUIRE(host_ess::tvray_octree_stack(oct.data(), D, cells, &ray.r, ray.t_lo, ray.t_hi, stack, 3 * D + 1, &visited,
-                                           &v1) == host_ess::TVRAY_ESS_DONE);
+      REQUIRE(host_ess::tvray_octree_stack(oct.data(), D, cells, &ray.r, ray.t_lo, ray.t_hi, stack, 3 * D + 1, &sp,
+                                           &visited, &v1) == host_ess::TVRAY_ESS_DONE);
+      CHECK(sp == 0);
       REQUIRE(host_ess::tvray_macrocell_dda(g.occ.data(), cells, &ray.r, ray.t_lo, ray.t_hi, &visited, &v2) ==
               host_ess::TVRAY_ESS_DONE);
       REQUIRE(host_ess::tvray_distmap_leap(dist.data(), cells, &ray.r, ray.t_lo, ray.t_hi, &visited, &v3) ==
               host_ess::TVRAY_ESS_DONE);
       CHECK(stacked == restart);  // the same decision rule gives the same leaves
+      // Stopped after each filled run and resumed: the same intervals.
+      CHECK(resumed_walk(ray.t_lo, [&](float t, int* sp_io, host_ess::tvray_ess_visitor* v) {
+              return host_ess::tvray_octree_stack(oct.data(), D, cells, &ray.r, t, ray.t_hi, stack, 3 * D + 1, sp_io,
+                                                  &visited, v);
+            }) == restart);
+      CHECK(resumed_walk(ray.t_lo, [&](float t, int*, host_ess::tvray_ess_visitor* v) {
+              return host_ess::tvray_macrocell_dda(g.occ.data(), cells, &ray.r, t, ray.t_hi, &visited, v);
+            }) == dda);
+      CHECK(resumed_walk(ray.t_lo, [&](float t, int*, host_ess::tvray_ess_visitor* v) {
+              return host_ess::tvray_distmap_leap(dist.data(), cells, &ray.r, t, ray.t_hi, &visited, v);
+            }) == leap);
       for (const auto* list : {&restart, &dda, &leap}) {
         check_tiling(*list, ray);
         checked += check_empty_intervals(*list, ray, g);
