@@ -17,6 +17,8 @@
 #include <nlohmann/json.hpp>
 
 #include "tvray/emptiness.hpp"
+#include "tvray/emptiness_grid.hpp"
+#include "tvray/opencl.hpp"
 #include "tvray/error.hpp"
 #include "host/cli/commands.hpp"
 #include "tvray/image_io.hpp"
@@ -279,10 +281,17 @@ int run_info(const SeriesOptions& so, const std::string& tf_name, int cell_size,
   const ValueRange range = series.scan_range();
   json steps = json::array();
   std::vector<uint8_t> previous;
+  // The renderer's device emptiness grid (thesis 4.1): the cells info counts
+  // are the ones the skipping structures see.
+  ClContext cl;
+  EmptinessGrid grid(cl, cell_size);
+  RenderSettings mapping;
+  mapping.range = range;
   for (int i = 0; i < series.step_count(); ++i) {
     Volume v = series.load(i);
-    const CellGrid grid = cell_min_max(v, cell_size);
-    const std::vector<uint8_t> occupied = occupied_cells(grid, tf, range);
+    grid.build(v);
+    grid.classify(tf, mapping);
+    const std::vector<uint8_t> occupied = grid.read_back().occupied;
     uint64_t occupied_count = 0;
     for (uint8_t o : occupied) occupied_count += o;
     const ValueRange r = v.finite_range();
@@ -294,8 +303,8 @@ int run_info(const SeriesOptions& so, const std::string& tf_name, int cell_size,
                      {"empty_fraction", 1.0 - double(occupied_count) / double(occupied.size())},
                      {"occupied_cells", occupied_count},
                      // The first step has no previous one: nothing counts as newly isolated.
-                     {"isolated_new_cells", previous.empty() ? 0 : isolated_new_cells(previous, occupied, grid.cells)},
-                     {"components", connected_components(occupied, grid.cells)}});
+                     {"isolated_new_cells", previous.empty() ? 0 : isolated_new_cells(previous, occupied, grid.cells())},
+                     {"components", connected_components(occupied, grid.cells())}});
     previous = occupied;
   }
   const auto& sp = series.spacing();
