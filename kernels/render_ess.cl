@@ -101,11 +101,15 @@ inline int tvray_ess_visit(TVRAY_ESS_VISITOR_PARAMS, float t0, float t1, int fil
 #error "unknown TVRAY_ESS_MODE"
 #endif
 
-__kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_TF_SPACE const float* tf,
-                         __global float4* image, __global uint* samples_per_pixel, __global uint4* counts_per_pixel,
-                         __global uint* bound_hits, __global const uchar* structure, int node_stride, int cells_x,
-                         int cells_y, int cells_z, int cell_size, int depth, __local tvray_ess_stack_entry* stacks,
-                         int stack_capacity, __global const uchar* cells_occ, int mixed_dda) {
+/* restrict on the read-only inputs lets NVIDIA's compiler load them through
+ * the read-only data cache (ld.global.nc); structure and cells_occ may be one
+ * buffer, which restrict allows since neither is written. */
+__kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_TF_SPACE const float* restrict tf,
+                         __global float4* restrict image, __global uint* restrict samples_per_pixel,
+                         __global uint4* restrict counts_per_pixel, __global uint* bound_hits,
+                         __global const uchar* restrict structure, int node_stride, int cells_x, int cells_y,
+                         int cells_z, int cell_size, int depth, __local tvray_ess_stack_entry* stacks,
+                         int stack_capacity, __global const uchar* restrict cells_occ, int mixed_dda) {
   const int px = (int)get_global_id(0), py = (int)get_global_id(1);
   const int lid = (int)(get_local_id(1) * get_local_size(0) + get_local_id(0));
   __local tvray_ess_stack_entry* stack = stacks + lid * stack_capacity;

@@ -8,8 +8,9 @@
 #include "tvray_sampler.h"
 #include "tvray_composite_loop.h"
 
-__kernel void render_naive(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_TF_SPACE const float* tf,
-                           __global float4* image, __global uint* samples_per_pixel, __global uint* bound_hits) {
+__kernel void render_naive(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_TF_SPACE const float* restrict tf,
+                           __global float4* restrict image, __global uint* restrict samples_per_pixel,
+                           __global uint* bound_hits) {
   int px = (int)get_global_id(0), py = (int)get_global_id(1);
   if (px >= p.width || py >= p.height) return;
 

@@ -27,7 +27,7 @@ TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade*
 #ifndef TVRAY_VOXEL_T
 #error "define TVRAY_VOXEL_T (uchar, ushort, short or float) for the buffer sampler"
 #endif
-#define TVRAY_VOLUME_PARAM __global const TVRAY_VOXEL_T* volume
+#define TVRAY_VOLUME_PARAM __global const TVRAY_VOXEL_T* restrict volume
 #define TVRAY_VOLUME_ARG volume
 
 TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade* s, tvray_vec3 c) {
