@@ -448,6 +448,7 @@ TEST_CASE("bench measures every structure configuration against the naive render
     CHECK(e["simd_samples"].get<double>() >= e["samples"].get<double>());
     CHECK(e["ideal_simd_samples"].get<double>() <= e["simd_samples"].get<double>());
     CHECK(e["naive_simd_samples"].get<double>() >= e["simd_samples"].get<double>());
+    CHECK(e["simd_visits"].get<double>() >= e["nodes_visited"].get<double>());
     if (e["structure"] == "naive") {
       CHECK(e["simd_samples"] == e["naive_simd_samples"]);
       naive_samples = e["samples"].get<double>();

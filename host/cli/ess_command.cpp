@@ -192,7 +192,9 @@ std::vector<Camera> bench_cameras(const EssBenchOptions& o, const Volume& vol, d
 // the 32-lane warps of the GPU work-group shape (16x8 pixels, x fastest:
 // 16x2-pixel tiles). samples / simd_samples is the lanes' sampling efficiency;
 // naive's simd_samples over a structure's bounds the speedup sampling allows.
-double simd_samples(const std::vector<uint32_t>& pixel_samples, int width, int height) {
+// The same count of nodes visited (simd_visits) measures the traversal's
+// chain of dependent node reads that each warp waits for.
+double simd_count(const std::vector<uint32_t>& per_pixel, int width, int height) {
   constexpr int tile_w = 16, tile_h = 2;
   double total = 0;
   for (int y0 = 0; y0 < height; y0 += tile_h)
@@ -201,7 +203,7 @@ double simd_samples(const std::vector<uint32_t>& pixel_samples, int width, int h
       int lanes = 0;
       for (int y = y0; y < std::min(height, y0 + tile_h); ++y)
         for (int x = x0; x < std::min(width, x0 + tile_w); ++x) {
-          most = std::max(most, pixel_samples[size_t(y) * size_t(width) + size_t(x)]);
+          most = std::max(most, per_pixel[size_t(y) * size_t(width) + size_t(x)]);
           ++lanes;
         }
       total += double(most) * lanes;
@@ -278,7 +280,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       FrameStats fs;
       fs.keep_pixel_counts = true;
       naive[c] = renderer.render(cams[c], st, &fs);
-      naive_simd[c] = simd_samples(fs.pixel_samples, st.width, st.height);
+      naive_simd[c] = simd_count(fs.pixel_samples, st.width, st.height);
       fs.keep_pixel_counts = false;
       std::vector<double> ms;
       for (int k = 0; k < o.repeat; ++k) {
@@ -290,7 +292,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       fs.keep_pixel_counts = true;
       renderer.render(cams[c], st, &fs, &dda_view);
       ideal[c] = double(fs.samples);
-      ideal_simd[c] = simd_samples(fs.pixel_samples, st.width, st.height);
+      ideal_simd[c] = simd_count(fs.pixel_samples, st.width, st.height);
     }
     double naive_ms = 0, ideal_mean = 0, naive_simd_mean = 0, ideal_simd_mean = 0;
     for (size_t c = 0; c < cams.size(); ++c) {
@@ -330,7 +332,8 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
         build_ms += m;
       }
       std::vector<double> per_cam_ms;
-      double samples = 0, lane_samples = 0, visited = 0, empty_boxes = 0, filled_boxes = 0, worst_diff = 0;
+      double samples = 0, lane_samples = 0, lane_visits = 0, visited = 0, empty_boxes = 0, filled_boxes = 0,
+             worst_diff = 0;
       uint64_t bound_hits = 0;
       bool equal = true;
       for (size_t c = 0; c < cams.size(); ++c) {
@@ -343,7 +346,8 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
         FrameStats fs;
         fs.keep_pixel_counts = true;
         const Image img = renderer.render(cams[c], st, &fs, &view);  // warm-up
-        lane_samples += simd_samples(fs.pixel_samples, st.width, st.height) / double(cams.size());
+        lane_samples += simd_count(fs.pixel_samples, st.width, st.height) / double(cams.size());
+        lane_visits += simd_count(fs.pixel_visited, st.width, st.height) / double(cams.size());
         fs.keep_pixel_counts = false;
         equal = equal && img.rgba.size() == naive[c].rgba.size() &&
                 std::memcmp(img.rgba.data(), naive[c].rgba.data(), img.rgba.size() * sizeof(float)) == 0;
@@ -387,6 +391,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
                          {"samples", samples},
                          {"ideal_samples", ideal_mean},
                          {"simd_samples", lane_samples},
+                         {"simd_visits", lane_visits},
                          {"naive_simd_samples", naive_simd_mean},
                          {"ideal_simd_samples", ideal_simd_mean},
                          {"nodes_visited", visited},
