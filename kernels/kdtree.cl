@@ -53,7 +53,9 @@ __kernel void construct_depth_group(__global const uchar* occupied, __global con
   const tvray_cell3 d = tvray_make_cell3(ncx, ncy, ncz);
   tvray_cell3 a, b;
   tvray_kd_live_box(node, &a, &b);
-  const int slabs = depth < max_depth ? tvray_kd_slab_count(a, b) : 0;
+  const tvray_u32 n = tvray_count_occupied(summed, d, a, b);
+  /* As tvray_kd_max_empty_slabs_summed: a full box has no empty slab to ask for. */
+  const int slabs = depth < max_depth && n != tvray_kd_box_volume(a, b) ? tvray_kd_slab_count(a, b) : 0;
   for (int j = (int)get_local_id(0); j < slabs; j += (int)get_local_size(0)) {
     int k, i;
     tvray_kd_slab_of(a, b, j, &k, &i);
@@ -62,7 +64,6 @@ __kernel void construct_depth_group(__global const uchar* occupied, __global con
   barrier(CLK_LOCAL_MEM_FENCE);
   if (get_local_id(0) != 0) return;
   int axis = -1, run_min = 0, run_max = 0;
-  const tvray_u32 n = tvray_count_occupied(summed, d, a, b);
   if (slabs > 0) tvray_kd_thickest_run(empty, a, b, &axis, &run_min, &run_max);
   const tvray_kd_split s = tvray_kd_choose_split_plane(a, b, n, axis, run_min, run_max, depth, max_depth);
   tvray_kd_live children[2];
