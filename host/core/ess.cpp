@@ -247,7 +247,9 @@ bool EmptySpaceSkipping::view(const EssConfig& config, SkipView& v) const {
       v.mode = c.traversal == Traversal::Restart ? 1 : 2;
       v.bytes = &m.octree.nodes();
       v.depth = m.octree.depth();
-      v.stack_capacity = 3 * v.depth + 1;
+      // Only the stack traversal has a stack: __local memory it does not use
+      // would still cut the work-groups a GPU core can hold.
+      if (v.mode == 2) v.stack_capacity = 3 * v.depth + 1;
       break;
     case Structure::KdTree: {
       auto it = m.kdtrees.find({c.max_depth, int(c.slab_search)});
@@ -257,7 +259,7 @@ bool EmptySpaceSkipping::view(const EssConfig& config, SkipView& v) const {
       v.bytes = box8 ? &it->second->box8_buffer() : &it->second->compact2_buffer();
       v.node_stride = box8 ? 8 : 2;
       v.depth = c.max_depth;
-      v.stack_capacity = c.max_depth + 1;
+      if (v.mode == 5) v.stack_capacity = c.max_depth + 1;
       if (c.mixed_leaves == MixedLeaves::Dda) v.mixed_cells = &m.grid.occupied_buffer();
       break;
     }
