@@ -185,13 +185,15 @@ TVRAY_INLINE int tvray_kd_descend(const TVRAY_GLOBAL tvray_u8* nodes, int stride
       return dim;
     }
     const int p = tvray_kd_plane(nodes, stride, *i);
-    if (tvray_side_right(r, dim, t, p)) {
-      lo[dim] = p;
-      *i = tvray_kd_right(*i);
-    } else {
-      hi[dim] = p;
-      *i = tvray_kd_left(*i);
+    /* Axis by compare-and-select, not lo[dim]: a dynamic index would put the
+     * ray and the box in a per-work-item stack frame on GPUs. */
+    const int right = dim == 0 ? tvray_side_right(r, 0, t, p)
+                    : dim == 1 ? tvray_side_right(r, 1, t, p) : tvray_side_right(r, 2, t, p);
+    for (int a = 0; a < 3; ++a) {
+      if (a == dim && right) lo[a] = p;
+      if (a == dim && !right) hi[a] = p;
     }
+    *i = right ? tvray_kd_right(*i) : tvray_kd_left(*i);
   }
   return -1;
 }
@@ -240,7 +242,7 @@ TVRAY_INLINE void tvray_kd_expand_to_parent(const TVRAY_GLOBAL tvray_u8* nodes, 
   const tvray_u32 p = tvray_kd_parent(i);
   const int a = tvray_kd_dim(nodes, stride, p);
   const int from_left = tvray_kd_is_left_child(i);
-  int bound = from_left ? cells[a] : 0;
+  int bound = from_left ? (a == 0 ? cells[0] : a == 1 ? cells[1] : cells[2]) : 0;
   for (tvray_u32 q = p; q != 0u;) {
     const tvray_u32 up = tvray_kd_parent(q);
     if (tvray_kd_dim(nodes, stride, up) == a && tvray_kd_is_left_child(q) == from_left) {
@@ -249,10 +251,10 @@ TVRAY_INLINE void tvray_kd_expand_to_parent(const TVRAY_GLOBAL tvray_u8* nodes, 
     }
     q = up;
   }
-  if (from_left)
-    hi[a] = bound;
-  else
-    lo[a] = bound;
+  for (int k = 0; k < 3; ++k) { /* hi[a] / lo[a] by select (see tvray_kd_descend) */
+    if (k == a && from_left) hi[k] = bound;
+    if (k == a && !from_left) lo[k] = bound;
+  }
 }
 
 /* The box of inner node i: read (box8) or expanded from its child's box. */
@@ -338,13 +340,18 @@ TVRAY_INLINE int tvray_kd_stack(const TVRAY_GLOBAL tvray_u8* nodes, int stride, 
         break;
       }
       const int p = tvray_kd_plane(nodes, stride, i);
-      if (r->d[dim] == 0.0f) {
-        i = r->o[dim] >= (float)p ? tvray_kd_right(i) : tvray_kd_left(i);
+      /* The split axis's ray terms by select, as tvray_plane_t computes
+       * them (see tvray_kd_descend). */
+      const float ro = dim == 0 ? r->o[0] : dim == 1 ? r->o[1] : r->o[2];
+      const float rd = dim == 0 ? r->d[0] : dim == 1 ? r->d[1] : r->d[2];
+      const float ri = dim == 0 ? r->inv[0] : dim == 1 ? r->inv[1] : r->inv[2];
+      if (rd == 0.0f) {
+        i = ro >= (float)p ? tvray_kd_right(i) : tvray_kd_left(i);
         continue;
       }
-      const float tp = tvray_plane_t(r, dim, (float)p);
-      const tvray_u32 near_child = r->d[dim] > 0.0f ? tvray_kd_left(i) : tvray_kd_right(i);
-      const tvray_u32 far_child = r->d[dim] > 0.0f ? tvray_kd_right(i) : tvray_kd_left(i);
+      const float tp = ((float)p - ro) * ri;
+      const tvray_u32 near_child = rd > 0.0f ? tvray_kd_left(i) : tvray_kd_right(i);
+      const tvray_u32 far_child = rd > 0.0f ? tvray_kd_right(i) : tvray_kd_left(i);
       if (tp >= t_end) {
         i = near_child;
       } else if (tp <= t) {
