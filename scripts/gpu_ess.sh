@@ -31,7 +31,7 @@ step flower diagnosis
 # Where the time goes: ptxas's registers and spills (build log), the
 # traversal without compositing, the transfer function in __global instead of
 # __constant memory, other work-group shapes, capped registers.
-DIAG="--structures naive,octree,kdtree,macrocell,distmap --traversals restart,dda,leap --node-layouts box8
+DIAG="--structures naive,octree,kdtree,macrocell,distmap --traversals restart,stack,dda,leap --node-layouts box8
       --slab-searches summed --max-depths 24 --sizes 1024x1024 --orbit $CAMS --repeat $REPEAT --build-repeat 1"
 declare -A DIAG_ENV
 diag() { # NAME ENV... : one diagnosis bench with the given environment
@@ -51,6 +51,9 @@ diag local32x4 TVRAY_LOCAL_SIZE=32x4
 diag local8x4 TVRAY_LOCAL_SIZE=8x4
 diag regs64 TVRAY_BUILD_OPTIONS=-cl-nv-maxrregcount=64
 diag regs96 TVRAY_BUILD_OPTIONS=-cl-nv-maxrregcount=96
+# A/B against other kernel sources (developer: .gpu/kernels_prev, e.g. those of
+# an earlier commit, loaded through TVRAY_KERNEL_DIR; not a candidate below).
+[ -d .gpu/kernels_prev ] && diag kernels_prev TVRAY_KERNEL_DIR=.gpu/kernels_prev
 # The variant with the fastest kd-tree at depth 24 (the bar's row) runs the
 # whole flower table again, so one call also measures the best setting.
 best=verbose
