@@ -461,7 +461,6 @@ TVRAY_INLINE int tvray_octree_stack(const TVRAY_GLOBAL tvray_u8* nodes, int dept
       const int half_side = 1 << (depth - level - 1);
       int c = 0;
       float tm[3];
-      int ax[3] = {0, 1, 2};
       for (int a = 0; a < 3; ++a) {
         const int mid = (2 * coord[a] + 1) * half_side;
         c |= tvray_octree_side(r, a, t, mid, cells) << a;
@@ -471,36 +470,44 @@ TVRAY_INLINE int tvray_octree_stack(const TVRAY_GLOBAL tvray_u8* nodes, int dept
           if (t < tc && tc < t_end) tm[a] = tc; /* crossed inside: the child bit flips there */
         }
       }
-      /* Sort the three crossings (compare-and-swap, as the thesis sorts). */
-      if (tm[ax[1]] < tm[ax[0]]) { int s = ax[0]; ax[0] = ax[1]; ax[1] = s; }
-      if (tm[ax[2]] < tm[ax[1]]) { int s = ax[1]; ax[1] = ax[2]; ax[2] = s; }
-      if (tm[ax[1]] < tm[ax[0]]) { int s = ax[0]; ax[0] = ax[1]; ax[1] = s; }
-      /* Children in ray order: child k covers [start_k, start_{k+1}); equal
-       * crossings flip together. */
-      int child[4];
-      float start[5];
-      int n = 1;
-      child[0] = c;
-      start[0] = t;
-      for (int k = 0; k < 3; ++k) {
-        const float tc = tm[ax[k]];
+      /* Sort the three crossings with their axis bits (compare-and-swap, as
+       * the thesis sorts). Values are swapped, not indices, and the children
+       * go straight to their stack slots: arrays indexed at run time would
+       * live in a per-work-item stack frame on GPUs. */
+      float t0 = tm[0], t1 = tm[1], t2 = tm[2];
+      int m0 = 1, m1 = 2, m2 = 4;
+      if (t1 < t0) { const float u = t0; t0 = t1; t1 = u; const int w = m0; m0 = m1; m1 = w; }
+      if (t2 < t1) { const float u = t1; t1 = t2; t2 = u; const int w = m1; m1 = m2; m2 = w; }
+      if (t1 < t0) { const float u = t0; t0 = t1; t1 = u; const int w = m0; m0 = m1; m1 = w; }
+      /* The children in ray order: child k covers [start_k, start_k+1), equal
+       * crossings flip together. The ray goes on into child 0; children
+       * 1 .. n-1 go on the stack, child 1 on top (child k at base - k). */
+      const int n = 1 + (t0 < INFINITY) + (t1 < INFINITY && t1 != t0) + (t2 < INFINITY && t2 != t1);
+      if (sp + n - 1 > capacity) return TVRAY_ESS_BOUND_HIT;
+      const int base = sp + n - 1;
+      int cur = c, k = 0; /* the child entered last */
+      float first_end = t_end;
+      for (int j = 0; j < 3; ++j) {
+        const float tc = j == 0 ? t0 : j == 1 ? t1 : t2;
         if (!(tc < INFINITY)) break;
-        if (tc == start[n - 1]) {
-          child[n - 1] ^= 1 << ax[k];
-        } else {
-          child[n] = child[n - 1] ^ (1 << ax[k]);
-          start[n] = tc;
-          ++n;
+        cur ^= j == 0 ? m0 : j == 1 ? m1 : m2;
+        if (j > 0 && tc == (j == 1 ? t0 : t1)) { /* flips together with the previous crossing */
+          stack[base - k].node = (tvray_u32)tvray_octree_child(level, node, cur);
+          continue;
         }
+        if (k == 0)
+          first_end = tc;
+        else
+          stack[base - k].t_end = tc;
+        ++k;
+        stack[base - k].node = (tvray_u32)tvray_octree_child(level, node, cur);
       }
-      start[n] = t_end;
-      for (int k = n - 1; k >= 1; --k)
-        if (!tvray_ess_push(stack, &sp, capacity, (tvray_u32)tvray_octree_child(level, node, child[k]), start[k + 1]))
-          return TVRAY_ESS_BOUND_HIT;
-      for (int a = 0; a < 3; ++a) coord[a] = 2 * coord[a] + ((child[0] >> a) & 1);
-      node = tvray_octree_child(level, node, child[0]);
+      if (k > 0) stack[base - k].t_end = t_end;
+      sp = base;
+      for (int a = 0; a < 3; ++a) coord[a] = 2 * coord[a] + ((c >> a) & 1);
+      node = tvray_octree_child(level, node, c);
       ++level;
-      t_end = start[1];
+      t_end = first_end;
     }
   }
   return TVRAY_ESS_DONE;
