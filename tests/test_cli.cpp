@@ -457,7 +457,19 @@ TEST_CASE("bench measures every structure configuration against the naive render
       CHECK(e["structure_bytes"].get<uint64_t>() > 0);
       CHECK(e["nodes_visited_per_ray"].get<double>() > 0);
     }
-    if (e["structure"] == "kdtree") CHECK(e["max_depth"] == 6);
+    if (e["structure"] == "kdtree") {
+      CHECK(e["max_depth"] == 6);
+      // One construct_depth launch per depth from the root, each over at
+      // most twice the live nodes of the depth above.
+      const auto& live = e["kd_live"];
+      REQUIRE(live.size() == e["kd_depth_ms"].size());
+      REQUIRE(live.size() >= 1);
+      CHECK(live.size() <= 7);
+      CHECK(live[0] == 1);
+      for (size_t d = 1; d < live.size(); ++d) CHECK(live[d].get<int>() <= 2 * live[d - 1].get<int>());
+    } else {
+      CHECK(e["kd_live"].empty());
+    }
     // Walking MIXED leaves by DDA takes exactly the ideal samples.
     if (e["mixed_leaves"] == "dda") CHECK(e["samples"].get<double>() == e["ideal_samples"].get<double>());
   }

@@ -311,6 +311,8 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       // Structure builds: warm-up, then the median of build_repeat builds per phase.
       std::map<std::string, std::vector<double>> phase_runs;
       std::vector<std::string> phase_order;
+      std::vector<std::vector<double>> depth_runs;  // kd-tree: per depth
+      std::vector<uint32_t> depth_live;
       SkipView view;
       const bool skipping = cfg.structure != Structure::Naive;
       if (skipping) {
@@ -321,6 +323,9 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
             if (!phase_runs.count(ph.first)) phase_order.push_back(ph.first);
             phase_runs[ph.first].push_back(ph.second);
           }
+          if (depth_runs.size() < br.kd_depth_ms.size()) depth_runs.resize(br.kd_depth_ms.size());
+          for (size_t d = 0; d < br.kd_depth_ms.size(); ++d) depth_runs[d].push_back(br.kd_depth_ms[d]);
+          depth_live = br.kd_live;
         }
         ess.view(cfg, view);
       }
@@ -331,6 +336,8 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
         phases[name] = m;
         build_ms += m;
       }
+      std::vector<double> depth_ms;
+      for (auto& runs : depth_runs) depth_ms.push_back(median(runs));
       std::vector<double> per_cam_ms;
       double samples = 0, lane_samples = 0, lane_visits = 0, visited = 0, empty_boxes = 0, filled_boxes = 0,
              worst_diff = 0;
@@ -384,6 +391,8 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
                          {"height", st.height},
                          {"build_ms", build_ms},
                          {"build_phases", phases},
+                         {"kd_depth_ms", depth_ms},
+                         {"kd_live", depth_live},
                          {"render_ms", render_ms},
                          {"render_ms_per_camera", per_cam_ms},
                          {"naive_render_ms", naive_ms},

@@ -211,6 +211,8 @@ BuildReport EmptySpaceSkipping::prepare(const EssConfig& config, bool rebuild) {
         tree->build(m.grid, c.max_depth, kd_search(c.slab_search));
       }
       r.phases.push_back({std::string("kdtree_") + slab_search_name(c.slab_search), tree->times().total_ms()});
+      r.kd_depth_ms = tree->times().depth_ms;
+      r.kd_live = tree->times().live;
       break;
     }
     case Structure::Macrocell:

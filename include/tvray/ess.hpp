@@ -2,6 +2,7 @@
 // Empty-space skipping for one time step (thesis chapter 4): the emptiness
 // grid and the structures built over it, and the names the CLI, the benchmark
 // and its JSON use for each configuration.
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <utility>
@@ -74,6 +75,9 @@ struct SkipView {
 // Build times of one configuration's structures, phase by phase (ms).
 struct BuildReport {
   std::vector<std::pair<std::string, double>> phases;
+  // kd-tree: the construct_depth launches of its phase, and their live nodes.
+  std::vector<double> kd_depth_ms;
+  std::vector<uint32_t> kd_live;
   double total_ms() const {
     double t = 0;
     for (const auto& p : phases) t += p.second;
