@@ -38,14 +38,17 @@ __kernel void construct_depth(__global const uchar* occupied, __global const uin
 
 #ifndef TVRAY_KD_SLAB_SCAN
 /* A work-group per live node (the host launches live_count groups): its
- * work-items ask the summed table about one slab each, then work-item 0 runs
- * compute_maxEmptySlabs over the flags and decides the node as
- * construct_depth does. construct_depth's arguments (occupied is not read). */
+ * work-items ask the summed table for the occupied cells below each slab
+ * plane (tvray_kd_occupied_below), then flag the slabs whose two planes
+ * agree, then work-item 0 runs compute_maxEmptySlabs over the flags and
+ * decides the node as construct_depth does. construct_depth's arguments
+ * (occupied is not read). */
 __kernel void construct_depth_group(__global const uchar* occupied, __global const uint* summed, int ncx, int ncy,
                                     int ncz, __global const tvray_kd_live* live, uint live_count,
                                     __global tvray_kd_live* next,
                                     __global uint* next_count, int depth, int max_depth, int layouts,
                                     __global tvray_kd_node_box8* box8, __global tvray_kd_node_compact2* compact2) {
+  __local uint below[3 * TVRAY_KD_MAX_CELLS + 3];
   __local uchar empty[3 * TVRAY_KD_MAX_CELLS];
   const uint g = (uint)get_group_id(0);
   if (g >= live_count) return; /* the whole group */
@@ -56,10 +59,17 @@ __kernel void construct_depth_group(__global const uchar* occupied, __global con
   const tvray_u32 n = tvray_count_occupied(summed, d, a, b);
   /* As tvray_kd_max_empty_slabs_summed: a full box has no empty slab to ask for. */
   const int slabs = depth < max_depth && n != tvray_kd_box_volume(a, b) ? tvray_kd_slab_count(a, b) : 0;
+  const int planes = slabs > 0 ? slabs + 3 : 0;
+  for (int j = (int)get_local_id(0); j < planes; j += (int)get_local_size(0)) {
+    int k, c;
+    tvray_kd_plane_of(a, b, j, &k, &c);
+    below[j] = tvray_kd_occupied_below(summed, d, a, b, k, c);
+  }
+  barrier(CLK_LOCAL_MEM_FENCE);
   for (int j = (int)get_local_id(0); j < slabs; j += (int)get_local_size(0)) {
     int k, i;
     tvray_kd_slab_of(a, b, j, &k, &i);
-    empty[j] = (uchar)tvray_kd_slab_empty_summed(summed, d, a, b, k, i);
+    empty[j] = (uchar)(below[j + k + 1] == below[j + k]);
   }
   barrier(CLK_LOCAL_MEM_FENCE);
   if (get_local_id(0) != 0) return;

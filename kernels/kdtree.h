@@ -237,16 +237,20 @@ TVRAY_INLINE tvray_u32 tvray_kd_max_empty_slabs_scan(const TVRAY_GLOBAL tvray_u8
   return n;
 }
 
-/* Slab i of axis k of [a, b) holds no occupied cell: one summed-table query. */
-TVRAY_INLINE int tvray_kd_slab_empty_summed(const TVRAY_GLOBAL tvray_u32* table, tvray_cell3 d, tvray_cell3 a,
-                                            tvray_cell3 b, int k, int i) {
-  tvray_kd_set(&a, k, i);
-  tvray_kd_set(&b, k, i + 1);
-  return tvray_count_occupied(table, d, a, b) == 0u;
+/* The occupied cells of [a, b) widened on axis k to [0, c): one summed-table
+ * query whose four corners at index -1 on axis k read nothing. Slab i of axis
+ * k is empty iff this count is the same for c = i and c = i + 1, so a walk
+ * over the slabs costs four reads per slab, not the eight of a slab's own
+ * box. */
+TVRAY_INLINE tvray_u32 tvray_kd_occupied_below(const TVRAY_GLOBAL tvray_u32* table, tvray_cell3 d, tvray_cell3 a,
+                                               tvray_cell3 b, int k, int c) {
+  tvray_kd_set(&a, k, 0);
+  tvray_kd_set(&b, k, c);
+  return tvray_count_occupied(table, d, a, b);
 }
 
-/* summed: one tvray_count_occupied per slab, O(extent) per axis. A box with
- * every cell occupied has no empty slab and skips the slab queries. */
+/* summed: one tvray_kd_occupied_below per slab, O(extent) per axis. A box
+ * with every cell occupied has no empty slab and skips the slab queries. */
 TVRAY_INLINE tvray_u32 tvray_kd_max_empty_slabs_summed(const TVRAY_GLOBAL tvray_u32* table, tvray_cell3 d,
                                                        tvray_cell3 a, tvray_cell3 b, TVRAY_PRIVATE int* axis,
                                                        TVRAY_PRIVATE int* run_min, TVRAY_PRIVATE int* run_max) {
@@ -258,14 +262,20 @@ TVRAY_INLINE tvray_u32 tvray_kd_max_empty_slabs_summed(const TVRAY_GLOBAL tvray_
   for (int k = 0; k < 3; ++k) {
     const int lo = tvray_kd_get(a, k), hi = tvray_kd_get(b, k);
     int start = -1;
-    for (int i = lo; i < hi; ++i)
-      tvray_kd_run_step(k, i, tvray_kd_slab_empty_summed(table, d, a, b, k, i), &start, axis, run_min, run_max);
+    tvray_u32 below = tvray_kd_occupied_below(table, d, a, b, k, lo);
+    for (int i = lo; i < hi; ++i) {
+      const tvray_u32 upto = tvray_kd_occupied_below(table, d, a, b, k, i + 1);
+      tvray_kd_run_step(k, i, upto == below, &start, axis, run_min, run_max);
+      below = upto;
+    }
   }
   return n;
 }
 
 /* The slabs of [a, b) numbered axis by axis (x slabs first, then y, z):
- * slab j is slab *i of axis *k. tvray_kd_slab_count gives how many. */
+ * slab j is slab *i of axis *k. tvray_kd_slab_count gives how many. The
+ * planes bounding them are numbered the same way, extent + 1 per axis, so
+ * slab j of axis k lies between planes j + k and j + k + 1. */
 TVRAY_INLINE int tvray_kd_slab_count(tvray_cell3 a, tvray_cell3 b) { return (b.x - a.x) + (b.y - a.y) + (b.z - a.z); }
 TVRAY_INLINE void tvray_kd_slab_of(tvray_cell3 a, tvray_cell3 b, int j, TVRAY_PRIVATE int* k, TVRAY_PRIVATE int* i) {
   int kk = 0;
@@ -276,6 +286,18 @@ TVRAY_INLINE void tvray_kd_slab_of(tvray_cell3 a, tvray_cell3 b, int j, TVRAY_PR
   }
   *k = kk;
   *i = tvray_kd_get(a, kk) + j;
+}
+
+/* Plane j of [a, b) (numbered as above) is position *c of axis *k. */
+TVRAY_INLINE void tvray_kd_plane_of(tvray_cell3 a, tvray_cell3 b, int j, TVRAY_PRIVATE int* k, TVRAY_PRIVATE int* c) {
+  int kk = 0;
+  for (; kk < 2; ++kk) {
+    const int planes = tvray_kd_get(b, kk) - tvray_kd_get(a, kk) + 1;
+    if (j < planes) break;
+    j -= planes;
+  }
+  *k = kk;
+  *c = tvray_kd_get(a, kk) + j;
 }
 
 /* compute_maxEmptySlabs over slab flags computed in parallel (empty[j] for
