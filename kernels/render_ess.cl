@@ -69,6 +69,9 @@ inline int tvray_ess_visit(TVRAY_ESS_VISITOR_PARAMS, float t0, float t1, int fil
 #endif
 }
 
+/* The work-group's stacks interleaved (see TVRAY_ESS_SLOT): entry i of
+ * work-item l at stacks[i * group size + l]. */
+#define TVRAY_ESS_STACK_STRIDE ((int)(get_local_size(0) * get_local_size(1)))
 #include "tvray_ess.h"
 
 /* One traversal of the structure from T_FROM to t1, per TVRAY_ESS_MODE. */
@@ -112,7 +115,7 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_
                          int stack_capacity, __global const uchar* restrict cells_occ, int mixed_dda) {
   const int px = (int)get_global_id(0), py = (int)get_global_id(1);
   const int lid = (int)(get_local_id(1) * get_local_size(0) + get_local_id(0));
-  __local tvray_ess_stack_entry* stack = stacks + lid * stack_capacity;
+  __local tvray_ess_stack_entry* stack = stacks + lid;
   if (px >= p.width || py >= p.height) return;
 
   tvray_ess_visitor visitor;

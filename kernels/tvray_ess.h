@@ -50,12 +50,21 @@ typedef struct tvray_ess_stack_entry {
   float t_end;
 } tvray_ess_stack_entry;
 
+/* Entry i of a work-item's stack. The includer may interleave the stacks of
+ * a work-group (entry i of every work-item side by side, stride = the group's
+ * size), so that work-items at the same depth hit distinct local-memory
+ * banks; the host tests use contiguous stacks. */
+#ifndef TVRAY_ESS_STACK_STRIDE
+#define TVRAY_ESS_STACK_STRIDE 1
+#endif
+#define TVRAY_ESS_SLOT(stack, i) ((stack)[(i) * (TVRAY_ESS_STACK_STRIDE)])
+
 /* Pushes (node, t_end) on a traversal stack; 0 if it is full. */
 TVRAY_INLINE int tvray_ess_push(TVRAY_LOCAL tvray_ess_stack_entry* stack, TVRAY_PRIVATE int* sp, int capacity,
                                 tvray_u32 node, float t_end) {
   if (*sp >= capacity) return 0;
-  stack[*sp].node = node;
-  stack[*sp].t_end = t_end;
+  TVRAY_ESS_SLOT(stack, *sp).node = node;
+  TVRAY_ESS_SLOT(stack, *sp).t_end = t_end;
   ++*sp;
   return 1;
 }
@@ -325,8 +334,8 @@ TVRAY_INLINE int tvray_kd_stack(const TVRAY_GLOBAL tvray_u8* nodes, int stride, 
   int guard = tvray_ess_box_bound(cells) * (max_depth + 2);
   while (sp > 0) {
     --sp;
-    tvray_u32 i = stack[sp].node;
-    float t_end = stack[sp].t_end;
+    tvray_u32 i = TVRAY_ESS_SLOT(stack, sp).node;
+    float t_end = TVRAY_ESS_SLOT(stack, sp).t_end;
     if (!(t_end > t)) continue;
     for (;;) {
       if (--guard <= 0) return TVRAY_ESS_BOUND_HIT;
@@ -439,8 +448,8 @@ TVRAY_INLINE int tvray_octree_stack(const TVRAY_GLOBAL tvray_u8* nodes, int dept
   int guard = tvray_ess_box_bound(cells) * (depth + 2);
   while (sp > 0) {
     --sp;
-    tvray_oct_index node = stack[sp].node;
-    float t_end = stack[sp].t_end;
+    tvray_oct_index node = TVRAY_ESS_SLOT(stack, sp).node;
+    float t_end = TVRAY_ESS_SLOT(stack, sp).t_end;
     if (!(t_end > t)) continue;
     int level = tvray_octree_level_of(node);
     tvray_u32 ux, uy, uz;
@@ -492,17 +501,17 @@ TVRAY_INLINE int tvray_octree_stack(const TVRAY_GLOBAL tvray_u8* nodes, int dept
         if (!(tc < INFINITY)) break;
         cur ^= j == 0 ? m0 : j == 1 ? m1 : m2;
         if (j > 0 && tc == (j == 1 ? t0 : t1)) { /* flips together with the previous crossing */
-          stack[base - k].node = (tvray_u32)tvray_octree_child(level, node, cur);
+          TVRAY_ESS_SLOT(stack, base - k).node = (tvray_u32)tvray_octree_child(level, node, cur);
           continue;
         }
         if (k == 0)
           first_end = tc;
         else
-          stack[base - k].t_end = tc;
+          TVRAY_ESS_SLOT(stack, base - k).t_end = tc;
         ++k;
-        stack[base - k].node = (tvray_u32)tvray_octree_child(level, node, cur);
+        TVRAY_ESS_SLOT(stack, base - k).node = (tvray_u32)tvray_octree_child(level, node, cur);
       }
-      if (k > 0) stack[base - k].t_end = t_end;
+      if (k > 0) TVRAY_ESS_SLOT(stack, base - k).t_end = t_end;
       sp = base;
       for (int a = 0; a < 3; ++a) coord[a] = 2 * coord[a] + ((c >> a) & 1);
       node = tvray_octree_child(level, node, c);
