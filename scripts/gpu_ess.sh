@@ -8,10 +8,10 @@
 #      octree stack/restart, kd-tree depth 18 and 24 (restart, backtrack,
 #      stack; both node layouts; MIXED leaves composited or walked by DDA),
 #      macrocell DDA, distance map;
-#   1b. diagnosis variants of a smaller flower table (see below);
 #   2. kd-tree build on the lambda2-like 529^3 set at 64 cells per axis,
 #      summed-table against scan slab search (and the summed search without
 #      construct_depth_group, TVRAY_KD_GROUP_NODES=0);
+#   2b. diagnosis variants of a smaller flower table (see below);
 #   3. test_ess's bitwise identity and test_render on the GPU;
 #   4. the flower table with the thesis's inline compositing schedule;
 #   5. the same structures on lambda2 and on the real head CT (if .gpu holds it).
@@ -27,9 +27,16 @@ timeout 60 $T generate lambda2 --time 40:40 --out "$data/l2_%02d.raw" >> "$R" 2>
 FULL="--sizes 1024x1024 --max-depths 18,24 --slab-searches summed --orbit $CAMS --repeat $REPEAT"
 step flower table
 timeout 120 $T bench "$data/flower.raw" $FULL --json "$OUT/ess_flower_1024.json" > "$OUT/ess_flower_1024.txt" 2>&1
+step lambda2 build
+KB="--structures kdtree --traversals stack --node-layouts box8 --mixed-leaves composite --slab-searches scan,summed
+    --max-depths 14,18,24 --cells-per-axis 64 --sizes 1024x1024 --orbit 1 --repeat 3 --build-repeat 5"
+timeout 60 $T bench "$data/l2_40.raw" $KB --json "$OUT/ess_lambda2_build.json" > "$OUT/ess_lambda2_build.txt" 2>&1
+TVRAY_KD_GROUP_NODES=0 timeout 60 $T bench "$data/l2_40.raw" $KB >> "$OUT/ess_lambda2_build.txt" 2>&1
 step flower diagnosis
 # Where the time goes: ptxas's registers and spills (build log), the
-# traversal without compositing, the transfer function in __global instead of
+# traversal without compositing, other kernel sources (developer:
+# .gpu/kernels_prev, e.g. an earlier commit's, through TVRAY_KERNEL_DIR; not
+# a candidate for the rerun below), the transfer function in __global instead of
 # __constant memory, other work-group shapes, capped registers.
 DIAG="--structures naive,octree,kdtree,macrocell,distmap --traversals restart,stack,dda,leap --node-layouts box8
       --slab-searches summed --max-depths 24 --sizes 1024x1024 --orbit $CAMS --repeat $REPEAT --build-repeat 1"
@@ -43,17 +50,15 @@ kd24_ms() { # FILE: the fastest kd-tree depth-24 render ms in a bench table
   awk '$1 ~ /^kdtree\/.*\/24/ { if (best == "" || $4 < best) best = $4 } END { print best }' "$1"
 }
 diag verbose TVRAY_BUILD_LOG=1 TVRAY_BUILD_OPTIONS=-cl-nv-verbose
-diag no_force_inline TVRAY_BUILD_OPTIONS=-UTVRAY_FORCE_INLINE
 diag traversal_only TVRAY_BUILD_OPTIONS=-DTVRAY_ESS_TRAVERSAL_ONLY
+[ -d .gpu/kernels_prev ] && diag kernels_prev TVRAY_KERNEL_DIR=.gpu/kernels_prev
 diag tf_global TVRAY_BUILD_OPTIONS=-DTVRAY_TF_SPACE=__global
+diag no_force_inline TVRAY_BUILD_OPTIONS=-UTVRAY_FORCE_INLINE
 diag local8x8 TVRAY_LOCAL_SIZE=8x8
 diag local32x4 TVRAY_LOCAL_SIZE=32x4
 diag local8x4 TVRAY_LOCAL_SIZE=8x4
 diag regs64 TVRAY_BUILD_OPTIONS=-cl-nv-maxrregcount=64
 diag regs96 TVRAY_BUILD_OPTIONS=-cl-nv-maxrregcount=96
-# A/B against other kernel sources (developer: .gpu/kernels_prev, e.g. those of
-# an earlier commit, loaded through TVRAY_KERNEL_DIR; not a candidate below).
-[ -d .gpu/kernels_prev ] && diag kernels_prev TVRAY_KERNEL_DIR=.gpu/kernels_prev
 # The variant with the fastest kd-tree at depth 24 (the bar's row) runs the
 # whole flower table again, so one call also measures the best setting.
 best=verbose
@@ -66,11 +71,6 @@ if [ "$best" != verbose ]; then
   env ${DIAG_ENV[$best]} timeout 120 $T bench "$data/flower.raw" $FULL --json "$OUT/ess_flower_1024_best.json" \
     > "$OUT/ess_flower_1024_best.txt" 2>&1
 fi
-step lambda2 build
-KB="--structures kdtree --traversals stack --node-layouts box8 --mixed-leaves composite --slab-searches scan,summed
-    --max-depths 14,18,24 --cells-per-axis 64 --sizes 1024x1024 --orbit 1 --repeat 3 --build-repeat 5"
-timeout 60 $T bench "$data/l2_40.raw" $KB --json "$OUT/ess_lambda2_build.json" > "$OUT/ess_lambda2_build.txt" 2>&1
-TVRAY_KD_GROUP_NODES=0 timeout 60 $T bench "$data/l2_40.raw" $KB >> "$OUT/ess_lambda2_build.txt" 2>&1
 step tests
 timeout 120 $BUILD/tests/test_ess "[bitwise]" > "$OUT/tests.txt" 2>&1; echo "test_ess rc=$?" >> "$OUT/tests.txt"
 timeout 60 $BUILD/tests/test_render >> "$OUT/tests.txt" 2>&1; echo "test_render rc=$?" >> "$OUT/tests.txt"
