@@ -40,11 +40,19 @@ step flower diagnosis
 # __constant memory, other work-group shapes, capped registers.
 DIAG="--structures naive,octree,kdtree,macrocell,distmap --traversals restart,stack,dda,leap --node-layouts box8
       --slab-searches summed --max-depths 24 --sizes 1024x1024 --orbit $CAMS --repeat $REPEAT --build-repeat 1"
-declare -A DIAG_ENV
-diag() { # NAME ENV... : one diagnosis bench with the given environment
-  local name=$1; shift
-  DIAG_ENV[$name]="$*"
-  env "$@" timeout 60 $T bench "$data/flower.raw" $DIAG > "$OUT/diag_$name.txt" 2>&1
+declare -A DIAG_ENV DIAG_ARGS
+diag() { # NAME [VAR=VALUE | --bench-option VALUE]... : one diagnosis bench
+  local name=$1 envs=() args=(); shift
+  while [ $# -gt 0 ]; do
+    case $1 in
+      --*) args+=("$1" "$2"); shift 2 ;;
+      *) envs+=("$1"); shift ;;
+    esac
+  done
+  DIAG_ENV[$name]="${envs[*]:-}"
+  DIAG_ARGS[$name]="${args[*]:-}"
+  env ${envs[@]+"${envs[@]}"} timeout 60 $T bench "$data/flower.raw" $DIAG ${args[@]+"${args[@]}"} \
+    > "$OUT/diag_$name.txt" 2>&1
 }
 kd24_ms() { # FILE: the fastest kd-tree depth-24 render ms in a bench table
   awk '$1 ~ /^kdtree\/.*\/24/ { if (best == "" || $4 < best) best = $4 } END { print best }' "$1"
@@ -52,6 +60,7 @@ kd24_ms() { # FILE: the fastest kd-tree depth-24 render ms in a bench table
 diag verbose TVRAY_BUILD_LOG=1 TVRAY_BUILD_OPTIONS=-cl-nv-verbose
 diag traversal_only TVRAY_BUILD_OPTIONS=-DTVRAY_ESS_TRAVERSAL_ONLY
 [ -d .gpu/kernels_prev ] && diag kernels_prev TVRAY_KERNEL_DIR=.gpu/kernels_prev
+diag buffer --sampler buffer
 diag tf_global TVRAY_BUILD_OPTIONS=-DTVRAY_TF_SPACE=__global
 diag no_force_inline TVRAY_BUILD_OPTIONS=-UTVRAY_FORCE_INLINE
 diag local8x8 TVRAY_LOCAL_SIZE=8x8
@@ -62,13 +71,14 @@ diag regs96 TVRAY_BUILD_OPTIONS=-cl-nv-maxrregcount=96
 # The variant with the fastest kd-tree at depth 24 (the bar's row) runs the
 # whole flower table again, so one call also measures the best setting.
 best=verbose
-for name in no_force_inline tf_global local8x8 local32x4 local8x4 regs64 regs96; do
+for name in buffer no_force_inline tf_global local8x8 local32x4 local8x4 regs64 regs96; do
   b=$(kd24_ms "$OUT/diag_$best.txt"); c=$(kd24_ms "$OUT/diag_$name.txt")
   [ -n "$c" ] && [ -n "$b" ] && awk -v c="$c" -v b="$b" 'BEGIN { exit !(c < 0.95 * b) }' && best=$name
 done
-echo "best variant: $best (${DIAG_ENV[$best]})" | tee -a "$R"
+echo "best variant: $best (${DIAG_ENV[$best]} ${DIAG_ARGS[$best]})" | tee -a "$R"
 if [ "$best" != verbose ]; then
-  env ${DIAG_ENV[$best]} timeout 120 $T bench "$data/flower.raw" $FULL --json "$OUT/ess_flower_1024_best.json" \
+  env ${DIAG_ENV[$best]} timeout 120 $T bench "$data/flower.raw" $FULL ${DIAG_ARGS[$best]} \
+    --json "$OUT/ess_flower_1024_best.json" \
     > "$OUT/ess_flower_1024_best.txt" 2>&1
 fi
 step tests
