@@ -6,7 +6,8 @@
  * top-down and left to right: the root is node 0, the children of node i are
  * 2i+1 (left, lower coordinates) and 2i+2 (right), depth d occupies indices
  * [2^d - 1, 2^(d+1) - 1). A tree of max depth D has 2^(D+1) - 1 slots; slots
- * below a leaf are never read and hold TVRAY_KD_UNUSED.
+ * below a leaf are neither written nor read (the host's read-back and the
+ * host-built reference show them as TVRAY_KD_UNUSED).
  *
  * Coordinates are in cells of the emptiness grid; split planes lie on cell
  * boundaries, so a plane or a box corner is a small integer. The root box is

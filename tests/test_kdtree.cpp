@@ -759,9 +759,9 @@ TEST_CASE("kd-tree construct_depth times, 128^3 cells, max depth 24", "[kdtree][
     uint64_t nodes = 0;
     for (uint32_t n : t.live) nodes += n;
     std::printf("kd-tree 128^3 cells (%s), max depth 24, %s search: %zu launches, %llu nodes decided, "
-                "construct_depth total %.3f ms (fill %.3f ms); per depth:",
+                "construct_depth total %.3f ms; per depth:",
                 device().info().name.c_str(), kd_slab_search_name(search), t.depth_ms.size(),
-                static_cast<unsigned long long>(nodes), t.total_ms(), t.fill_ms);
+                static_cast<unsigned long long>(nodes), t.total_ms());
     for (size_t i = 0; i < t.depth_ms.size(); ++i) std::printf(" %zu:%u/%.2f", i, t.live[i], t.depth_ms[i]);
     std::printf(" (depth:live/ms)\n");
     CHECK(t.total_ms() > 0);

@@ -94,7 +94,10 @@ void KdTree::build(const cl::Buffer& occupied, const cl::Buffer& summed, const D
   }
 
   cl::CommandQueue& q = cl_.queue();
-  // Node arrays, kept across builds of the same size; every slot starts UNUSED.
+  // Node arrays, kept across builds of the same size. Only the slots
+  // reachable from the root are written (and read by the traversals); slots
+  // below leaves keep whatever an earlier build left there. (Marking them all
+  // UNUSED first cost 160 ms at depth 24 on PoCL, 16x the tree itself.)
   if (slots != slot_count_ || (bits & ~layouts_) != 0) {
     box8_ = (bits & TVRAY_KD_LAYOUT_BOX8) ? cl_.buffer(CL_MEM_READ_WRITE, slots * sizeof(tvray_kd_node_box8),
                                                        "kd-tree box8 nodes")
@@ -112,15 +115,6 @@ void KdTree::build(const cl::Buffer& occupied, const cl::Buffer& summed, const D
   times_ = KdTreeTimes{};
   if (counter_() == nullptr) counter_ = cl_.buffer(CL_MEM_READ_WRITE, sizeof(cl_uint), "kd-tree live counter");
   if (dummy_() == nullptr) dummy_ = cl_.buffer(CL_MEM_READ_WRITE, 16, "kd-tree unused argument");
-
-  cl::Event fill_box8, fill_compact2;
-  if (bits & TVRAY_KD_LAYOUT_BOX8)
-    cl_check(q.enqueueFillBuffer(box8_, unused_box8(), 0, slots * sizeof(tvray_kd_node_box8), nullptr, &fill_box8),
-             "clEnqueueFillBuffer", "kd-tree box8 nodes");
-  if (bits & TVRAY_KD_LAYOUT_COMPACT2)
-    cl_check(q.enqueueFillBuffer(compact2_, unused_compact2(), 0, slots * sizeof(tvray_kd_node_compact2), nullptr,
-                                 &fill_compact2),
-             "clEnqueueFillBuffer", "kd-tree compact2 nodes");
 
   // The live lists, ping-pong: depth d reads live_[d % 2] and appends to the
   // other one, which must hold twice the live nodes of depth d.
@@ -191,17 +185,34 @@ void KdTree::build(const cl::Buffer& occupied, const cl::Buffer& summed, const D
   }
   if (live != 0) throw Error("kd-tree: nodes left undecided below max depth " + std::to_string(max_depth));
   cl_check(q.finish(), "clFinish", "kd-tree build");
-  if (bits & TVRAY_KD_LAYOUT_BOX8) times_.fill_ms += ClContext::event_ms(fill_box8);
-  if (bits & TVRAY_KD_LAYOUT_COMPACT2) times_.fill_ms += ClContext::event_ms(fill_compact2);
-  cl_.record("kd_fill_unused", times_.fill_ms);
   built_ = true;
 }
+
+namespace {
+// The slots not reachable from the root (below leaves; never written by the
+// build) set to `unused`, as a tree built from scratch has them.
+template <class Node>
+void mark_unreachable(std::vector<Node>& nodes, const Node& unused) {
+  std::vector<bool> reachable(nodes.size(), false);
+  if (!nodes.empty()) reachable[0] = true;
+  for (size_t i = 0; i < nodes.size(); ++i) {
+    if (!reachable[i]) {
+      nodes[i] = unused;
+      continue;
+    }
+    if (tvray_kd_is_leaf(nodes[i].split_dim)) continue;
+    for (size_t c : {2 * i + 1, 2 * i + 2})
+      if (c < nodes.size()) reachable[c] = true;
+  }
+}
+}  // namespace
 
 std::vector<tvray_kd_node_box8> KdTree::read_back_box8() const {
   if (!has(KdLayout::Box8)) throw Error("KdTree::read_back_box8 called without a box8 build");
   std::vector<tvray_kd_node_box8> h(slot_count_);
   cl_check(cl_.queue().enqueueReadBuffer(box8_, CL_TRUE, 0, h.size() * sizeof(h[0]), h.data()),
            "clEnqueueReadBuffer", "kd-tree box8 nodes");
+  mark_unreachable(h, unused_box8());
   return h;
 }
 
@@ -210,6 +221,7 @@ std::vector<tvray_kd_node_compact2> KdTree::read_back_compact2() const {
   std::vector<tvray_kd_node_compact2> h(slot_count_);
   cl_check(cl_.queue().enqueueReadBuffer(compact2_, CL_TRUE, 0, h.size() * sizeof(h[0]), h.data()),
            "clEnqueueReadBuffer", "kd-tree compact2 nodes");
+  mark_unreachable(h, unused_compact2());
   return h;
 }
 

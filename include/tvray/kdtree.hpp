@@ -34,7 +34,6 @@ constexpr int kKdMaxBuildDepth = 27;    // 2^28 - 1 slots: 2 GiB of box8 nodes
 
 // Milliseconds of the last build(), from profiling events.
 struct KdTreeTimes {
-  double fill_ms = 0;              // TVRAY_KD_UNUSED fill of the node arrays (not in total_ms)
   std::vector<double> depth_ms;    // construct_depth[d] at index d, for every depth launched
   std::vector<uint32_t> live;      // live nodes (work-items) of each depth launched
   double total_ms() const {        // all construct_depth launches
@@ -68,7 +67,8 @@ class KdTree {
   const cl::Buffer& compact2_buffer() const { return compact2_; }  // tvray_kd_node_compact2 per slot
   uint64_t size_bytes(KdLayout layout) const;           // slot_count * 8 or * 2
   const KdTreeTimes& times() const { return times_; }
-  std::vector<tvray_kd_node_box8> read_back_box8() const;  // every slot, in array order
+  // Every slot, in array order; those below leaves (never written) as TVRAY_KD_UNUSED.
+  std::vector<tvray_kd_node_box8> read_back_box8() const;
   std::vector<tvray_kd_node_compact2> read_back_compact2() const;
 
   // Throws the build's tvray::Error for a bad grid or depth.
