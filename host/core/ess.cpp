@@ -1,6 +1,7 @@
 #include "tvray/ess.hpp"
 
 #include <map>
+#include <set>
 
 #include "tvray/distance_map.hpp"
 #include "tvray/error.hpp"
@@ -154,13 +155,16 @@ struct EmptySpaceSkipping::Impl {
   bool have_distmap = false;
   // kd-trees by (max depth, slab search): the tree is the same for both
   // searches, the build time is not.
+  // They outlive a step (drop_structures) as octree and distmap do, so the
+  // next step's build reuses their node arrays.
   std::map<std::pair<int, int>, std::unique_ptr<KdTree>> kdtrees;
+  std::set<std::pair<int, int>> kd_current;  // built for the current step and TF
 
   Impl(ClContext& c, int cell_size) : cl(c), grid(c, cell_size), octree(c), distmap(c) {}
 
   void drop_structures() {
     have_octree = have_distmap = false;
-    kdtrees.clear();
+    kd_current.clear();
   }
 };
 
@@ -205,10 +209,12 @@ BuildReport EmptySpaceSkipping::prepare(const EssConfig& config, bool rebuild) {
       break;
     case Structure::KdTree: {
       r.phases.push_back({"summed", m.grid.times().summed_ms});
-      auto& tree = m.kdtrees[{c.max_depth, int(c.slab_search)}];
-      if (!tree || rebuild) {
-        tree = std::make_unique<KdTree>(m.cl);
+      const std::pair<int, int> key{c.max_depth, int(c.slab_search)};
+      auto& tree = m.kdtrees[key];
+      if (!tree) tree = std::make_unique<KdTree>(m.cl);
+      if (!m.kd_current.count(key) || rebuild) {
         tree->build(m.grid, c.max_depth, kd_search(c.slab_search));
+        m.kd_current.insert(key);
       }
       r.phases.push_back({std::string("kdtree_") + slab_search_name(c.slab_search), tree->times().total_ms()});
       r.kd_depth_ms = tree->times().depth_ms;
@@ -255,7 +261,8 @@ bool EmptySpaceSkipping::view(const EssConfig& config, SkipView& v) const {
       break;
     case Structure::KdTree: {
       auto it = m.kdtrees.find({c.max_depth, int(c.slab_search)});
-      if (it == m.kdtrees.end()) throw Error("EmptySpaceSkipping::view: kd-tree not prepared");
+      if (it == m.kdtrees.end() || !m.kd_current.count(it->first))
+        throw Error("EmptySpaceSkipping::view: kd-tree not prepared");
       v.mode = c.traversal == Traversal::Restart ? 3 : c.traversal == Traversal::Backtrack ? 4 : 5;
       const bool box8 = c.node_layout == NodeLayout::Box8;
       v.bytes = box8 ? &it->second->box8_buffer() : &it->second->compact2_buffer();
@@ -288,7 +295,7 @@ uint64_t EmptySpaceSkipping::structure_bytes(const EssConfig& config) const {
       return m.octree.size_bytes();
     case Structure::KdTree: {
       auto it = m.kdtrees.find({c.max_depth, int(c.slab_search)});
-      if (it == m.kdtrees.end()) return 0;
+      if (it == m.kdtrees.end() || !m.kd_current.count(it->first)) return 0;
       const uint64_t nodes = uint64_t(it->second->slot_count()) * (c.node_layout == NodeLayout::Box8 ? 8u : 2u);
       return nodes + (c.mixed_leaves == MixedLeaves::Dda ? m.grid.cells().count() : 0u);
     }
