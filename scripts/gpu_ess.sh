@@ -18,18 +18,22 @@
 source "$(dirname "$0")/gpu_env.sh"
 REPEAT=${REPEAT:-5}
 CAMS=${CAMS:-2}
+# Dry runs of this script elsewhere (e.g. NVIDIA_OPENCL=libpocl.so.2 on a
+# CPU): smaller images and data sets.
+SIZE=${SIZE:-1024x1024}
+GEN=${GEN:-}
 R=$OUT/log.txt
 step() { echo "== $(date +%T) $*" | tee -a "$R"; }
 timeout 30 $T devices > "$OUT/devices.txt" 2>&1
 data=$(mktemp -d)
-timeout 60 $T generate flower --out "$data/flower.raw" >> "$R" 2>&1
-timeout 60 $T generate lambda2 --time 40:40 --out "$data/l2_%02d.raw" >> "$R" 2>&1
-FULL="--sizes 1024x1024 --max-depths 18,24 --slab-searches summed --orbit $CAMS --repeat $REPEAT"
+timeout 60 $T generate flower $GEN --out "$data/flower.raw" >> "$R" 2>&1
+timeout 60 $T generate lambda2 $GEN --time 40:40 --out "$data/l2_%02d.raw" >> "$R" 2>&1
+FULL="--sizes $SIZE --max-depths 18,24 --slab-searches summed --orbit $CAMS --repeat $REPEAT"
 step flower table
 timeout 120 $T bench "$data/flower.raw" $FULL --json "$OUT/ess_flower_1024.json" > "$OUT/ess_flower_1024.txt" 2>&1
 step lambda2 build
 KB="--structures kdtree --traversals stack --node-layouts box8 --mixed-leaves composite --slab-searches scan,summed
-    --max-depths 14,18,24 --cells-per-axis 64 --sizes 1024x1024 --orbit 1 --repeat 3 --build-repeat 5"
+    --max-depths 14,18,24 --cells-per-axis 64 --sizes $SIZE --orbit 1 --repeat 3 --build-repeat 5"
 timeout 60 $T bench "$data/l2_40.raw" $KB --json "$OUT/ess_lambda2_build.json" > "$OUT/ess_lambda2_build.txt" 2>&1
 TVRAY_KD_GROUP_NODES=0 timeout 60 $T bench "$data/l2_40.raw" $KB >> "$OUT/ess_lambda2_build.txt" 2>&1
 step flower diagnosis
@@ -39,7 +43,7 @@ step flower diagnosis
 # a candidate for the rerun below), the transfer function in __global instead of
 # __constant memory, other work-group shapes, capped registers.
 DIAG="--structures naive,octree,kdtree,macrocell,distmap --traversals restart,stack,dda,leap --node-layouts box8
-      --slab-searches summed --max-depths 24 --sizes 1024x1024 --orbit $CAMS --repeat $REPEAT --build-repeat 1"
+      --slab-searches summed --max-depths 24 --sizes $SIZE --orbit $CAMS --repeat $REPEAT --build-repeat 1"
 declare -A DIAG_ENV DIAG_ARGS
 diag() { # NAME [VAR=VALUE | --bench-option VALUE]... : one diagnosis bench
   local name=$1 envs=() args=(); shift
