@@ -647,6 +647,60 @@ TEST_CASE("the thesis's inline compositing schedule renders bitwise the naive im
   check_bitwise(SamplerKind::Buffer, 40, true);
 }
 
+// A time series: the structures of one EmptySpaceSkipping are rebuilt step
+// after step into the arrays of the step before (a kd-tree's slots below its
+// new leaves keep the old step's nodes). Steps alternate deep and shallow
+// trees, including an all-empty step (a tree of one EMPTY root).
+TEST_CASE("structures rebuilt for each step of a series render that step bitwise naive", "[ess][bitwise]") {
+  BlobsParams bp;
+  bp.dims = Dims{45, 38, 50};
+  bp.steps = 4;
+  bp.seed = 5;
+  std::vector<Volume> steps = {generate_blobs_step(bp, 3), generate_blobs_step(bp, 0), Volume{},
+                               generate_blobs_step(bp, 2)};
+  steps[2] = steps[1];
+  std::fill(steps[2].bytes.begin(), steps[2].bytes.end(), uint8_t(0));
+  const TransferFunction tf = TransferFunction::preset("blobs");
+  const std::vector<EssConfig> configs = bitwise_configs();
+  const int W = 21, H = 21;
+  RenderSettings st;
+  st.width = W;
+  st.height = H;
+  st.range = ValueRange{0, 255};
+  Renderer renderer(device(), SamplerKind::Buffer);
+  EmptySpaceSkipping ess(device(), 4);
+  std::mt19937 rng(7);
+  const Scene for_cameras{"blobs", steps[0], tf, 4, 24};
+  const std::vector<Camera> cams = cameras(for_cameras, W, rng);
+  uint64_t renders = 0, differing = 0;
+  for (size_t s = 0; s < steps.size(); ++s) {
+    renderer.upload(steps[s]);
+    renderer.set_transfer_function(tf);
+    ess.build_grid(steps[s]);
+    ess.classify(tf, st);
+    SkipView stale;
+    for (const EssConfig& c : configs)  // the last step's structures are not this step's
+      if (c.structure != Structure::Macrocell) CHECK_THROWS(ess.view(c, stale));
+    std::vector<SkipView> views(configs.size());
+    for (size_t k = 0; k < configs.size(); ++k) {
+      ess.prepare(configs[k]);
+      REQUIRE(ess.view(configs[k], views[k]));
+    }
+    for (const Camera& cam : cams) {
+      const Image naive = renderer.render(cam, st);
+      for (size_t k = 0; k < configs.size(); ++k) {
+        const Image img = renderer.render(cam, st, nullptr, &views[k]);
+        ++renders;
+        if (std::memcmp(img.rgba.data(), naive.rgba.data(), img.rgba.size() * sizeof(float)) != 0 &&
+            ++differing <= 10)
+          FAIL_CHECK("step " << s << ", " << configs[k].label() << " differs from naive");
+      }
+    }
+  }
+  CHECK(renders == steps.size() * cams.size() * configs.size());
+  CHECK(differing == 0);
+}
+
 TEST_CASE("configuration names and combinations", "[ess]") {
   CHECK(all_configs({24}).size() == 1 + 2 + 3 * 2 * 2 * 2 + 1 + 1);
   EssConfig c;
