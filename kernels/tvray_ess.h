@@ -81,17 +81,34 @@ TVRAY_INLINE tvray_cell_ray tvray_make_cell_ray(const float o[3], const float d[
   return r;
 }
 
-/* Where the ray crosses the plane x_a = plane; only for d[a] != 0. */
-TVRAY_INLINE float tvray_plane_t(const TVRAY_PRIVATE tvray_cell_ray* r, int a, float plane) {
-  return (plane - r->o[a]) * r->inv[a];
+/* One of x, y, z by a run-time axis a, and v[a] = x, by compare-and-select.
+ * The kd traversals pick the axis a node splits at run time; indexing the ray
+ * or a box by it would put them in a per-work-item stack frame (GPU local
+ * memory) instead of registers. The values go in by value: selects of
+ * pointers would do the same harm. */
+TVRAY_INLINE float tvray_sel3f(float x, float y, float z, int a) { return a == 0 ? x : a == 1 ? y : z; }
+TVRAY_INLINE int tvray_sel3i(int x, int y, int z, int a) { return a == 0 ? x : a == 1 ? y : z; }
+TVRAY_INLINE void tvray_set3i(TVRAY_PRIVATE int* v, int a, int x) {
+  for (int k = 0; k < 3; ++k)
+    if (k == a) v[k] = x;
 }
 
-/* Is the ray, at t, on the upper side (x_a >= plane) of the plane? At the
- * crossing itself it is on the side it moves into. */
+/* The plane rule on one axis of the ray, o + t d with inv = 1 / d: where it
+ * crosses the plane (only for d != 0), and whether at t it is on the upper
+ * side (x >= plane); at the crossing itself it is on the side it moves into. */
+TVRAY_INLINE float tvray_axis_plane_t(float o, float inv, float plane) { return (plane - o) * inv; }
+TVRAY_INLINE int tvray_axis_side_right(float o, float d, float inv, float t, int plane) {
+  if (d > 0.0f) return t >= tvray_axis_plane_t(o, inv, (float)plane);
+  if (d < 0.0f) return t < tvray_axis_plane_t(o, inv, (float)plane);
+  return o >= (float)plane;
+}
+
+/* The same on axis a of a cell-space ray. */
+TVRAY_INLINE float tvray_plane_t(const TVRAY_PRIVATE tvray_cell_ray* r, int a, float plane) {
+  return tvray_axis_plane_t(r->o[a], r->inv[a], plane);
+}
 TVRAY_INLINE int tvray_side_right(const TVRAY_PRIVATE tvray_cell_ray* r, int a, float t, int plane) {
-  if (r->d[a] > 0.0f) return t >= tvray_plane_t(r, a, (float)plane);
-  if (r->d[a] < 0.0f) return t < tvray_plane_t(r, a, (float)plane);
-  return r->o[a] >= (float)plane;
+  return tvray_axis_side_right(r->o[a], r->d[a], r->inv[a], t, plane);
 }
 
 /* Where the ray leaves the box [lo, hi) of cells through a face that is not
@@ -194,14 +211,13 @@ TVRAY_INLINE int tvray_kd_descend(const TVRAY_GLOBAL tvray_u8* nodes, int stride
       return dim;
     }
     const int p = tvray_kd_plane(nodes, stride, *i);
-    /* Axis by compare-and-select, not lo[dim]: a dynamic index would put the
-     * ray and the box in a per-work-item stack frame on GPUs. */
-    const int right = dim == 0 ? tvray_side_right(r, 0, t, p)
-                    : dim == 1 ? tvray_side_right(r, 1, t, p) : tvray_side_right(r, 2, t, p);
-    for (int a = 0; a < 3; ++a) {
-      if (a == dim && right) lo[a] = p;
-      if (a == dim && !right) hi[a] = p;
-    }
+    const int right = tvray_axis_side_right(tvray_sel3f(r->o[0], r->o[1], r->o[2], dim),
+                                            tvray_sel3f(r->d[0], r->d[1], r->d[2], dim),
+                                            tvray_sel3f(r->inv[0], r->inv[1], r->inv[2], dim), t, p);
+    if (right) /* not set3i(right ? lo : hi, ...): a select of pointers */
+      tvray_set3i(lo, dim, p);
+    else
+      tvray_set3i(hi, dim, p);
     *i = right ? tvray_kd_right(*i) : tvray_kd_left(*i);
   }
   return -1;
@@ -251,7 +267,7 @@ TVRAY_INLINE void tvray_kd_expand_to_parent(const TVRAY_GLOBAL tvray_u8* nodes, 
   const tvray_u32 p = tvray_kd_parent(i);
   const int a = tvray_kd_dim(nodes, stride, p);
   const int from_left = tvray_kd_is_left_child(i);
-  int bound = from_left ? (a == 0 ? cells[0] : a == 1 ? cells[1] : cells[2]) : 0;
+  int bound = from_left ? tvray_sel3i(cells[0], cells[1], cells[2], a) : 0;
   for (tvray_u32 q = p; q != 0u;) {
     const tvray_u32 up = tvray_kd_parent(q);
     if (tvray_kd_dim(nodes, stride, up) == a && tvray_kd_is_left_child(q) == from_left) {
@@ -260,10 +276,10 @@ TVRAY_INLINE void tvray_kd_expand_to_parent(const TVRAY_GLOBAL tvray_u8* nodes, 
     }
     q = up;
   }
-  for (int k = 0; k < 3; ++k) { /* hi[a] / lo[a] by select (see tvray_kd_descend) */
-    if (k == a && from_left) hi[k] = bound;
-    if (k == a && !from_left) lo[k] = bound;
-  }
+  if (from_left)
+    tvray_set3i(hi, a, bound);
+  else
+    tvray_set3i(lo, a, bound);
 }
 
 /* The box of inner node i: read (box8) or expanded from its child's box. */
@@ -349,16 +365,13 @@ TVRAY_INLINE int tvray_kd_stack(const TVRAY_GLOBAL tvray_u8* nodes, int stride, 
         break;
       }
       const int p = tvray_kd_plane(nodes, stride, i);
-      /* The split axis's ray terms by select, as tvray_plane_t computes
-       * them (see tvray_kd_descend). */
-      const float ro = dim == 0 ? r->o[0] : dim == 1 ? r->o[1] : r->o[2];
-      const float rd = dim == 0 ? r->d[0] : dim == 1 ? r->d[1] : r->d[2];
-      const float ri = dim == 0 ? r->inv[0] : dim == 1 ? r->inv[1] : r->inv[2];
+      const float ro = tvray_sel3f(r->o[0], r->o[1], r->o[2], dim);
+      const float rd = tvray_sel3f(r->d[0], r->d[1], r->d[2], dim);
       if (rd == 0.0f) {
         i = ro >= (float)p ? tvray_kd_right(i) : tvray_kd_left(i);
         continue;
       }
-      const float tp = ((float)p - ro) * ri;
+      const float tp = tvray_axis_plane_t(ro, tvray_sel3f(r->inv[0], r->inv[1], r->inv[2], dim), (float)p);
       const tvray_u32 near_child = rd > 0.0f ? tvray_kd_left(i) : tvray_kd_right(i);
       const tvray_u32 far_child = rd > 0.0f ? tvray_kd_right(i) : tvray_kd_left(i);
       if (tp >= t_end) {
