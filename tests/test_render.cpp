@@ -229,8 +229,9 @@ TEST_CASE("device renderer matches the reference renderer", "[device][reference]
   //     sample's opacity-weighted colour, i.e. <= alpha_max = 0.2 here.
   // (3) Image samplers may filter with reduced precision: OpenCL leaves the
   //     linear filter's precision to the device, and GPUs use fixed-point
-  //     weights (8 fractional bits on NVIDIA), an error of up to 2^-9 of the
-  //     value jump between neighbouring voxels per sample.
+  //     weights (8 fractional bits on NVIDIA), an error of a few 2^-9 of the
+  //     value jump between neighbouring voxels per sample (an H100 measures
+  //     1.5 * 2^-8: the coordinate is quantised too).
   // So per channel: max abs <= alpha_max (the one-sample case of (2)), such
   // pixels are rare, and the RMSE stays near float rounding: buffer <= 1e-4
   // (PoCL measures ~6e-7), image <= 2e-3 (PoCL measures ~3e-4).
@@ -241,13 +242,13 @@ TEST_CASE("device renderer matches the reference renderer", "[device][reference]
   // at most that much per sample, and the transmittance of these volumes sums
   // to a few samples' worth (opacity up to 0.2 per sample), so a pixel moves
   // by about filter_dev = 10 * 3 e_w at most: the image sampler's "rare"
-  // threshold and RMSE bound grow by that (NVIDIA: e_w = 2^-9, so 0.059;
+  // threshold and RMSE bound grow by that (H100: e_w = 0.0059, so 0.18;
   // PoCL: ~1e-7, so the bounds stay as they were).
   const float alpha_max = 0.2f;
   const double e_w = device().info().image_support ? linear_filter_weight_error(device()) : 0.0;
-  // Coarser than 8-bit weights (an error above 2^-8) would be a broken probe
-  // or filter: it must fail here, not quietly widen the bounds below.
-  REQUIRE(e_w <= 1.0 / 256);
+  // An error above 2^-6 (four times the H100's) would be a broken probe or
+  // filter: it must fail here, not quietly widen the bounds below.
+  REQUIRE(e_w <= 1.0 / 64);
   const double filter_dev = 10 * 3 * e_w;
   std::printf("linear image filter on %s: weight error %.3g\n", device().info().name.c_str(), e_w);
   const TransferFunction tf = ramp_tf(alpha_max);
