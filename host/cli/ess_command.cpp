@@ -270,6 +270,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
     std::vector<Image> naive(cams.size());
     std::vector<double> naive_ms_per_cam(cams.size()), naive_samples(cams.size()), ideal(cams.size()),
         naive_simd(cams.size()), ideal_simd(cams.size());
+    uint32_t naive_ray_max = 0, ideal_ray_max = 0;
     EssConfig dda;
     dda.structure = Structure::Macrocell;
     dda = normalized(dda);
@@ -281,6 +282,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       fs.keep_pixel_counts = true;
       naive[c] = renderer.render(cams[c], st, &fs);
       naive_simd[c] = simd_count(fs.pixel_samples, st.width, st.height);
+      for (uint32_t n : fs.pixel_samples) naive_ray_max = std::max(naive_ray_max, n);
       fs.keep_pixel_counts = false;
       std::vector<double> ms;
       for (int k = 0; k < o.repeat; ++k) {
@@ -293,6 +295,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       renderer.render(cams[c], st, &fs, &dda_view);
       ideal[c] = double(fs.samples);
       ideal_simd[c] = simd_count(fs.pixel_samples, st.width, st.height);
+      for (uint32_t n : fs.pixel_samples) ideal_ray_max = std::max(ideal_ray_max, n);
     }
     double naive_ms = 0, ideal_mean = 0, naive_simd_mean = 0, ideal_simd_mean = 0;
     for (size_t c = 0; c < cams.size(); ++c) {
@@ -301,9 +304,10 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       naive_simd_mean += naive_simd[c] / double(cams.size());
       ideal_simd_mean += ideal_simd[c] / double(cams.size());
     }
-    std::printf("%s: SIMD-lane samples (16x2 warps): naive %.0f, ideal %.0f: sampling bounds the speedup at %.2fx\n",
+    std::printf("%s: SIMD-lane samples (16x2 warps): naive %.0f, ideal %.0f: sampling bounds the speedup at %.2fx; "
+                "longest ray: naive %u, ideal %u samples\n",
                 size.c_str(), naive_simd_mean, ideal_simd_mean,
-                ideal_simd_mean > 0 ? naive_simd_mean / ideal_simd_mean : 0.0);
+                ideal_simd_mean > 0 ? naive_simd_mean / ideal_simd_mean : 0.0, naive_ray_max, ideal_ray_max);
 
     std::printf("%-40s %-9s %10s %10s %9s %12s %8s %8s %8s %6s\n", "configuration", "size", "build_ms", "render_ms",
                 "speedup", "samples", "/ideal", "simd_x", "visits", "exact");
@@ -339,6 +343,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       std::vector<double> depth_ms;
       for (auto& runs : depth_runs) depth_ms.push_back(median(runs));
       std::vector<double> per_cam_ms;
+      uint32_t ray_samples_max = 0;  // the longest ray's chain of dependent samples bounds a GPU's render time
       double samples = 0, lane_samples = 0, lane_visits = 0, visited = 0, empty_boxes = 0, filled_boxes = 0,
              worst_diff = 0;
       uint64_t bound_hits = 0;
@@ -348,6 +353,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
           per_cam_ms.push_back(naive_ms_per_cam[c]);
           samples += naive_samples[c] / double(cams.size());
           lane_samples += naive_simd[c] / double(cams.size());
+          ray_samples_max = naive_ray_max;
           continue;
         }
         FrameStats fs;
@@ -355,6 +361,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
         const Image img = renderer.render(cams[c], st, &fs, &view);  // warm-up
         lane_samples += simd_count(fs.pixel_samples, st.width, st.height) / double(cams.size());
         lane_visits += simd_count(fs.pixel_visited, st.width, st.height) / double(cams.size());
+        for (uint32_t n : fs.pixel_samples) ray_samples_max = std::max(ray_samples_max, n);
         fs.keep_pixel_counts = false;
         equal = equal && img.rgba.size() == naive[c].rgba.size() &&
                 std::memcmp(img.rgba.data(), naive[c].rgba.data(), img.rgba.size() * sizeof(float)) == 0;
@@ -403,6 +410,8 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
                          {"simd_visits", lane_visits},
                          {"naive_simd_samples", naive_simd_mean},
                          {"ideal_simd_samples", ideal_simd_mean},
+                         {"ray_samples_max", ray_samples_max},
+                         {"ideal_ray_samples_max", ideal_ray_max},
                          {"nodes_visited", visited},
                          {"nodes_visited_per_ray", visited / rays},
                          {"empty_boxes_per_ray", empty_boxes / rays},

@@ -345,6 +345,7 @@ struct BenchOptions {
   std::string device, tf, range = "auto", sizes = "512x512", samplers = "buffer,image", json_path;
   std::string layouts = "linear,bricked";
   int repeat = 5, orbit = 4;
+  RenderSettings settings;  // step, ERT, per-ray sample bound (size and range come from --sizes, --range)
 };
 
 // Naive-renderer baseline: median render ms (profiling events) over
@@ -355,7 +356,7 @@ int run_bench(BenchOptions& o, bool baseline) {
   VolumeSeries series = VolumeSeries::open(o.series.spec());
   Volume vol = series.load(0);
   const TransferFunction tf = TransferFunction::load(default_tf(o.tf, series));
-  RenderSettings base;
+  RenderSettings base = o.settings;
   base.range = o.range == "auto" ? vol.finite_range() : parse_range(o.range);
   if (!baseline) {
     o.ess.input = o.series.input;
@@ -505,6 +506,11 @@ int main(int argc, char** argv) {
   bench->add_option("--samplers", bo.samplers, "Samplers, comma separated (image skipped without image support)")
       ->capture_default_str();
   bench->add_option("--layouts", bo.layouts, "Buffer layouts, comma separated: linear,bricked")->capture_default_str();
+  bench->add_option("--step", bo.settings.step, "Sample distance (default 2/(5*max dim), thesis 5)");
+  bench->add_option("--opacity-unit", bo.settings.opacity_unit, "Distance the TF's opacity refers to (default: default step)");
+  bench->add_option("--ert", bo.settings.ert_threshold, "Early ray termination opacity")->capture_default_str();
+  bench->add_option("--max-samples", bo.settings.max_samples,
+                    "Per-ray sample bound (default: the box diagonal's samples; rays it stops are counted)");
   bench->add_option("--repeat", bo.repeat, "Timed renders per camera after one warm-up")->capture_default_str();
   bench->add_option("--orbit", bo.orbit, "Number of cameras around the volume")->capture_default_str();
   bench->add_option("--device", bo.device, "OpenCL device index or name substring");
