@@ -233,6 +233,19 @@ cl::Program& ClContext::program(const std::string& file, const std::string& opti
                      (unsigned long long)k.getWorkGroupInfo<CL_KERNEL_LOCAL_MEM_SIZE>(device_),
                      k.getWorkGroupInfo<CL_KERNEL_WORK_GROUP_SIZE>(device_));
   }
+  if (const char* dir = std::getenv("TVRAY_DUMP_BINARIES"); err == CL_SUCCESS && dir) {
+    // Developer: the device's program binary (NVIDIA: PTX text), one file
+    // per build, numbered in build order, to read the code a GPU runs.
+    std::vector<std::vector<unsigned char>> binaries;
+    if (program.getInfo(CL_PROGRAM_BINARIES, &binaries) == CL_SUCCESS && !binaries.empty()) {
+      static int count = 0;
+      const std::string path = std::string(dir) + "/" + std::to_string(count++) + "_" + file + ".bin";
+      std::ofstream out(path, std::ios::binary);
+      out.write(reinterpret_cast<const char*>(binaries[0].data()), std::streamsize(binaries[0].size()));
+      out << "\n// build options: " << opts << "\n";
+      std::fprintf(stderr, "tvray: wrote %s\n", path.c_str());
+    }
+  }
   if (err != CL_SUCCESS) {
     std::string log = program.getBuildInfo<CL_PROGRAM_BUILD_LOG>(device_);
     // The log is multi-line by nature: print it first, then the one-line error.
