@@ -9,6 +9,12 @@
  * kernels/tvray_sampler.h does this for the device, host/core/reference_renderer.cpp
  * for the double-precision reference. No include guard, as for tvray_render_math.h. */
 
+/* Samples read together (see the loop): a tuning knob that the host sets per
+ * device and kernel (host/core/renderer.cpp); the same image for any value >= 1. */
+#ifndef TVRAY_SAMPLE_BATCH
+#define TVRAY_SAMPLE_BATCH 1
+#endif
+
 enum { TVRAY_RAY_OPEN = 0, TVRAY_RAY_TERMINATED = 1, TVRAY_RAY_BOUND_HIT = 2 };
 
 /* Composites lattice samples k >= *k_next with t_begin <= t_k < t_end and
@@ -31,22 +37,40 @@ TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
     k = tvray_lattice_first(t_entry, s->step, t_begin);
     if (k < *k_next) k = *k_next;
   }
-  for (;; ++k) {
-    TVRAY_REAL t = tvray_lattice_t(t_entry, s->step, k);
-    *k_next = k;
-    if (!(t < t_end)) return TVRAY_RAY_OPEN;
-    if (*samples >= s->max_samples) return TVRAY_RAY_BOUND_HIT;
-    ++*samples;
-    *k_next = k + 1;
-    tvray_vec3 c = tvray_voxel_coord(tvray_madd(o, t, d), s->box_min, s->voxels_per_unit);
-    TVRAY_REAL v = tvray_sample(TVRAY_VOLUME_ARG, s, c);
-    TVRAY_REAL u = tvray_tf_coord(v, s->value_scale, s->value_offset, s->tf_offset, s->tf_scale);
-    if (!(u == u)) continue; /* non-finite voxels are transparent */
-    tvray_rgba col = tvray_tf_lookup(tf, s->tf_size, u);
-    TVRAY_REAL alpha = tvray_correct_opacity(col.a, s->density, s->opacity_exponent);
-    if (alpha > (TVRAY_REAL)0) {
-      tvray_composite(acc, col, alpha);
-      if (acc->a >= s->ert_threshold) return TVRAY_RAY_TERMINATED;
+  for (;; k += TVRAY_SAMPLE_BATCH) {
+    /* A batch of samples is read, then looked up in the transfer function,
+     * before any is composited: reads that do not depend on each other and
+     * sit in one branch-free block let a GPU overlap their latencies, so a
+     * ray's chain of dependent reads, which bounds the longest ray and with
+     * it a skipper's render time, gets shorter (README.md, "The longest ray").
+     * Samples read past t_end or past the termination point are never
+     * composited or counted; the sampler clamps their coordinates to the
+     * volume and the lookup its index. */
+    TVRAY_REAL value[TVRAY_SAMPLE_BATCH];
+    int in_interval = 0;
+    for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) {
+      TVRAY_REAL t = tvray_lattice_t(t_entry, s->step, k + j);
+      in_interval = t < t_end ? j + 1 : in_interval;
+      tvray_vec3 c = tvray_voxel_coord(tvray_madd(o, t, d), s->box_min, s->voxels_per_unit);
+      value[j] = tvray_sample(TVRAY_VOLUME_ARG, s, c);
+    }
+    tvray_rgba col[TVRAY_SAMPLE_BATCH];
+    for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) {
+      value[j] = tvray_tf_coord(value[j], s->value_scale, s->value_offset, s->tf_offset, s->tf_scale);
+      col[j] = tvray_tf_lookup(tf, s->tf_size, value[j] == value[j] ? value[j] : (TVRAY_REAL)0);
+    }
+    for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) {
+      *k_next = k + j;
+      if (j >= in_interval) return TVRAY_RAY_OPEN;
+      if (*samples >= s->max_samples) return TVRAY_RAY_BOUND_HIT;
+      ++*samples;
+      *k_next = k + j + 1;
+      if (!(value[j] == value[j])) continue; /* non-finite voxels are transparent */
+      TVRAY_REAL alpha = tvray_correct_opacity(col[j].a, s->density, s->opacity_exponent);
+      if (alpha > (TVRAY_REAL)0) {
+        tvray_composite(acc, col[j], alpha);
+        if (acc->a >= s->ert_threshold) return TVRAY_RAY_TERMINATED;
+      }
     }
   }
 }

@@ -4,6 +4,7 @@
 # -DTVRAY_WITH_OIIO=OFF in BUILD, the ICD loader in .gpu/lib), most important
 # first, each step under its own timeout so that one call of a few minutes
 # brings back what finished (in OUT/results.tgz):
+#   0. a sweep of the compositing loop's sample batch (see below);
 #   1. thesis 5.1's table at 1024^2 on the flower-like 1024^3 set: naive,
 #      octree stack/restart, kd-tree depth 18 and 24 (restart, backtrack,
 #      stack; both node layouts; MIXED leaves composited or walked by DDA),
@@ -28,6 +29,27 @@ timeout 30 $T devices > "$OUT/devices.txt" 2>&1
 data=$(mktemp -d)
 timeout 60 $T generate flower $GEN --out "$data/flower.raw" >> "$R" 2>&1
 timeout 60 $T generate lambda2 $GEN --time 40:40 --out "$data/l2_%02d.raw" >> "$R" 2>&1
+# The compositing loop's sample batch (README.md, "The longest ray"): a
+# sweep on the flower, then every later step runs at the fastest batches
+# for the naive renderer and for the kd-tree at depth 24 (TVRAY_SAMPLE_BATCH
+# set by hand skips the sweep).
+SWEEP="--structures naive,octree,kdtree,macrocell,distmap --traversals restart,stack,dda,leap --node-layouts box8
+       --slab-searches summed --max-depths 24 --sizes $SIZE --orbit $CAMS --repeat $REPEAT --build-repeat 1"
+fastest_batch() { # ROW-PATTERN: the batch whose fastest row matching the pattern is fastest
+  for b in 1 2 4 8; do
+    awk -v b=$b -v p="$1" '$1 ~ p { if (m == "" || $4 < m) m = $4 } END { if (m != "") print m, b }' \
+      "$OUT/batch_$b.txt"
+  done | sort -g | head -1 | awk '{ print $2 }'
+}
+if [ -z "${TVRAY_SAMPLE_BATCH:-}" ]; then
+  for b in 1 2 4 8; do
+    step sample batch $b
+    TVRAY_SAMPLE_BATCH=$b timeout 60 $T bench "$data/flower.raw" $SWEEP > "$OUT/batch_$b.txt" 2>&1
+  done
+  bn=$(fastest_batch '^naive$'); bs=$(fastest_batch '^kdtree/.*/24')
+  [ -n "$bn" ] && [ -n "$bs" ] && export TVRAY_SAMPLE_BATCH=$bn,$bs
+fi
+echo "sample batch (naive, skipping): ${TVRAY_SAMPLE_BATCH:-defaults}" | tee -a "$R"
 FULL="--sizes $SIZE --max-depths 18,24 --slab-searches summed --orbit $CAMS --repeat $REPEAT"
 step flower table
 timeout 120 $T bench "$data/flower.raw" $FULL --json "$OUT/ess_flower_1024.json" > "$OUT/ess_flower_1024.txt" 2>&1

@@ -13,6 +13,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <random>
@@ -645,6 +646,68 @@ TEST_CASE("every structure and traversal renders bitwise the naive image (image 
 
 TEST_CASE("the thesis's inline compositing schedule renders bitwise the naive image too", "[ess][bitwise]") {
   check_bitwise(SamplerKind::Buffer, 40, true);
+}
+
+// The compositing loop reads samples in batches (TVRAY_SAMPLE_BATCH; the
+// defaults differ between CPUs and GPUs, and between the naive and the
+// skipping kernels): any batch must give the same image and sample count.
+TEST_CASE("the compositing loop's sample batch changes no image", "[ess][bitwise]") {
+  struct BatchEnv {  // restores the caller's setting on every exit
+    std::string saved;
+    bool had = false;
+    explicit BatchEnv(const char* v) {
+      if (const char* old = std::getenv("TVRAY_SAMPLE_BATCH")) {
+        had = true;
+        saved = old;
+      }
+      setenv("TVRAY_SAMPLE_BATCH", v, 1);
+    }
+    ~BatchEnv() {
+      if (had)
+        setenv("TVRAY_SAMPLE_BATCH", saved.c_str(), 1);
+      else
+        unsetenv("TVRAY_SAMPLE_BATCH");
+    }
+  };
+  std::mt19937 rng(4242);
+  uint64_t compared = 0;
+  std::vector<SamplerKind> samplers = {SamplerKind::Buffer};
+  if (device().info().image_support) samplers.push_back(SamplerKind::Image);
+  for (Scene& sc : scenes()) {
+    RenderSettings st;
+    st.width = st.height = 21;
+    st.range = sc.name.find("head CT") != std::string::npos ? ValueRange{0, 4095} : sc.volume.finite_range();
+    std::vector<Camera> cams = cameras(sc, st.width, rng);
+    cams.resize(std::min<size_t>(cams.size(), 8));
+    for (SamplerKind sampler : samplers) {
+      Renderer renderer(device(), sampler);
+      renderer.upload(sc.volume);
+      renderer.set_transfer_function(sc.tf);
+      for (const Camera& cam : cams) {
+        FrameStats one_stats;
+        Image one;
+        {
+          BatchEnv env("1");
+          one = renderer.render(cam, st, &one_stats);
+        }
+        for (const char* batch : {"2", "5", "8"}) {
+          BatchEnv env(batch);
+          FrameStats fs;
+          const Image img = renderer.render(cam, st, &fs);
+          INFO(sc.name << ", " << sampler_name(sampler) << " sampler, batch " << batch);
+          CHECK(std::memcmp(img.rgba.data(), one.rgba.data(), img.rgba.size() * sizeof(float)) == 0);
+          CHECK(fs.samples == one_stats.samples);
+          ++compared;
+        }
+      }
+    }
+  }
+  CHECK(compared > 0);
+  // Skippers at other batches than naive's, against that naive image.
+  for (const char* batches : {"3,8", "8,2"}) {
+    BatchEnv env(batches);
+    check_bitwise(SamplerKind::Buffer, 6);
+  }
 }
 
 // A time series: the structures of one EmptySpaceSkipping are rebuilt step

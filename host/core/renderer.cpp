@@ -107,8 +107,26 @@ struct Renderer::Impl {
 
   Impl(ClContext& c, SamplerKind s, VolumeLayout l) : cl(c), requested(s), layout_requested(l) {}
 
+  // Samples the compositing loop reads before compositing them
+  // (kernels/tvray_composite_loop.h): any value gives the same image; the
+  // defaults are the fastest measured per device class and renderer
+  // (README.md, "The longest ray"). Developer override: TVRAY_SAMPLE_BATCH=N
+  // or N,M (naive, skipping).
+  int sample_batch(bool skipping) const {
+    int naive = 1, skip = cl.is_cpu() ? 1 : 4;
+    if (const char* env = std::getenv("TVRAY_SAMPLE_BATCH")) {
+      int a = 0, b = 0;
+      const int n = std::sscanf(env, "%d,%d", &a, &b);
+      if (n < 1 || a < 1 || a > 64 || (n == 2 && (b < 1 || b > 64)))
+        throw Error(std::string("TVRAY_SAMPLE_BATCH: expected N or N,M with 1..64, got '") + env + "'");
+      naive = a;
+      skip = n == 2 ? b : a;
+    }
+    return skipping ? skip : naive;
+  }
+
   cl::Kernel kernel(int ess_mode, bool inline_composite = false) {
-    std::string opts = "-cl-std=CL1.2";
+    std::string opts = "-cl-std=CL1.2 -DTVRAY_SAMPLE_BATCH=" + std::to_string(sample_batch(ess_mode != 0));
     if (active == SamplerKind::Image)
       opts += " -DTVRAY_SAMPLER_IMAGE";
     else
