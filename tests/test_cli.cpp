@@ -188,9 +188,7 @@ TEST_CASE("bad input gets one clear line and a non-zero exit", "[cli][bad-input]
     require_one_line_error(tvray("render " + tmp("t.raw") + " --dims 2,2,2 --type int64" + out), "int64");
   }
   SECTION("unknown option") {
-    Run r = tvray("render " + kSmallRaw + " --frobnicate 3");
-    CHECK(r.status != 0);
-    CHECK_THAT(r.err, Catch::Contains("frobnicate"));
+    require_one_line_error(tvray("render " + kSmallRaw + " --frobnicate 3"), "frobnicate");
   }
   SECTION("malformed transfer function") {
     std::ofstream(tmp("tf_bad.json")) << "{\"RGBPoints\": [0, 1, 0]}";
@@ -472,6 +470,12 @@ TEST_CASE("bench measures every structure configuration against the naive render
     }
     // Walking MIXED leaves by DDA takes exactly the ideal samples.
     if (e["mixed_leaves"] == "dda") CHECK(e["samples"].get<double>() == e["ideal_samples"].get<double>());
+    // Every ray samples at least the cell-exact lattice samples, so no
+    // configuration's longest ray is shorter than the ideal one.
+    CHECK(e["ray_samples_max"].get<uint32_t>() >= e["ideal_ray_samples_max"].get<uint32_t>());
+    CHECK(double(e["ray_samples_max"].get<uint32_t>()) * 24 * 24 >= e["samples"].get<double>());
+    if (e["mixed_leaves"] == "dda" || e["structure"] == "macrocell" || e["structure"] == "distmap")
+      CHECK(e["ray_samples_max"] == e["ideal_ray_samples_max"]);
   }
   CHECK(distinct.size() == results.size());
   CHECK(per_structure ==
@@ -504,6 +508,21 @@ TEST_CASE("bench lists select configurations; cameras come from a file", "[cli][
     CHECK(results[0]["mixed_leaves"] == "dda");
     CHECK(results[0]["max_depth"] == 6);
     CHECK(results[0]["bitwise_equal_naive"] == true);
+  }
+  SECTION("sampling options: a per-ray sample bound stops rays and is reported") {
+    Run r = tvray("bench " + vol + " --structures naive,distmap --max-samples 3 --step 0.05 --opacity-unit 0.05" +
+                  " --ert 0.9" + kBenchSmall + " --json " + json_path);
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    CHECK(r.err.find("hit a loop bound") != std::string::npos);
+    const auto results = read_json(json_path)["results"];
+    REQUIRE(results.size() == 2);
+    for (const auto& e : results) {
+      INFO(e.dump());
+      CHECK(e["ray_samples_max"].get<uint32_t>() <= 3);
+      CHECK(e["samples"].get<double>() > 0);
+    }
+    CHECK(results[1]["bound_hits"].get<uint64_t>() > 0);
   }
   SECTION("a camera list: look-at, orbit, orthographic") {
     const std::string cams = dir + "/cameras.json";
@@ -551,6 +570,7 @@ TEST_CASE("bench lists select configurations; cameras come from a file", "[cli][
   SECTION("missing camera list") {
     require_bench_error(" --cameras " + dir + "/no_cameras.json" + kBenchSmall, "no_cameras.json");
   }
+  SECTION("negative sample bound") { require_bench_error(" --max-samples -1" + kBenchSmall, "--max-samples"); }
   SECTION("unknown structure") { require_bench_error(" --structures nonsense" + kBenchSmall, "nonsense"); }
   SECTION("unknown traversal") { require_bench_error(" --traversals nonsense" + kBenchSmall, "nonsense"); }
   SECTION("unknown node layout") { require_bench_error(" --node-layouts box16" + kBenchSmall, "box16"); }

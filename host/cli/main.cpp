@@ -13,6 +13,7 @@
 #include <sstream>
 #include <algorithm>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 
@@ -339,6 +340,13 @@ int run_info(const SeriesOptions& so, const std::string& tf_name, int cell_size,
   return 0;
 }
 
+// The lattice and termination options that render and bench share.
+void add_sampling_options(CLI::App* cmd, RenderSettings& settings) {
+  cmd->add_option("--step", settings.step, "Sample distance (default 2/(5*max dim), thesis 5)");
+  cmd->add_option("--opacity-unit", settings.opacity_unit, "Distance the TF's opacity refers to (default: default step)");
+  cmd->add_option("--ert", settings.ert_threshold, "Early ray termination opacity")->capture_default_str();
+}
+
 struct BenchOptions {
   SeriesOptions series;
   EssBenchOptions ess;
@@ -459,9 +467,7 @@ int main(int argc, char** argv) {
   render->add_option("--target", ro.target, "Look-at target X,Y,Z (default 0,0,0)");
   render->add_option("--up", ro.up, "Look-at up X,Y,Z (default 0,0,1)");
   render->add_option("--orbit-step", ro.orbit_step, "Degrees the camera orbits per time step");
-  render->add_option("--step", ro.settings.step, "Sample distance (default 2/(5*max dim), thesis 5)");
-  render->add_option("--opacity-unit", ro.settings.opacity_unit, "Distance the TF's opacity refers to (default: default step)");
-  render->add_option("--ert", ro.settings.ert_threshold, "Early ray termination opacity")->capture_default_str();
+  add_sampling_options(render, ro.settings);
   render->add_option("--density", ro.settings.density, "Opacity scale (thesis 5.4)")->capture_default_str();
   render->add_option("--tf-scale", ro.settings.tf_scale, "Transfer scale (thesis 5.4)")->capture_default_str();
   render->add_option("--tf-offset", ro.settings.tf_offset, "Transfer offset")->capture_default_str();
@@ -506,11 +512,10 @@ int main(int argc, char** argv) {
   bench->add_option("--samplers", bo.samplers, "Samplers, comma separated (image skipped without image support)")
       ->capture_default_str();
   bench->add_option("--layouts", bo.layouts, "Buffer layouts, comma separated: linear,bricked")->capture_default_str();
-  bench->add_option("--step", bo.settings.step, "Sample distance (default 2/(5*max dim), thesis 5)");
-  bench->add_option("--opacity-unit", bo.settings.opacity_unit, "Distance the TF's opacity refers to (default: default step)");
-  bench->add_option("--ert", bo.settings.ert_threshold, "Early ray termination opacity")->capture_default_str();
+  add_sampling_options(bench, bo.settings);
   bench->add_option("--max-samples", bo.settings.max_samples,
-                    "Per-ray sample bound (default: the box diagonal's samples; rays it stops are counted)");
+                    "Per-ray sample bound (default: the box diagonal's samples; rays it stops are counted)")
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
   bench->add_option("--repeat", bo.repeat, "Timed renders per camera after one warm-up")->capture_default_str();
   bench->add_option("--orbit", bo.orbit, "Number of cameras around the volume")->capture_default_str();
   bench->add_option("--device", bo.device, "OpenCL device index or name substring");
@@ -545,7 +550,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    // One line, like every other error (CLI11's own adds a second).
+    std::fprintf(stderr, "tvray: error: %s (see --help)\n", e.what());
+    return e.get_exit_code();
   }
   try {
     if (render->parsed()) return run_render(ro);
