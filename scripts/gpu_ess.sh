@@ -35,14 +35,15 @@ timeout 60 $T generate lambda2 $GEN --time 40:40 --out "$data/l2_%02d.raw" >> "$
 # set by hand skips the sweep).
 SWEEP="--structures naive,octree,kdtree,macrocell,distmap --traversals restart,stack,dda,leap --node-layouts box8
        --slab-searches summed --max-depths 24 --sizes $SIZE --orbit $CAMS --repeat $REPEAT --build-repeat 1"
+BATCHES="1 2 4 8 16"
 fastest_batch() { # ROW-PATTERN: the batch whose fastest row matching the pattern is fastest
-  for b in 1 2 4 8; do
+  for b in $BATCHES; do
     awk -v b=$b -v p="$1" '$1 ~ p { if (m == "" || $4 < m) m = $4 } END { if (m != "") print m, b }' \
       "$OUT/batch_$b.txt"
   done | sort -g | head -1 | awk '{ print $2 }'
 }
 if [ -z "${TVRAY_SAMPLE_BATCH:-}" ]; then
-  for b in 1 2 4 8; do
+  for b in $BATCHES; do
     step sample batch $b
     TVRAY_SAMPLE_BATCH=$b timeout 60 $T bench "$data/flower.raw" $SWEEP > "$OUT/batch_$b.txt" 2>&1
   done
