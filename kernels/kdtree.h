@@ -278,27 +278,26 @@ TVRAY_INLINE tvray_u32 tvray_kd_max_empty_slabs_summed(const TVRAY_GLOBAL tvray_
  * planes bounding them are numbered the same way, extent + 1 per axis, so
  * slab j of axis k lies between planes j + k and j + k + 1. */
 TVRAY_INLINE int tvray_kd_slab_count(tvray_cell3 a, tvray_cell3 b) { return (b.x - a.x) + (b.y - a.y) + (b.z - a.z); }
-TVRAY_INLINE void tvray_kd_slab_of(tvray_cell3 a, tvray_cell3 b, int j, TVRAY_PRIVATE int* k, TVRAY_PRIVATE int* i) {
+/* Entry j of a list of [a, b)'s axes, each axis holding its extent plus
+ * `extra` entries: axis *k, at position *p from a on that axis. Slabs are
+ * extra = 0, planes extra = 1. */
+TVRAY_INLINE void tvray_kd_axis_entry(tvray_cell3 a, tvray_cell3 b, int extra, int j, TVRAY_PRIVATE int* k,
+                                      TVRAY_PRIVATE int* p) {
   int kk = 0;
   for (; kk < 2; ++kk) {
-    const int extent = tvray_kd_get(b, kk) - tvray_kd_get(a, kk);
-    if (j < extent) break;
-    j -= extent;
+    const int entries = tvray_kd_get(b, kk) - tvray_kd_get(a, kk) + extra;
+    if (j < entries) break;
+    j -= entries;
   }
   *k = kk;
-  *i = tvray_kd_get(a, kk) + j;
+  *p = tvray_kd_get(a, kk) + j;
 }
-
+TVRAY_INLINE void tvray_kd_slab_of(tvray_cell3 a, tvray_cell3 b, int j, TVRAY_PRIVATE int* k, TVRAY_PRIVATE int* i) {
+  tvray_kd_axis_entry(a, b, 0, j, k, i);
+}
 /* Plane j of [a, b) (numbered as above) is position *c of axis *k. */
 TVRAY_INLINE void tvray_kd_plane_of(tvray_cell3 a, tvray_cell3 b, int j, TVRAY_PRIVATE int* k, TVRAY_PRIVATE int* c) {
-  int kk = 0;
-  for (; kk < 2; ++kk) {
-    const int planes = tvray_kd_get(b, kk) - tvray_kd_get(a, kk) + 1;
-    if (j < planes) break;
-    j -= planes;
-  }
-  *k = kk;
-  *c = tvray_kd_get(a, kk) + j;
+  tvray_kd_axis_entry(a, b, 1, j, k, c);
 }
 
 /* compute_maxEmptySlabs over slab flags computed in parallel (empty[j] for

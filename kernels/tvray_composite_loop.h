@@ -46,6 +46,8 @@ TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
      * Samples read past t_end or past the termination point are never
      * composited or counted; the sampler clamps their coordinates to the
      * volume and the lookup its index. */
+    *k_next = k;
+    if (!(tvray_lattice_t(t_entry, s->step, k) < t_end)) return TVRAY_RAY_OPEN; /* no read wasted on a whole batch */
     TVRAY_REAL value[TVRAY_SAMPLE_BATCH];
     int in_interval = 0;
     for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) {

@@ -36,10 +36,12 @@ timeout 60 $T generate lambda2 $GEN --time 40:40 --out "$data/l2_%02d.raw" >> "$
 SWEEP="--structures naive,octree,kdtree,macrocell,distmap --traversals restart,stack,dda,leap --node-layouts box8
        --slab-searches summed --max-depths 24 --sizes $SIZE --orbit $CAMS --repeat $REPEAT --build-repeat 1"
 BATCHES="1 2 4 8 16"
+fastest_ms() { # FILE ROW-PATTERN: the fastest render ms of the bench table's rows matching the pattern
+  awk -v p="$2" '$1 ~ p { if (m == "" || $4 < m) m = $4 } END { print m }' "$1"
+}
 fastest_batch() { # ROW-PATTERN: the batch whose fastest row matching the pattern is fastest
   for b in $BATCHES; do
-    awk -v b=$b -v p="$1" '$1 ~ p { if (m == "" || $4 < m) m = $4 } END { if (m != "") print m, b }' \
-      "$OUT/batch_$b.txt"
+    m=$(fastest_ms "$OUT/batch_$b.txt" "$1"); [ -n "$m" ] && echo "$m $b"
   done | sort -g | head -1 | awk '{ print $2 }'
 }
 if [ -z "${TVRAY_SAMPLE_BATCH:-}" ]; then
@@ -81,9 +83,7 @@ diag() { # NAME [VAR=VALUE | --bench-option VALUE]... : one diagnosis bench
   env ${envs[@]+"${envs[@]}"} timeout 60 $T bench "$data/flower.raw" $DIAG ${args[@]+"${args[@]}"} \
     > "$OUT/diag_$name.txt" 2>&1
 }
-kd24_ms() { # FILE: the fastest kd-tree depth-24 render ms in a bench table
-  awk '$1 ~ /^kdtree\/.*\/24/ { if (best == "" || $4 < best) best = $4 } END { print best }' "$1"
-}
+kd24_ms() { fastest_ms "$1" '^kdtree/.*/24'; } # FILE: the fastest kd-tree depth-24 render ms
 diag verbose TVRAY_BUILD_LOG=1 TVRAY_BUILD_OPTIONS=-cl-nv-verbose
 diag traversal_only TVRAY_BUILD_OPTIONS=-DTVRAY_ESS_TRAVERSAL_ONLY
 [ -d .gpu/kernels_prev ] && diag kernels_prev TVRAY_KERNEL_DIR=.gpu/kernels_prev

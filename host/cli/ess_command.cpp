@@ -211,6 +211,11 @@ double simd_count(const std::vector<uint32_t>& per_pixel, int width, int height)
   return total;
 }
 
+// The most samples any one ray of the frame took (keep_pixel_counts renders).
+uint32_t longest_ray(const FrameStats& fs) {
+  return fs.pixel_samples.empty() ? 0 : *std::max_element(fs.pixel_samples.begin(), fs.pixel_samples.end());
+}
+
 float max_abs_diff(const Image& a, const Image& b) {
   float m = 0;
   for (size_t i = 0; i < a.rgba.size(); ++i) m = std::max(m, std::fabs(a.rgba[i] - b.rgba[i]));
@@ -282,7 +287,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       fs.keep_pixel_counts = true;
       naive[c] = renderer.render(cams[c], st, &fs);
       naive_simd[c] = simd_count(fs.pixel_samples, st.width, st.height);
-      for (uint32_t n : fs.pixel_samples) naive_ray_max = std::max(naive_ray_max, n);
+      naive_ray_max = std::max(naive_ray_max, longest_ray(fs));
       fs.keep_pixel_counts = false;
       std::vector<double> ms;
       for (int k = 0; k < o.repeat; ++k) {
@@ -295,7 +300,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       renderer.render(cams[c], st, &fs, &dda_view);
       ideal[c] = double(fs.samples);
       ideal_simd[c] = simd_count(fs.pixel_samples, st.width, st.height);
-      for (uint32_t n : fs.pixel_samples) ideal_ray_max = std::max(ideal_ray_max, n);
+      ideal_ray_max = std::max(ideal_ray_max, longest_ray(fs));
     }
     double naive_ms = 0, ideal_mean = 0, naive_simd_mean = 0, ideal_simd_mean = 0;
     for (size_t c = 0; c < cams.size(); ++c) {
@@ -361,7 +366,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
         const Image img = renderer.render(cams[c], st, &fs, &view);  // warm-up
         lane_samples += simd_count(fs.pixel_samples, st.width, st.height) / double(cams.size());
         lane_visits += simd_count(fs.pixel_visited, st.width, st.height) / double(cams.size());
-        for (uint32_t n : fs.pixel_samples) ray_samples_max = std::max(ray_samples_max, n);
+        ray_samples_max = std::max(ray_samples_max, longest_ray(fs));
         fs.keep_pixel_counts = false;
         equal = equal && img.rgba.size() == naive[c].rgba.size() &&
                 std::memcmp(img.rgba.data(), naive[c].rgba.data(), img.rgba.size() * sizeof(float)) == 0;

@@ -114,10 +114,12 @@ struct Renderer::Impl {
   // or N,M (naive, skipping).
   int sample_batch(bool skipping) const {
     int naive = 1, skip = cl.is_cpu() ? 1 : 4;
-    if (const char* env = std::getenv("TVRAY_SAMPLE_BATCH")) {
+    if (const char* env = std::getenv("TVRAY_SAMPLE_BATCH"); env && *env) {
       int a = 0, b = 0;
-      const int n = std::sscanf(env, "%d,%d", &a, &b);
-      if (n < 1 || a < 1 || a > 64 || (n == 2 && (b < 1 || b > 64)))
+      char tail = 0;
+      const int n = std::sscanf(env, "%d,%d%c", &a, &b, &tail);
+      const bool one = n == 1 && std::sscanf(env, "%d%c", &a, &tail) == 1;
+      if (!(one || n == 2) || a < 1 || a > 64 || (n == 2 && (b < 1 || b > 64)))
         throw Error(std::string("TVRAY_SAMPLE_BATCH: expected N or N,M with 1..64, got '") + env + "'");
       naive = a;
       skip = n == 2 ? b : a;
