@@ -243,6 +243,7 @@ cl::Program& ClContext::program(const std::string& file, const std::string& opti
       std::ofstream out(path, std::ios::binary);
       out.write(reinterpret_cast<const char*>(binaries[0].data()), std::streamsize(binaries[0].size()));
       out << "\n// build options: " << opts << "\n";
+      if (!out) throw Error(path + ": cannot write the program binary ($TVRAY_DUMP_BINARIES)");
       std::fprintf(stderr, "tvray: wrote %s\n", path.c_str());
     }
   }
