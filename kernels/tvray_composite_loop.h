@@ -56,13 +56,10 @@ TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
       tvray_vec3 c = tvray_voxel_coord(tvray_madd(o, t, d), s->box_min, s->voxels_per_unit);
       value[j] = tvray_sample(TVRAY_VOLUME_ARG, s, c);
     }
-    /* The opacity correction (a pow) is in the branch-free block too, so that
-     * only the blend itself is left in the dependent per-sample chain. */
     tvray_rgba col[TVRAY_SAMPLE_BATCH];
     for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) {
       value[j] = tvray_tf_coord(value[j], s->value_scale, s->value_offset, s->tf_offset, s->tf_scale);
       col[j] = tvray_tf_lookup(tf, s->tf_size, value[j] == value[j] ? value[j] : (TVRAY_REAL)0);
-      col[j].a = tvray_correct_opacity(col[j].a, s->density, s->opacity_exponent);
     }
     for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) {
       *k_next = k + j;
@@ -71,8 +68,9 @@ TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
       ++*samples;
       *k_next = k + j + 1;
       if (!(value[j] == value[j])) continue; /* non-finite voxels are transparent */
-      if (col[j].a > (TVRAY_REAL)0) {
-        tvray_composite(acc, col[j], col[j].a);
+      TVRAY_REAL alpha = tvray_correct_opacity(col[j].a, s->density, s->opacity_exponent);
+      if (alpha > (TVRAY_REAL)0) {
+        tvray_composite(acc, col[j], alpha);
         if (acc->a >= s->ert_threshold) return TVRAY_RAY_TERMINATED;
       }
     }

@@ -152,10 +152,8 @@ TVRAY_INLINE tvray_rgba tvray_tf_lookup(const TVRAY_TF_SPACE float* table, int n
  * alpha' = 1 - (1 - alpha)^(step / opacity_unit). */
 TVRAY_INLINE TVRAY_REAL tvray_correct_opacity(TVRAY_REAL alpha, TVRAY_REAL density, TVRAY_REAL exponent) {
   TVRAY_REAL a = fmin(fmax(alpha * density, (TVRAY_REAL)0), (TVRAY_REAL)1);
-  /* A select, not a branch, so a batch of samples (tvray_composite_loop.h)
-   * stays one branch-free block. */
-  TVRAY_REAL corrected = (TVRAY_REAL)1 - pow((TVRAY_REAL)1 - a, exponent);
-  return exponent == (TVRAY_REAL)1 || a == (TVRAY_REAL)0 || a == (TVRAY_REAL)1 ? a : corrected;
+  if (exponent == (TVRAY_REAL)1 || a == (TVRAY_REAL)0 || a == (TVRAY_REAL)1) return a;
+  return (TVRAY_REAL)1 - pow((TVRAY_REAL)1 - a, exponent);
 }
 
 /* Transfer-function coordinate of a sampler value; NaN stays NaN. */
