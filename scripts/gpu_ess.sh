@@ -84,7 +84,8 @@ diag() { # NAME [VAR=VALUE | --bench-option VALUE]... : one diagnosis bench
     > "$OUT/diag_$name.txt" 2>&1
 }
 kd24_ms() { fastest_ms "$1" '^kdtree/.*/24'; } # FILE: the fastest kd-tree depth-24 render ms
-diag verbose TVRAY_BUILD_LOG=1 TVRAY_BUILD_OPTIONS=-cl-nv-verbose
+mkdir -p "$OUT/ptx" # the PTX of every kernel at the chosen batches (TVRAY_DUMP_BINARIES)
+diag verbose TVRAY_BUILD_LOG=1 TVRAY_BUILD_OPTIONS=-cl-nv-verbose TVRAY_DUMP_BINARIES=$OUT/ptx
 diag traversal_only TVRAY_BUILD_OPTIONS=-DTVRAY_ESS_TRAVERSAL_ONLY
 [ -d .gpu/kernels_prev ] && diag kernels_prev TVRAY_KERNEL_DIR=.gpu/kernels_prev
 diag buffer --sampler buffer
