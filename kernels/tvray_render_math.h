@@ -141,10 +141,20 @@ TVRAY_INLINE tvray_rgba tvray_tf_lookup(const TVRAY_TF_SPACE float* table, int n
   int i1 = i0 + 1 < n ? i0 + 1 : n - 1;
   TVRAY_REAL w = x - fl;
   tvray_rgba c;
+#ifdef __OPENCL_VERSION__
+  /* One 16-byte read per entry (the table is a buffer of float4 entries, so
+   * aligned): divergent lookups in constant memory serialise per read. */
+  const float4 e0 = ((const TVRAY_TF_SPACE float4*)table)[i0], e1 = ((const TVRAY_TF_SPACE float4*)table)[i1];
+  c.r = tvray_lerp((TVRAY_REAL)e0.x, (TVRAY_REAL)e1.x, w);
+  c.g = tvray_lerp((TVRAY_REAL)e0.y, (TVRAY_REAL)e1.y, w);
+  c.b = tvray_lerp((TVRAY_REAL)e0.z, (TVRAY_REAL)e1.z, w);
+  c.a = tvray_lerp((TVRAY_REAL)e0.w, (TVRAY_REAL)e1.w, w);
+#else
   c.r = tvray_lerp((TVRAY_REAL)table[4 * i0 + 0], (TVRAY_REAL)table[4 * i1 + 0], w);
   c.g = tvray_lerp((TVRAY_REAL)table[4 * i0 + 1], (TVRAY_REAL)table[4 * i1 + 1], w);
   c.b = tvray_lerp((TVRAY_REAL)table[4 * i0 + 2], (TVRAY_REAL)table[4 * i1 + 2], w);
   c.a = tvray_lerp((TVRAY_REAL)table[4 * i0 + 3], (TVRAY_REAL)table[4 * i1 + 3], w);
+#endif
   return c;
 }
 
