@@ -88,14 +88,16 @@ mkdir -p "$OUT/ptx" # the PTX of every kernel at the chosen batches (TVRAY_DUMP_
 diag verbose TVRAY_BUILD_LOG=1 TVRAY_BUILD_OPTIONS=-cl-nv-verbose TVRAY_DUMP_BINARIES=$OUT/ptx
 diag traversal_only TVRAY_BUILD_OPTIONS=-DTVRAY_ESS_TRAVERSAL_ONLY
 [ -d .gpu/kernels_prev ] && diag kernels_prev TVRAY_KERNEL_DIR=.gpu/kernels_prev
-diag buffer --sampler buffer
 diag tf_global TVRAY_BUILD_OPTIONS=-DTVRAY_TF_SPACE=__global
-diag no_force_inline TVRAY_BUILD_OPTIONS=-UTVRAY_FORCE_INLINE
-diag local8x8 TVRAY_LOCAL_SIZE=8x8
-diag local32x4 TVRAY_LOCAL_SIZE=32x4
-diag local8x4 TVRAY_LOCAL_SIZE=8x4
 diag regs64 TVRAY_BUILD_OPTIONS=-cl-nv-maxrregcount=64
-diag regs96 TVRAY_BUILD_OPTIONS=-cl-nv-maxrregcount=96
+if [ "${LEAN:-0}" != 1 ]; then # LEAN=1 (little device time left): only the variants above
+  diag buffer --sampler buffer
+  diag no_force_inline TVRAY_BUILD_OPTIONS=-UTVRAY_FORCE_INLINE
+  diag local8x8 TVRAY_LOCAL_SIZE=8x8
+  diag local32x4 TVRAY_LOCAL_SIZE=32x4
+  diag local8x4 TVRAY_LOCAL_SIZE=8x4
+  diag regs96 TVRAY_BUILD_OPTIONS=-cl-nv-maxrregcount=96
+fi
 # The variant with the fastest kd-tree at depth 24 (the bar's row) runs the
 # whole flower table again, so one call also measures the best setting.
 best=verbose
@@ -112,8 +114,10 @@ fi
 step tests
 timeout 120 $BUILD/tests/test_ess "[bitwise]" > "$OUT/tests.txt" 2>&1; echo "test_ess rc=$?" >> "$OUT/tests.txt"
 timeout 60 $BUILD/tests/test_render >> "$OUT/tests.txt" 2>&1; echo "test_render rc=$?" >> "$OUT/tests.txt"
-step flower inline schedule
-TVRAY_BUILD_OPTIONS=-DTVRAY_ESS_INLINE timeout 120 $T bench "$data/flower.raw" $FULL > "$OUT/ess_flower_1024_inline.txt" 2>&1
+if [ "${LEAN:-0}" != 1 ]; then
+  step flower inline schedule
+  TVRAY_BUILD_OPTIONS=-DTVRAY_ESS_INLINE timeout 120 $T bench "$data/flower.raw" $FULL > "$OUT/ess_flower_1024_inline.txt" 2>&1
+fi
 rm -f "$data/flower.raw"
 step lambda2 and head CT tables
 timeout 90 $T bench "$data/l2_40.raw" $FULL --json "$OUT/ess_lambda2_1024.json" > "$OUT/ess_lambda2_1024.txt" 2>&1
