@@ -35,7 +35,7 @@ timeout 60 $T generate lambda2 $GEN --time 40:40 --out "$data/l2_%02d.raw" >> "$
 # set by hand skips the sweep).
 SWEEP="--structures naive,octree,kdtree,macrocell,distmap --traversals restart,stack,dda,leap --node-layouts box8
        --slab-searches summed --max-depths 24 --sizes $SIZE --orbit $CAMS --repeat $REPEAT --build-repeat 1"
-BATCHES="1 2 4 8 16"
+BATCHES=${BATCHES:-"1 2 4 8 16"}
 fastest_ms() { # FILE ROW-PATTERN: the fastest render ms of the bench table's rows matching the pattern
   awk -v p="$2" '$1 ~ p { if (m == "" || $4 < m) m = $4 } END { print m }' "$1"
 }
