@@ -612,6 +612,16 @@ TEST_CASE("bench --baseline still measures the naive renderer per sampler and la
     }
     CHECK(layouts == std::set<std::string>{"linear", "bricked"});
   }
+  SECTION("a structure option next to the baseline is an error, not ignored") {
+    for (const std::string& args : {std::string(" --baseline --structures octree"),
+                                    std::string(" --samplers buffer --max-depths 18"),
+                                    std::string(" --layouts bricked --cameras cams.json")}) {
+      INFO(args);
+      Run r = tvray("bench " + vol + args + " --sizes 24x24 --orbit 1 --repeat 1 --json " + dir + "/x.json");
+      require_one_line_error(r, "excludes");
+      CHECK_FALSE(fs::exists(dir + "/x.json"));
+    }
+  }
   SECTION("--samplers implies the baseline") {
     Run r = tvray("bench " + vol + " --samplers buffer --sizes 24x24 --orbit 2 --repeat 1 --json " + dir + "/b.json");
     INFO(r.err);

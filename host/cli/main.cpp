@@ -540,6 +540,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   bench->add_flag("--baseline", "Naive renderer only, per sampler and layout (the foundation's baseline; implied by "
                                 "--samplers or --layouts)");
+  // The baseline runs no structure, so a structure option next to it would
+  // be ignored silently: refuse the pair instead.
+  for (const char* structure_option : {"--structures", "--traversals", "--node-layouts", "--slab-searches",
+                                       "--mixed-leaves", "--max-depths", "--cell-size", "--cells-per-axis",
+                                       "--cameras", "--sampler", "--build-repeat"})
+    for (const char* baseline_option : {"--baseline", "--samplers", "--layouts"})
+      bench->get_option(baseline_option)->excludes(structure_option);
   bench->footer("Examples:\n"
                 "  tvray bench data/generated/flower_1024x1024x1024x1_uint8.raw --sizes 1024x1024 \\\n"
                 "      --structures naive,octree,kdtree,macrocell,distmap --max-depths 18,24 --json out/bench.json\n"
