@@ -133,6 +133,20 @@ TVRAY_INLINE TVRAY_REAL tvray_trilerp(const TVRAY_PRIVATE TVRAY_REAL* v, TVRAY_R
   return tvray_lerp(y0, y1, wz);
 }
 
+/* Entry i of an RGBA table. On the device one 16-byte read (the table is a
+ * buffer of float4 entries, so aligned): divergent lookups in constant memory
+ * serialise per read. */
+TVRAY_INLINE tvray_rgba tvray_tf_read_entry(const TVRAY_TF_SPACE float* table, int i) {
+  tvray_rgba e;
+#ifdef __OPENCL_VERSION__
+  const float4 v = ((const TVRAY_TF_SPACE float4*)table)[i];
+  e.r = v.x, e.g = v.y, e.b = v.z, e.a = v.w;
+#else
+  e.r = table[4 * i + 0], e.g = table[4 * i + 1], e.b = table[4 * i + 2], e.a = table[4 * i + 3];
+#endif
+  return e;
+}
+
 /* Linear lookup in an RGBA table of n entries spanning u in [0, 1]. */
 TVRAY_INLINE tvray_rgba tvray_tf_lookup(const TVRAY_TF_SPACE float* table, int n, TVRAY_REAL u) {
   TVRAY_REAL x = fmin(fmax(u, (TVRAY_REAL)0), (TVRAY_REAL)1) * (TVRAY_REAL)(n - 1);
@@ -140,21 +154,12 @@ TVRAY_INLINE tvray_rgba tvray_tf_lookup(const TVRAY_TF_SPACE float* table, int n
   int i0 = (int)fl;
   int i1 = i0 + 1 < n ? i0 + 1 : n - 1;
   TVRAY_REAL w = x - fl;
+  const tvray_rgba e0 = tvray_tf_read_entry(table, i0), e1 = tvray_tf_read_entry(table, i1);
   tvray_rgba c;
-#ifdef __OPENCL_VERSION__
-  /* One 16-byte read per entry (the table is a buffer of float4 entries, so
-   * aligned): divergent lookups in constant memory serialise per read. */
-  const float4 e0 = ((const TVRAY_TF_SPACE float4*)table)[i0], e1 = ((const TVRAY_TF_SPACE float4*)table)[i1];
-  c.r = tvray_lerp((TVRAY_REAL)e0.x, (TVRAY_REAL)e1.x, w);
-  c.g = tvray_lerp((TVRAY_REAL)e0.y, (TVRAY_REAL)e1.y, w);
-  c.b = tvray_lerp((TVRAY_REAL)e0.z, (TVRAY_REAL)e1.z, w);
-  c.a = tvray_lerp((TVRAY_REAL)e0.w, (TVRAY_REAL)e1.w, w);
-#else
-  c.r = tvray_lerp((TVRAY_REAL)table[4 * i0 + 0], (TVRAY_REAL)table[4 * i1 + 0], w);
-  c.g = tvray_lerp((TVRAY_REAL)table[4 * i0 + 1], (TVRAY_REAL)table[4 * i1 + 1], w);
-  c.b = tvray_lerp((TVRAY_REAL)table[4 * i0 + 2], (TVRAY_REAL)table[4 * i1 + 2], w);
-  c.a = tvray_lerp((TVRAY_REAL)table[4 * i0 + 3], (TVRAY_REAL)table[4 * i1 + 3], w);
-#endif
+  c.r = tvray_lerp(e0.r, e1.r, w);
+  c.g = tvray_lerp(e0.g, e1.g, w);
+  c.b = tvray_lerp(e0.b, e1.b, w);
+  c.a = tvray_lerp(e0.a, e1.a, w);
   return c;
 }
 

@@ -520,6 +520,7 @@ int main(int argc, char** argv) {
   bench->add_option("--orbit", bo.orbit, "Number of cameras around the volume")->capture_default_str();
   bench->add_option("--device", bo.device, "OpenCL device index or name substring");
   bench->add_option("--json", bo.json_path, "Write the results as JSON");
+  const size_t first_structure_option = bench->get_options().size();
   bench->add_option("--structures", bo.ess.structures,
                     "Structures, comma separated: naive,octree,kdtree,macrocell,distmap (default: all)");
   bench->add_option("--traversals", bo.ess.traversals,
@@ -538,13 +539,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   bench->add_option("--build-repeat", bo.ess.build_repeat, "Timed builds per structure after one warm-up")
       ->capture_default_str();
+  std::vector<CLI::Option*> structure_options = bench->get_options();  // a copy: every option so far
+  structure_options.erase(structure_options.begin(), structure_options.begin() + long(first_structure_option));
   bench->add_flag("--baseline", "Naive renderer only, per sampler and layout (the foundation's baseline; implied by "
                                 "--samplers or --layouts)");
   // The baseline runs no structure, so a structure option next to it would
   // be ignored silently: refuse the pair instead.
-  for (const char* structure_option : {"--structures", "--traversals", "--node-layouts", "--slab-searches",
-                                       "--mixed-leaves", "--max-depths", "--cell-size", "--cells-per-axis",
-                                       "--cameras", "--sampler", "--build-repeat"})
+  for (CLI::Option* structure_option : structure_options)
     for (const char* baseline_option : {"--baseline", "--samplers", "--layouts"})
       bench->get_option(baseline_option)->excludes(structure_option);
   bench->footer("Examples:\n"
