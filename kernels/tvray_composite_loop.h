@@ -17,6 +17,47 @@
 
 enum { TVRAY_RAY_OPEN = 0, TVRAY_RAY_TERMINATED = 1, TVRAY_RAY_BOUND_HIT = 2 };
 
+/* The value sampled at lattice index k of the ray o + t d (entered at t_entry). */
+TVRAY_INLINE TVRAY_REAL tvray_lattice_value(TVRAY_VOLUME_PARAM, const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o,
+                                            tvray_vec3 d, TVRAY_REAL t_entry, int k) {
+  TVRAY_REAL t = tvray_lattice_t(t_entry, s->step, k);
+  return tvray_sample(TVRAY_VOLUME_ARG, s, tvray_voxel_coord(tvray_madd(o, t, d), s->box_min, s->voxels_per_unit));
+}
+
+/* The transfer function's colour of a sampled value, which becomes its table
+ * coordinate (NaN stays NaN: tvray_blend_sample skips it). */
+TVRAY_INLINE tvray_rgba tvray_sample_colour(const TVRAY_TF_SPACE float* tf, const TVRAY_PRIVATE tvray_shade* s,
+                                            TVRAY_PRIVATE TVRAY_REAL* value) {
+  *value = tvray_tf_coord(*value, s->value_scale, s->value_offset, s->tf_offset, s->tf_scale);
+  return tvray_tf_lookup(tf, s->tf_size, *value == *value ? *value : (TVRAY_REAL)0);
+}
+
+/* Counts one sample (value as tvray_sample_colour left it, colour col) and
+ * blends it front to back into acc. Returns TVRAY_RAY_BOUND_HIT, without
+ * counting it, if the per-ray sample bound stops the ray first, and
+ * TVRAY_RAY_TERMINATED once the opacity reaches the early-termination
+ * threshold. */
+TVRAY_INLINE int tvray_blend_sample(const TVRAY_PRIVATE tvray_shade* s, TVRAY_REAL value, tvray_rgba col,
+                                    TVRAY_PRIVATE tvray_rgba* acc, TVRAY_PRIVATE int* samples) {
+  if (*samples >= s->max_samples) return TVRAY_RAY_BOUND_HIT;
+  ++*samples;
+  if (!(value == value)) return TVRAY_RAY_OPEN; /* non-finite voxels are transparent */
+  TVRAY_REAL alpha = tvray_correct_opacity(col.a, s->density, s->opacity_exponent);
+  if (alpha > (TVRAY_REAL)0) {
+    tvray_composite(acc, col, alpha);
+    if (acc->a >= s->ert_threshold) return TVRAY_RAY_TERMINATED;
+  }
+  return TVRAY_RAY_OPEN;
+}
+
+/* The first lattice index k >= k_next with t_k >= t_begin. Contiguous
+ * intervals resume at k_next without the division of tvray_lattice_first. */
+TVRAY_INLINE int tvray_interval_first(TVRAY_REAL t_entry, TVRAY_REAL step, TVRAY_REAL t_begin, int k_next) {
+  if (!(tvray_lattice_t(t_entry, step, k_next) < t_begin)) return k_next;
+  const int k = tvray_lattice_first(t_entry, step, t_begin);
+  return k < k_next ? k_next : k;
+}
+
 /* Composites lattice samples k >= *k_next with t_begin <= t_k < t_end and
  * leaves *k_next at the first sample not taken. Keeping k across calls means
  * a skipper may widen its intervals by a safety margin (a sample that lies in
@@ -30,14 +71,7 @@ TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
                                           TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
                                           TVRAY_PRIVATE int* k_next, TVRAY_PRIVATE tvray_rgba* acc,
                                           TVRAY_PRIVATE int* samples) {
-  /* Contiguous intervals resume at k_next without the division of
-   * tvray_lattice_first; both give the first k >= k_next with t_k >= t_begin. */
-  int k = *k_next;
-  if (tvray_lattice_t(t_entry, s->step, k) < t_begin) {
-    k = tvray_lattice_first(t_entry, s->step, t_begin);
-    if (k < *k_next) k = *k_next;
-  }
-  for (;; k += TVRAY_SAMPLE_BATCH) {
+  for (int k = tvray_interval_first(t_entry, s->step, t_begin, *k_next);; k += TVRAY_SAMPLE_BATCH) {
     /* A batch of samples is read, then looked up in the transfer function,
      * before any is composited: reads that do not depend on each other and
      * sit in one branch-free block let a GPU overlap their latencies, so a
@@ -51,28 +85,18 @@ TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
     TVRAY_REAL value[TVRAY_SAMPLE_BATCH];
     int in_interval = 0;
     for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) {
-      TVRAY_REAL t = tvray_lattice_t(t_entry, s->step, k + j);
-      in_interval = t < t_end ? j + 1 : in_interval;
-      tvray_vec3 c = tvray_voxel_coord(tvray_madd(o, t, d), s->box_min, s->voxels_per_unit);
-      value[j] = tvray_sample(TVRAY_VOLUME_ARG, s, c);
+      in_interval = tvray_lattice_t(t_entry, s->step, k + j) < t_end ? j + 1 : in_interval;
+      value[j] = tvray_lattice_value(TVRAY_VOLUME_ARG, s, o, d, t_entry, k + j);
     }
     tvray_rgba col[TVRAY_SAMPLE_BATCH];
-    for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) {
-      value[j] = tvray_tf_coord(value[j], s->value_scale, s->value_offset, s->tf_offset, s->tf_scale);
-      col[j] = tvray_tf_lookup(tf, s->tf_size, value[j] == value[j] ? value[j] : (TVRAY_REAL)0);
-    }
+    for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) col[j] = tvray_sample_colour(tf, s, &value[j]);
     for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) {
       *k_next = k + j;
       if (j >= in_interval) return TVRAY_RAY_OPEN;
-      if (*samples >= s->max_samples) return TVRAY_RAY_BOUND_HIT;
-      ++*samples;
+      const int status = tvray_blend_sample(s, value[j], col[j], acc, samples);
+      if (status == TVRAY_RAY_BOUND_HIT) return status;
       *k_next = k + j + 1;
-      if (!(value[j] == value[j])) continue; /* non-finite voxels are transparent */
-      TVRAY_REAL alpha = tvray_correct_opacity(col[j].a, s->density, s->opacity_exponent);
-      if (alpha > (TVRAY_REAL)0) {
-        tvray_composite(acc, col[j], alpha);
-        if (acc->a >= s->ert_threshold) return TVRAY_RAY_TERMINATED;
-      }
+      if (status == TVRAY_RAY_TERMINATED) return status;
     }
   }
 }

@@ -12,7 +12,8 @@
 #   2. kd-tree build on the lambda2-like 529^3 set at 64 cells per axis,
 #      summed-table against scan slab search (and the summed search without
 #      construct_depth_group, TVRAY_KD_GROUP_NODES=0);
-#   2b. diagnosis variants of a smaller flower table (see below);
+#   2b. diagnosis variants of a smaller flower table (see below), group
+#       sampling among them;
 #   3. test_ess's bitwise identity and test_render on the GPU;
 #   4. the flower table with the thesis's inline compositing schedule;
 #   5. the same structures on lambda2 and on the real head CT (if .gpu holds it).
@@ -90,6 +91,11 @@ diag traversal_only TVRAY_BUILD_OPTIONS=-DTVRAY_ESS_TRAVERSAL_ONLY
 [ -d .gpu/kernels_prev ] && diag kernels_prev TVRAY_KERNEL_DIR=.gpu/kernels_prev
 diag tf_global TVRAY_BUILD_OPTIONS=-DTVRAY_TF_SPACE=__global
 diag regs64 TVRAY_BUILD_OPTIONS=-cl-nv-maxrregcount=64
+# Group sampling (kernels/render_ess.cl) at 4 and 2 slots an item (more do not
+# fit 48 KiB of local memory beside the kd-stack's stacks), naive at its batch.
+nb=${TVRAY_SAMPLE_BATCH%%,*}
+diag group4 TVRAY_ESS_GROUP=1 TVRAY_SAMPLE_BATCH=${nb:-1},4
+diag group2 TVRAY_ESS_GROUP=1 TVRAY_SAMPLE_BATCH=${nb:-1},2
 if [ "${LEAN:-0}" != 1 ]; then # LEAN=1 (little device time left): only the variants above
   diag buffer --sampler buffer
   diag no_force_inline TVRAY_BUILD_OPTIONS=-UTVRAY_FORCE_INLINE
@@ -101,7 +107,7 @@ fi
 # The variant with the fastest kd-tree at depth 24 (the bar's row) runs the
 # whole flower table again, so one call also measures the best setting.
 best=verbose
-for name in buffer no_force_inline tf_global local8x8 local32x4 local8x4 regs64 regs96; do
+for name in buffer no_force_inline tf_global local8x8 local32x4 local8x4 regs64 regs96 group4 group2; do
   b=$(kd24_ms "$OUT/diag_$best.txt"); c=$(kd24_ms "$OUT/diag_$name.txt")
   [ -n "$c" ] && [ -n "$b" ] && awk -v c="$c" -v b="$b" 'BEGIN { exit !(c < 0.95 * b) }' && best=$name
 done

@@ -651,23 +651,29 @@ TEST_CASE("the thesis's inline compositing schedule renders bitwise the naive im
 // The compositing loop reads samples in batches (TVRAY_SAMPLE_BATCH; the
 // defaults differ between CPUs and GPUs, and between the naive and the
 // skipping kernels): any batch must give the same image and sample count.
+// Sets a developer variable of the renderer for a scope and restores the
+// caller's setting on every exit.
+struct ScopedEnv {
+  std::string name, saved;
+  bool had = false;
+  ScopedEnv(const char* n, const char* v) : name(n) {
+    if (const char* old = std::getenv(n)) {
+      had = true;
+      saved = old;
+    }
+    setenv(n, v, 1);
+  }
+  ~ScopedEnv() {
+    if (had)
+      setenv(name.c_str(), saved.c_str(), 1);
+    else
+      unsetenv(name.c_str());
+  }
+};
+
 TEST_CASE("the compositing loop's sample batch changes no image", "[ess][bitwise]") {
-  struct BatchEnv {  // restores the caller's setting on every exit
-    std::string saved;
-    bool had = false;
-    explicit BatchEnv(const char* v) {
-      if (const char* old = std::getenv("TVRAY_SAMPLE_BATCH")) {
-        had = true;
-        saved = old;
-      }
-      setenv("TVRAY_SAMPLE_BATCH", v, 1);
-    }
-    ~BatchEnv() {
-      if (had)
-        setenv("TVRAY_SAMPLE_BATCH", saved.c_str(), 1);
-      else
-        unsetenv("TVRAY_SAMPLE_BATCH");
-    }
+  struct BatchEnv : ScopedEnv {
+    explicit BatchEnv(const char* v) : ScopedEnv("TVRAY_SAMPLE_BATCH", v) {}
   };
   std::mt19937 rng(4242);
   uint64_t compared = 0;
@@ -708,6 +714,22 @@ TEST_CASE("the compositing loop's sample batch changes no image", "[ess][bitwise
     BatchEnv env(batches);
     check_bitwise(SamplerKind::Buffer, 6);
   }
+}
+
+// Group sampling (TVRAY_ESS_GROUP=1, kernels/render_ess.cl): the work-group
+// reads the samples of its rays' runs together, each ray blends its own. Also
+// at slot counts that are no power of two and with one slot an item (rays
+// then wait for slots), and in work-groups that are no power of two and
+// overhang the image.
+TEST_CASE("group sampling renders bitwise the naive image", "[ess][bitwise]") {
+  ScopedEnv group("TVRAY_ESS_GROUP", "1");
+  for (const char* batches : {"1,4", "1,3", "2,1"}) {
+    ScopedEnv batch("TVRAY_SAMPLE_BATCH", batches);
+    INFO("TVRAY_SAMPLE_BATCH=" << batches);
+    check_bitwise(SamplerKind::Buffer, 8);
+  }
+  ScopedEnv local("TVRAY_LOCAL_SIZE", "5x3");
+  check_bitwise(SamplerKind::Buffer, 8);
 }
 
 // A time series: the structures of one EmptySpaceSkipping are rebuilt step

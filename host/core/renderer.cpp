@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -127,8 +128,24 @@ struct Renderer::Impl {
     return skipping ? skip : naive;
   }
 
+  // 2-D work-groups of neighbouring pixels keep their rays coherent.
+  // Developer override for measuring: TVRAY_LOCAL_SIZE=WxH.
+  std::array<size_t, 2> local_size() const {
+    std::array<size_t, 2> l{cl.is_cpu() ? 32u : 16u, cl.is_cpu() ? 4u : 8u};
+    if (const char* env = std::getenv("TVRAY_LOCAL_SIZE")) {
+      unsigned a = 0, b = 0;
+      if (std::sscanf(env, "%ux%u", &a, &b) == 2 && a > 0 && b > 0) l = {a, b};
+    }
+    return l;
+  }
+
   cl::Kernel kernel(int ess_mode, bool inline_composite = false) {
     std::string opts = "-cl-std=CL1.2 -DTVRAY_SAMPLE_BATCH=" + std::to_string(sample_batch(ess_mode != 0));
+    // Developer option: the skippers' group sampling (kernels/render_ess.cl), TVRAY_ESS_GROUP=1.
+    if (const char* env = std::getenv("TVRAY_ESS_GROUP"); env && std::string(env) == "1" && ess_mode != 0) {
+      const std::array<size_t, 2> l = local_size();
+      opts += " -DTVRAY_ESS_GROUP=" + std::to_string(l[0] * l[1]);
+    }
     if (active == SamplerKind::Image)
       opts += " -DTVRAY_SAMPLER_IMAGE";
     else
@@ -293,12 +310,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   if (mode) set_kernel_arg(k, arg++, m.counts_buffer, "per-pixel counts");
   cl_check(k.setArg(arg++, m.bound_buffer), "clSetKernelArg", "bound hits");
 
-  // 2-D work-groups of neighbouring pixels keep their rays coherent.
-  size_t lx = m.cl.is_cpu() ? 32 : 16, ly = m.cl.is_cpu() ? 4 : 8;
-  if (const char* env = std::getenv("TVRAY_LOCAL_SIZE")) {  // developer override for measuring, "WxH"
-    unsigned a = 0, b = 0;
-    if (std::sscanf(env, "%ux%u", &a, &b) == 2 && a > 0 && b > 0) lx = a, ly = b;
-  }
+  const auto [lx, ly] = m.local_size();
   if (mode) {
     if (!skip->bytes || !(*skip->bytes)()) throw Error("render: the skipping structure is not built");
     set_kernel_arg(k, arg++, *skip->bytes, "structure");
