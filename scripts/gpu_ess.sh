@@ -9,12 +9,12 @@
 #      octree stack/restart, kd-tree depth 18 and 24 (restart, backtrack,
 #      stack; both node layouts; MIXED leaves composited or walked by DDA),
 #      macrocell DDA, distance map;
-#   2. kd-tree build on the lambda2-like 529^3 set at 64 cells per axis,
+#   2. diagnosis variants of a smaller flower table (see below), group
+#      sampling among them;
+#   3. test_ess's bitwise identity and test_render on the GPU;
+#   3b. kd-tree build on the lambda2-like 529^3 set at 64 cells per axis,
 #      summed-table against scan slab search (and the summed search without
 #      construct_depth_group, TVRAY_KD_GROUP_NODES=0);
-#   2b. diagnosis variants of a smaller flower table (see below), group
-#       sampling among them;
-#   3. test_ess's bitwise identity and test_render on the GPU;
 #   4. the flower table with the thesis's inline compositing schedule;
 #   5. the same structures on lambda2 and on the real head CT (if .gpu holds it).
 source "$(dirname "$0")/gpu_env.sh"
@@ -57,11 +57,6 @@ echo "sample batch (naive, skipping): ${TVRAY_SAMPLE_BATCH:-defaults}" | tee -a 
 FULL="--sizes $SIZE --max-depths 18,24 --slab-searches summed --orbit $CAMS --repeat $REPEAT"
 step flower table
 timeout 120 $T bench "$data/flower.raw" $FULL --json "$OUT/ess_flower_1024.json" > "$OUT/ess_flower_1024.txt" 2>&1
-step lambda2 build
-KB="--structures kdtree --traversals stack --node-layouts box8 --mixed-leaves composite --slab-searches scan,summed
-    --max-depths 14,18,24 --cells-per-axis 64 --sizes $SIZE --orbit 1 --repeat 3 --build-repeat 5"
-timeout 60 $T bench "$data/l2_40.raw" $KB --json "$OUT/ess_lambda2_build.json" > "$OUT/ess_lambda2_build.txt" 2>&1
-TVRAY_KD_GROUP_NODES=0 timeout 60 $T bench "$data/l2_40.raw" $KB >> "$OUT/ess_lambda2_build.txt" 2>&1
 step flower diagnosis
 # Where the time goes: ptxas's registers and spills (build log), the
 # traversal without compositing, other kernel sources (developer:
@@ -120,6 +115,11 @@ fi
 step tests
 timeout 120 $BUILD/tests/test_ess "[bitwise]" > "$OUT/tests.txt" 2>&1; echo "test_ess rc=$?" >> "$OUT/tests.txt"
 timeout 60 $BUILD/tests/test_render >> "$OUT/tests.txt" 2>&1; echo "test_render rc=$?" >> "$OUT/tests.txt"
+step lambda2 build
+KB="--structures kdtree --traversals stack --node-layouts box8 --mixed-leaves composite --slab-searches scan,summed
+    --max-depths 14,18,24 --cells-per-axis 64 --sizes $SIZE --orbit 1 --repeat 3 --build-repeat 5"
+timeout 60 $T bench "$data/l2_40.raw" $KB --json "$OUT/ess_lambda2_build.json" > "$OUT/ess_lambda2_build.txt" 2>&1
+TVRAY_KD_GROUP_NODES=0 timeout 60 $T bench "$data/l2_40.raw" $KB >> "$OUT/ess_lambda2_build.txt" 2>&1
 if [ "${LEAN:-0}" != 1 ]; then
   step flower inline schedule
   TVRAY_BUILD_OPTIONS=-DTVRAY_ESS_INLINE timeout 120 $T bench "$data/flower.raw" $FULL > "$OUT/ess_flower_1024_inline.txt" 2>&1
