@@ -66,8 +66,11 @@ step flower diagnosis
 DIAG="--structures naive,octree,kdtree,macrocell,distmap --traversals restart,stack,dda,leap --node-layouts box8
       --slab-searches summed --max-depths 24 --sizes $SIZE --orbit $CAMS --repeat $REPEAT --build-repeat 1"
 declare -A DIAG_ENV DIAG_ARGS
+# DIAGS="NAME ..." (little device time left) runs only those variants beside
+# verbose, the baseline they are compared with.
 diag() { # NAME [VAR=VALUE | --bench-option VALUE]... : one diagnosis bench
   local name=$1 envs=() args=(); shift
+  [ -n "${DIAGS:-}" ] && [ "$name" != verbose ] && [[ " $DIAGS " != *" $name "* ]] && return 0
   while [ $# -gt 0 ]; do
     case $1 in
       --*) args+=("$1" "$2"); shift 2 ;;
@@ -103,6 +106,7 @@ fi
 # whole flower table again, so one call also measures the best setting.
 best=verbose
 for name in buffer no_force_inline tf_global local8x8 local32x4 local8x4 regs64 regs96 group4 group2; do
+  [ -f "$OUT/diag_$name.txt" ] || continue # not run (LEAN, DIAGS)
   b=$(kd24_ms "$OUT/diag_$best.txt"); c=$(kd24_ms "$OUT/diag_$name.txt")
   [ -n "$c" ] && [ -n "$b" ] && awk -v c="$c" -v b="$b" 'BEGIN { exit !(c < 0.95 * b) }' && best=$name
 done
