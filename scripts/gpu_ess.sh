@@ -17,6 +17,8 @@
 #      construct_depth_group, TVRAY_KD_GROUP_NODES=0);
 #   4. the flower table with the thesis's inline compositing schedule;
 #   5. the same structures on lambda2 and on the real head CT (if .gpu holds it).
+# Little device time left: QUICK=1 runs only 0 and group sampling; LEAN=1
+# skips 4 and most diagnosis variants; DIAGS="NAME ..." picks variants.
 source "$(dirname "$0")/gpu_env.sh"
 REPEAT=${REPEAT:-5}
 CAMS=${CAMS:-2}
@@ -29,7 +31,8 @@ step() { echo "== $(date +%T) $*" | tee -a "$R"; }
 timeout 30 $T devices > "$OUT/devices.txt" 2>&1
 data=$(mktemp -d)
 timeout 60 $T generate flower $GEN --out "$data/flower.raw" >> "$R" 2>&1
-timeout 60 $T generate lambda2 $GEN --time 40:40 --out "$data/l2_%02d.raw" >> "$R" 2>&1
+[ "${QUICK:-0}" = 1 ] ||
+  timeout 60 $T generate lambda2 $GEN --time 40:40 --out "$data/l2_%02d.raw" >> "$R" 2>&1
 # The compositing loop's sample batch (README.md, "The longest ray"): a
 # sweep on the flower, then every later step runs at the fastest batches
 # for the naive renderer and for the kd-tree at depth 24 (TVRAY_SAMPLE_BATCH
@@ -50,6 +53,15 @@ if [ -z "${TVRAY_SAMPLE_BATCH:-}" ]; then
     step sample batch $b
     TVRAY_SAMPLE_BATCH=$b timeout 60 $T bench "$data/flower.raw" $SWEEP > "$OUT/batch_$b.txt" 2>&1
   done
+  if [ "${QUICK:-0}" = 1 ]; then
+    # QUICK=1 (a call of about three minutes): the sweep and group sampling
+    # (naive at batch 1) on the sweep's configurations, then stop.
+    for g in 4 2; do
+      step group sampling 1,$g
+      TVRAY_ESS_GROUP=1 TVRAY_SAMPLE_BATCH=1,$g timeout 60 $T bench "$data/flower.raw" $SWEEP > "$OUT/group_1_$g.txt" 2>&1
+    done
+    step done; exit 0
+  fi
   bn=$(fastest_batch '^naive$'); bs=$(fastest_batch '^kdtree/.*/24')
   [ -n "$bn" ] && [ -n "$bs" ] && export TVRAY_SAMPLE_BATCH=$bn,$bs
 fi
