@@ -75,8 +75,7 @@ step flower diagnosis
 # .gpu/kernels_prev, e.g. an earlier commit's, through TVRAY_KERNEL_DIR; not
 # a candidate for the rerun below), the transfer function in __global instead of
 # __constant memory, other work-group shapes, capped registers.
-DIAG="--structures naive,octree,kdtree,macrocell,distmap --traversals restart,stack,dda,leap --node-layouts box8
-      --slab-searches summed --max-depths 24 --sizes $SIZE --orbit $CAMS --repeat $REPEAT --build-repeat 1"
+DIAG=$SWEEP # the same configurations as the batch sweep
 declare -A DIAG_ENV DIAG_ARGS
 # DIAGS="NAME ..." (little device time left) runs only those variants beside
 # verbose, the baseline they are compared with.
