@@ -20,6 +20,10 @@ typedef uchar tvray_u8;
 #define TVRAY_CONSTANT __constant
 #define TVRAY_PRIVATE __private
 #define TVRAY_LOCAL __local
+/* Fully unrolls a loop of constant trip count: a rolled batch loop keeps
+ * its array in per-work-item memory and its reads one after another
+ * (tvray_composite_loop.h). */
+#define TVRAY_UNROLL _Pragma("unroll")
 #else
 #include <stdint.h>
 #include <math.h>
@@ -32,6 +36,7 @@ typedef uint8_t tvray_u8;
 #define TVRAY_CONSTANT
 #define TVRAY_PRIVATE
 #define TVRAY_LOCAL
+#define TVRAY_UNROLL
 #endif
 
 /* Address space of the transfer-function table: __constant by default (thesis:

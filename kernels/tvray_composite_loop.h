@@ -84,12 +84,15 @@ TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
     if (!(tvray_lattice_t(t_entry, s->step, k) < t_end)) return TVRAY_RAY_OPEN; /* no read wasted on a whole batch */
     TVRAY_REAL value[TVRAY_SAMPLE_BATCH];
     int in_interval = 0;
+    TVRAY_UNROLL
     for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) {
       in_interval = tvray_lattice_t(t_entry, s->step, k + j) < t_end ? j + 1 : in_interval;
       value[j] = tvray_lattice_value(TVRAY_VOLUME_ARG, s, o, d, t_entry, k + j);
     }
     tvray_rgba col[TVRAY_SAMPLE_BATCH];
+    TVRAY_UNROLL
     for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) col[j] = tvray_sample_colour(tf, s, &value[j]);
+    TVRAY_UNROLL
     for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) {
       *k_next = k + j;
       if (j >= in_interval) return TVRAY_RAY_OPEN;
