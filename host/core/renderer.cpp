@@ -114,7 +114,7 @@ struct Renderer::Impl {
   // (README.md, "The longest ray"). Developer override: TVRAY_SAMPLE_BATCH=N
   // or N,M (naive, skipping).
   int sample_batch(bool skipping) const {
-    int naive = 1, skip = cl.is_cpu() ? 1 : 4;
+    int naive = cl.is_cpu() ? 4 : 1, skip = 4;
     if (const char* env = std::getenv("TVRAY_SAMPLE_BATCH"); env && *env) {
       int a = 0, b = 0;
       char tail = 0;
