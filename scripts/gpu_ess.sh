@@ -17,8 +17,9 @@
 #      construct_depth_group, TVRAY_KD_GROUP_NODES=0);
 #   4. the flower table with the thesis's inline compositing schedule;
 #   5. the same structures on lambda2 and on the real head CT (if .gpu holds it).
-# Little device time left: QUICK=1 runs only 0 and group sampling; LEAN=1
-# skips 4 and most diagnosis variants; DIAGS="NAME ..." picks variants.
+# Little device time left: QUICK=1 runs only 0 and group sampling (naive at
+# the sweep's fastest batch); LEAN=1 skips 4 and most diagnosis variants;
+# DIAGS="NAME ..." picks variants.
 source "$(dirname "$0")/gpu_env.sh"
 REPEAT=${REPEAT:-5}
 CAMS=${CAMS:-2}
@@ -53,28 +54,10 @@ if [ -z "${TVRAY_SAMPLE_BATCH:-}" ]; then
     step sample batch $b
     TVRAY_SAMPLE_BATCH=$b timeout 60 $T bench "$data/flower.raw" $SWEEP > "$OUT/batch_$b.txt" 2>&1
   done
-  if [ "${QUICK:-0}" = 1 ]; then
-    # QUICK=1 (a call of about three minutes): the sweep and group sampling
-    # (naive at batch 1) on the sweep's configurations, then stop.
-    for g in 4 2; do
-      step group sampling 1,$g
-      TVRAY_ESS_GROUP=1 TVRAY_SAMPLE_BATCH=1,$g timeout 60 $T bench "$data/flower.raw" $SWEEP > "$OUT/group_1_$g.txt" 2>&1
-    done
-    step done; exit 0
-  fi
   bn=$(fastest_batch '^naive$'); bs=$(fastest_batch '^kdtree/.*/24')
   [ -n "$bn" ] && [ -n "$bs" ] && export TVRAY_SAMPLE_BATCH=$bn,$bs
 fi
-echo "sample batch (naive, skipping): ${TVRAY_SAMPLE_BATCH:-defaults}" | tee -a "$R"
-FULL="--sizes $SIZE --max-depths 18,24 --slab-searches summed --orbit $CAMS --repeat $REPEAT"
-step flower table
-timeout 120 $T bench "$data/flower.raw" $FULL --json "$OUT/ess_flower_1024.json" > "$OUT/ess_flower_1024.txt" 2>&1
-step flower diagnosis
-# Where the time goes: ptxas's registers and spills (build log), the
-# traversal without compositing, other kernel sources (developer:
-# .gpu/kernels_prev, e.g. an earlier commit's, through TVRAY_KERNEL_DIR; not
-# a candidate for the rerun below), the transfer function in __global instead of
-# __constant memory, other work-group shapes, capped registers.
+# The diagnosis benches (step 2; QUICK=1 runs group sampling only).
 DIAG=$SWEEP # the same configurations as the batch sweep
 declare -A DIAG_ENV DIAG_ARGS
 # DIAGS="NAME ..." (little device time left) runs only those variants beside
@@ -93,6 +76,28 @@ diag() { # NAME [VAR=VALUE | --bench-option VALUE]... : one diagnosis bench
   env ${envs[@]+"${envs[@]}"} timeout 60 $T bench "$data/flower.raw" $DIAG ${args[@]+"${args[@]}"} \
     > "$OUT/diag_$name.txt" 2>&1
 }
+# Group sampling (kernels/render_ess.cl) at 4 and 2 slots an item (more do not
+# fit 48 KiB of local memory beside the kd-stack's stacks), naive at its batch.
+diag_group() {
+  local nb=${TVRAY_SAMPLE_BATCH%%,*}
+  step group sampling
+  diag group4 TVRAY_ESS_GROUP=1 TVRAY_SAMPLE_BATCH=${nb:-1},4
+  diag group2 TVRAY_ESS_GROUP=1 TVRAY_SAMPLE_BATCH=${nb:-1},2
+}
+if [ "${QUICK:-0}" = 1 ]; then # a call of about three minutes: the sweep and group sampling, then stop
+  diag_group
+  step done; exit 0
+fi
+echo "sample batch (naive, skipping): ${TVRAY_SAMPLE_BATCH:-defaults}" | tee -a "$R"
+FULL="--sizes $SIZE --max-depths 18,24 --slab-searches summed --orbit $CAMS --repeat $REPEAT"
+step flower table
+timeout 120 $T bench "$data/flower.raw" $FULL --json "$OUT/ess_flower_1024.json" > "$OUT/ess_flower_1024.txt" 2>&1
+step flower diagnosis
+# Where the time goes: ptxas's registers and spills (build log), the
+# traversal without compositing, other kernel sources (developer:
+# .gpu/kernels_prev, e.g. an earlier commit's, through TVRAY_KERNEL_DIR; not
+# a candidate for the rerun below), the transfer function in __global instead of
+# __constant memory, other work-group shapes, capped registers.
 kd24_ms() { fastest_ms "$1" '^kdtree/.*/24'; } # FILE: the fastest kd-tree depth-24 render ms
 mkdir -p "$OUT/ptx" # the PTX of every kernel at the chosen batches (TVRAY_DUMP_BINARIES)
 diag verbose TVRAY_BUILD_LOG=1 TVRAY_BUILD_OPTIONS=-cl-nv-verbose TVRAY_DUMP_BINARIES=$OUT/ptx
@@ -100,11 +105,7 @@ diag traversal_only TVRAY_BUILD_OPTIONS=-DTVRAY_ESS_TRAVERSAL_ONLY
 [ -d .gpu/kernels_prev ] && diag kernels_prev TVRAY_KERNEL_DIR=.gpu/kernels_prev
 diag tf_global TVRAY_BUILD_OPTIONS=-DTVRAY_TF_SPACE=__global
 diag regs64 TVRAY_BUILD_OPTIONS=-cl-nv-maxrregcount=64
-# Group sampling (kernels/render_ess.cl) at 4 and 2 slots an item (more do not
-# fit 48 KiB of local memory beside the kd-stack's stacks), naive at its batch.
-nb=${TVRAY_SAMPLE_BATCH%%,*}
-diag group4 TVRAY_ESS_GROUP=1 TVRAY_SAMPLE_BATCH=${nb:-1},4
-diag group2 TVRAY_ESS_GROUP=1 TVRAY_SAMPLE_BATCH=${nb:-1},2
+diag_group
 if [ "${LEAN:-0}" != 1 ]; then # LEAN=1 (little device time left): only the variants above
   diag buffer --sampler buffer
   diag no_force_inline TVRAY_BUILD_OPTIONS=-UTVRAY_FORCE_INLINE
