@@ -509,6 +509,23 @@ TEST_CASE("bench lists select configurations; cameras come from a file", "[cli][
     CHECK(results[0]["max_depth"] == 6);
     CHECK(results[0]["bitwise_equal_naive"] == true);
   }
+  SECTION("warps follow the work-group shape the render ran with") {
+    // 1x1 work-groups: every warp holds one ray, so warp-padded counts are
+    // the plain counts. A 16x2 tiling assumed regardless would pad them.
+    Run r = tvray("bench " + vol + " --structures naive,distmap" + kBenchSmall + " --json " + json_path,
+                  "TVRAY_LOCAL_SIZE=1x1");
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    const auto results = read_json(json_path)["results"];
+    REQUIRE(results.size() == 2);
+    for (const auto& e : results) {
+      INFO(e.dump());
+      CHECK(e["simd_samples"] == e["samples"]);
+      CHECK(e["ideal_simd_samples"] == e["ideal_samples"]);
+      CHECK(e["simd_visits"] == e["nodes_visited"]);
+      CHECK(e["bitwise_equal_naive"] == true);
+    }
+  }
   SECTION("sampling options: a per-ray sample bound stops rays and is reported") {
     Run r = tvray("bench " + vol + " --structures naive,distmap --max-samples 3 --step 0.05 --opacity-unit 0.05" +
                   " --ert 0.9" + kBenchSmall + " --json " + json_path);

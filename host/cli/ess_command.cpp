@@ -189,25 +189,29 @@ std::vector<Camera> bench_cameras(const EssBenchOptions& o, const Volume& vol, d
 
 // Samples as a SIMD machine executes them: a group of rays advances together,
 // so each group costs its busiest ray's samples times its lanes. Groups are
-// the 32-lane warps of the GPU work-group shape (16x8 pixels, x fastest:
-// 16x2-pixel tiles). samples / simd_samples is the lanes' sampling efficiency;
-// naive's simd_samples over a structure's bounds the speedup sampling allows.
-// The same count of nodes visited (simd_visits) measures the traversal's
-// chain of dependent node reads that each warp waits for.
-double simd_count(const std::vector<uint32_t>& per_pixel, int width, int height) {
-  constexpr int tile_w = 16, tile_h = 2;
+// 32-lane warps: 32 consecutive work-items (x fastest) of the work-group shape
+// the render ran with (16x8 pixels on GPUs: 16x2-pixel tiles). samples /
+// simd_samples is the lanes' sampling efficiency; naive's simd_samples over a
+// structure's bounds the speedup sampling allows. The same count of nodes
+// visited (simd_visits) measures the traversal's chain of dependent node
+// reads that each warp waits for.
+double simd_count(const FrameStats& fs, const std::vector<uint32_t>& per_pixel, int width, int height) {
+  constexpr int warp = 32;
+  const int gw = std::max(fs.group_w, 1), gh = std::max(fs.group_h, 1), items = gw * gh;
   double total = 0;
-  for (int y0 = 0; y0 < height; y0 += tile_h)
-    for (int x0 = 0; x0 < width; x0 += tile_w) {
-      uint32_t most = 0;
-      int lanes = 0;
-      for (int y = y0; y < std::min(height, y0 + tile_h); ++y)
-        for (int x = x0; x < std::min(width, x0 + tile_w); ++x) {
+  for (int gy = 0; gy < height; gy += gh)
+    for (int gx = 0; gx < width; gx += gw)
+      for (int first = 0; first < items; first += warp) {
+        uint32_t most = 0;
+        int lanes = 0;
+        for (int l = first; l < std::min(items, first + warp); ++l) {
+          const int x = gx + l % gw, y = gy + l / gw;
+          if (x >= width || y >= height) continue;
           most = std::max(most, per_pixel[size_t(y) * size_t(width) + size_t(x)]);
           ++lanes;
         }
-      total += double(most) * lanes;
-    }
+        total += double(most) * lanes;
+      }
   return total;
 }
 
@@ -286,7 +290,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       FrameStats fs;
       fs.keep_pixel_counts = true;
       naive[c] = renderer.render(cams[c], st, &fs);
-      naive_simd[c] = simd_count(fs.pixel_samples, st.width, st.height);
+      naive_simd[c] = simd_count(fs, fs.pixel_samples, st.width, st.height);
       naive_ray_max = std::max(naive_ray_max, longest_ray(fs));
       fs.keep_pixel_counts = false;
       std::vector<double> ms;
@@ -299,7 +303,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       fs.keep_pixel_counts = true;
       renderer.render(cams[c], st, &fs, &dda_view);
       ideal[c] = double(fs.samples);
-      ideal_simd[c] = simd_count(fs.pixel_samples, st.width, st.height);
+      ideal_simd[c] = simd_count(fs, fs.pixel_samples, st.width, st.height);
       ideal_ray_max = std::max(ideal_ray_max, longest_ray(fs));
     }
     double naive_ms = 0, ideal_mean = 0, naive_simd_mean = 0, ideal_simd_mean = 0;
@@ -364,8 +368,8 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
         FrameStats fs;
         fs.keep_pixel_counts = true;
         const Image img = renderer.render(cams[c], st, &fs, &view);  // warm-up
-        lane_samples += simd_count(fs.pixel_samples, st.width, st.height) / double(cams.size());
-        lane_visits += simd_count(fs.pixel_visited, st.width, st.height) / double(cams.size());
+        lane_samples += simd_count(fs, fs.pixel_samples, st.width, st.height) / double(cams.size());
+        lane_visits += simd_count(fs, fs.pixel_visited, st.width, st.height) / double(cams.size());
         ray_samples_max = std::max(ray_samples_max, longest_ray(fs));
         fs.keep_pixel_counts = false;
         equal = equal && img.rgba.size() == naive[c].rgba.size() &&

@@ -353,6 +353,8 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   m.cl.record(kernel_name, ms);
   if (stats) {
     stats->render_ms = ms;
+    stats->group_w = int(lx);
+    stats->group_h = int(ly);
     stats->samples = 0;
     for (cl_uint n : samples) stats->samples += n;
     stats->bound_hits = bound_hits;

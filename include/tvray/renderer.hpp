@@ -51,6 +51,8 @@ struct FrameStats {
   uint64_t bound_hits = 0;  // rays stopped by a loop bound (sample count or traversal steps; should be 0)
   // Empty-space skipping only: nodes or cells visited, boxes met (sums over the image).
   uint64_t visited = 0, empty_boxes = 0, filled_boxes = 0;
+  // The work-group shape the kernel ran with (pixels in x, y).
+  int group_w = 0, group_h = 0;
   // Per pixel, row 0 at the top, filled if keep_pixel_counts is set before render().
   bool keep_pixel_counts = false;
   std::vector<uint32_t> pixel_samples, pixel_visited, pixel_empty_boxes, pixel_filled_boxes;
