@@ -280,6 +280,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
     std::vector<double> naive_ms_per_cam(cams.size()), naive_samples(cams.size()), ideal(cams.size()),
         naive_simd(cams.size()), ideal_simd(cams.size());
     uint32_t naive_ray_max = 0, ideal_ray_max = 0;
+    int group_w = 0, group_h = 0;  // the work-group shape the renders ran with
     EssConfig dda;
     dda.structure = Structure::Macrocell;
     dda = normalized(dda);
@@ -291,6 +292,8 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       fs.keep_pixel_counts = true;
       naive[c] = renderer.render(cams[c], st, &fs);
       naive_simd[c] = simd_count(fs, fs.pixel_samples, st.width, st.height);
+      group_w = fs.group_w;
+      group_h = fs.group_h;
       naive_ray_max = std::max(naive_ray_max, longest_ray(fs));
       fs.keep_pixel_counts = false;
       std::vector<double> ms;
@@ -313,9 +316,9 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       naive_simd_mean += naive_simd[c] / double(cams.size());
       ideal_simd_mean += ideal_simd[c] / double(cams.size());
     }
-    std::printf("%s: SIMD-lane samples (16x2 warps): naive %.0f, ideal %.0f: sampling bounds the speedup at %.2fx; "
-                "longest ray: naive %u, ideal %u samples\n",
-                size.c_str(), naive_simd_mean, ideal_simd_mean,
+    std::printf("%s: SIMD-lane samples (32-lane warps of %dx%d work-groups): naive %.0f, ideal %.0f: sampling bounds "
+                "the speedup at %.2fx; longest ray: naive %u, ideal %u samples\n",
+                size.c_str(), group_w, group_h, naive_simd_mean, ideal_simd_mean,
                 ideal_simd_mean > 0 ? naive_simd_mean / ideal_simd_mean : 0.0, naive_ray_max, ideal_ray_max);
 
     std::printf("%-40s %-9s %10s %10s %9s %12s %8s %8s %8s %6s\n", "configuration", "size", "build_ms", "render_ms",
