@@ -232,20 +232,45 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_
     if ((group_total >> 16) == 0) break; /* the same for every item */
     active_before = group_total >> 16;
     const int slots = group_total & 0xffff, first_slot = (scan[lid] & 0xffff) - want;
-    for (int slot = lid; slot < slots; slot += TVRAY_ESS_GROUP) {
-      int owner = 0, hi = TVRAY_ESS_GROUP - 1; /* the first item whose slots end past this one */
-      while (owner < hi) {
-        const int mid = (owner + hi) >> 1;
-        if ((scan[mid] & 0xffff) > slot) hi = mid; else owner = mid + 1;
+    /* Item lid reads slots lid + b * TVRAY_ESS_GROUP, b < TVRAY_SAMPLE_BATCH
+     * (the shares keep slots <= TVRAY_ESS_GROUP_SLOTS), all reads in one
+     * branch-free block so that their latencies overlap as in
+     * tvray_composite_interval's batch (the owners' searches, which are
+     * loops, come first); a slot past the last one re-reads the last and is
+     * not stored. */
+    if (lid < slots) {
+      int owner[TVRAY_SAMPLE_BATCH], index[TVRAY_SAMPLE_BATCH];
+      TVRAY_UNROLL
+      for (int b = 0; b < TVRAY_SAMPLE_BATCH; ++b) {
+        const int slot = min(lid + b * TVRAY_ESS_GROUP, slots - 1);
+        int first = 0, hi = TVRAY_ESS_GROUP - 1; /* the first item whose slots end past this one */
+        while (first < hi) {
+          const int mid = (first + hi) >> 1;
+          if ((scan[mid] & 0xffff) > slot) hi = mid; else first = mid + 1;
+        }
+        owner[b] = first;
+        index[b] = group_k[first] + slot - (first > 0 ? scan[first - 1] & 0xffff : 0);
       }
-      const int j = slot - (owner > 0 ? scan[owner - 1] & 0xffff : 0);
-      float value = tvray_lattice_value(TVRAY_VOLUME_ARG, &v->s,
-                                        tvray_make_vec3(group_ray[0][owner], group_ray[1][owner], group_ray[2][owner]),
-                                        tvray_make_vec3(group_ray[3][owner], group_ray[4][owner], group_ray[5][owner]),
-                                        group_ray[6][owner], group_k[owner] + j);
-      const tvray_rgba c = tvray_sample_colour(tf, &v->s, &value);
-      group_value[slot] = value;
-      group_colour[slot] = (float4)(c.r, c.g, c.b, c.a);
+      TVRAY_REAL value[TVRAY_SAMPLE_BATCH];
+      TVRAY_UNROLL
+      for (int b = 0; b < TVRAY_SAMPLE_BATCH; ++b) {
+        const int i = owner[b];
+        value[b] = tvray_lattice_value(TVRAY_VOLUME_ARG, &v->s,
+                                       tvray_make_vec3(group_ray[0][i], group_ray[1][i], group_ray[2][i]),
+                                       tvray_make_vec3(group_ray[3][i], group_ray[4][i], group_ray[5][i]),
+                                       group_ray[6][i], index[b]);
+      }
+      tvray_rgba colour[TVRAY_SAMPLE_BATCH];
+      TVRAY_UNROLL
+      for (int b = 0; b < TVRAY_SAMPLE_BATCH; ++b) colour[b] = tvray_sample_colour(tf, &v->s, &value[b]);
+      TVRAY_UNROLL
+      for (int b = 0; b < TVRAY_SAMPLE_BATCH; ++b) {
+        const int slot = lid + b * TVRAY_ESS_GROUP;
+        if (slot < slots) {
+          group_value[slot] = value[b];
+          group_colour[slot] = (float4)(colour[b].r, colour[b].g, colour[b].b, colour[b].a);
+        }
+      }
     }
     barrier(CLK_LOCAL_MEM_FENCE);
     if (pending) { /* blend this round's samples of the run, as tvray_composite_interval does */
