@@ -27,6 +27,7 @@ typedef struct tvray_ess_visitor {
   tvray_vec3 o, d;
   float t_entry;
   int k_next, samples, status;
+  int reads; /* the ray's chain of sample reads: batches (group sampling: rounds until it ends) */
   tvray_rgba acc;
   uint empty_boxes, filled_boxes;
   int have_run;       /* deferred schedule: a run of filled intervals is pending */
@@ -64,8 +65,10 @@ inline int tvray_ess_visit(TVRAY_ESS_VISITOR_PARAMS, float t0, float t1, int fil
   v->have_run = 1;
   return 0;
 #else
+  const int before = v->samples;
   v->status = tvray_composite_interval(TVRAY_VOLUME_ARG, tf, &v->s, v->o, v->d, v->t_entry, t0, t1, &v->k_next,
                                        &v->acc, &v->samples);
+  v->reads += tvray_interval_reads(v->samples - before);
   return v->status != TVRAY_RAY_OPEN;
 #endif
 }
@@ -171,6 +174,7 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_
   v->acc.r = v->acc.g = v->acc.b = v->acc.a = 0.0f;
   v->k_next = 0;
   v->samples = 0;
+  v->reads = 0;
   v->status = TVRAY_RAY_OPEN;
   v->empty_boxes = v->filled_boxes = 0;
   v->have_run = 0;
@@ -201,6 +205,7 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_
   const float box_samples = sqrt(bx * bx + by * by + bz * bz) / v->s.step + 2.0f;
   const int round_bound = 2 * runs + 1 + (box_samples < 1.0e9f ? (int)box_samples : 1000000000);
   for (int round = 0; round < round_bound; ++round) {
+    if (open) v->reads = round + 1; /* the rounds this ray keeps its work-group going */
     if (open && !pending) {
       if (runs-- <= 0) {
         traversal = TVRAY_ESS_BOUND_HIT;
@@ -309,8 +314,10 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_
       TVRAY_ESS_TRAVERSE(t_from);
       if (!v->have_run) break;
       v->have_run = 0;
+      const int before = v->samples;
       v->status = tvray_composite_interval(TVRAY_VOLUME_ARG, tf, &v->s, v->o, v->d, v->t_entry, v->run_t0, v->run_t1,
                                            &v->k_next, &v->acc, &v->samples);
+      v->reads += tvray_interval_reads(v->samples - before);
       if (v->status != TVRAY_RAY_OPEN || traversal != TVRAY_ESS_STOPPED) break;
       t_from = v->run_t1;
     }
@@ -322,5 +329,5 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_
   const size_t pixel = (size_t)py * (size_t)p.width + (size_t)px;
   image[pixel] = (float4)(v->acc.r, v->acc.g, v->acc.b, v->acc.a);
   samples_per_pixel[pixel] = (uint)v->samples;
-  counts_per_pixel[pixel] = (uint4)(visited, v->empty_boxes, v->filled_boxes, 0u);
+  counts_per_pixel[pixel] = (uint4)(visited, v->empty_boxes, v->filled_boxes, (uint)v->reads);
 }

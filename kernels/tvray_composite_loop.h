@@ -58,6 +58,13 @@ TVRAY_INLINE int tvray_interval_first(TVRAY_REAL t_entry, TVRAY_REAL step, TVRAY
   return k < k_next ? k_next : k;
 }
 
+/* The batches tvray_composite_interval reads for the n samples it composites
+ * in one call: every batch it reads composites at least its first sample
+ * (unless the per-ray sample bound stops the ray), so a ray's chain of
+ * dependent reads, which bounds a GPU's render time, is the sum of this over
+ * its intervals. */
+TVRAY_INLINE int tvray_interval_reads(int n) { return (n + TVRAY_SAMPLE_BATCH - 1) / TVRAY_SAMPLE_BATCH; }
+
 /* Composites lattice samples k >= *k_next with t_begin <= t_k < t_end and
  * leaves *k_next at the first sample not taken. Keeping k across calls means
  * a skipper may widen its intervals by a safety margin (a sample that lies in

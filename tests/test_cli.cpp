@@ -476,6 +476,15 @@ TEST_CASE("bench measures every structure configuration against the naive render
     CHECK(double(e["ray_samples_max"].get<uint32_t>()) * 24 * 24 >= e["samples"].get<double>());
     if (e["mixed_leaves"] == "dda" || e["structure"] == "macrocell" || e["structure"] == "distmap")
       CHECK(e["ray_samples_max"] == e["ideal_ray_samples_max"]);
+    // Every batch read composites at least one sample, and a ray's batches
+    // hold all its samples: ceil(longest / batch) <= chain <= longest. The
+    // naive ray is one interval, so its chain is exactly that ceiling.
+    const uint32_t batch = e["sample_batch"].get<uint32_t>(), longest = e["ray_samples_max"].get<uint32_t>();
+    const uint32_t chain = e["ray_reads_max"].get<uint32_t>();
+    REQUIRE(batch >= 1);
+    CHECK(chain <= longest);
+    CHECK(chain >= (longest + batch - 1) / batch);
+    if (e["structure"] == "naive") CHECK(chain == (longest + batch - 1) / batch);
   }
   CHECK(distinct.size() == results.size());
   CHECK(per_structure ==
@@ -524,6 +533,32 @@ TEST_CASE("bench lists select configurations; cameras come from a file", "[cli][
       CHECK(e["ideal_simd_samples"] == e["ideal_samples"]);
       CHECK(e["simd_visits"] == e["nodes_visited"]);
       CHECK(e["bitwise_equal_naive"] == true);
+    }
+  }
+  SECTION("a ray's chain of sample reads is counted in batches") {
+    // Batch 1: one read per sample, so the longest chain is the longest ray.
+    // Batch 4 for the skippers: a ray of runs n_i reads sum ceil(n_i / 4).
+    for (const char* batches : {"1,1", "1,4"}) {
+      Run r = tvray("bench " + vol + " --structures naive,kdtree,distmap --traversals none,stack,leap" +
+                        " --node-layouts box8 --slab-searches summed" + kBenchSmall + " --json " + json_path,
+                    std::string("TVRAY_SAMPLE_BATCH=") + batches);
+      INFO(batches << ": " << r.err);
+      REQUIRE(r.status == 0);
+      const auto results = read_json(json_path)["results"];
+      REQUIRE(results.size() == 4);
+      for (const auto& e : results) {
+        INFO(e.dump());
+        const uint32_t longest = e["ray_samples_max"].get<uint32_t>(), chain = e["ray_reads_max"].get<uint32_t>();
+        REQUIRE(longest > 0);
+        if (e["structure"] == "naive" || std::string(batches) == "1,1") {
+          CHECK(e["sample_batch"] == 1);
+          CHECK(chain == longest);
+        } else {
+          CHECK(e["sample_batch"] == 4);
+          CHECK(chain >= (longest + 3) / 4);
+          CHECK(chain < longest);
+        }
+      }
     }
   }
   SECTION("sampling options: a per-ray sample bound stops rays and is reported") {

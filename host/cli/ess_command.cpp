@@ -215,9 +215,10 @@ double simd_count(const FrameStats& fs, const std::vector<uint32_t>& per_pixel, 
   return total;
 }
 
-// The most samples any one ray of the frame took (keep_pixel_counts renders).
-uint32_t longest_ray(const FrameStats& fs) {
-  return fs.pixel_samples.empty() ? 0 : *std::max_element(fs.pixel_samples.begin(), fs.pixel_samples.end());
+// The most of a per-pixel count over the frame (keep_pixel_counts renders):
+// of samples, the longest ray; of sample reads, the longest chain of them.
+uint32_t frame_max(const std::vector<uint32_t>& per_pixel) {
+  return per_pixel.empty() ? 0 : *std::max_element(per_pixel.begin(), per_pixel.end());
 }
 
 float max_abs_diff(const Image& a, const Image& b) {
@@ -279,7 +280,8 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
     std::vector<Image> naive(cams.size());
     std::vector<double> naive_ms_per_cam(cams.size()), naive_samples(cams.size()), ideal(cams.size()),
         naive_simd(cams.size()), ideal_simd(cams.size());
-    uint32_t naive_ray_max = 0, ideal_ray_max = 0;
+    uint32_t naive_ray_max = 0, ideal_ray_max = 0, naive_reads_max = 0;
+    int naive_batch = 0;
     int group_w = 0, group_h = 0;  // the work-group shape the renders ran with
     EssConfig dda;
     dda.structure = Structure::Macrocell;
@@ -294,7 +296,9 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       naive_simd[c] = simd_count(fs, fs.pixel_samples, st.width, st.height);
       group_w = fs.group_w;
       group_h = fs.group_h;
-      naive_ray_max = std::max(naive_ray_max, longest_ray(fs));
+      naive_batch = fs.sample_batch;
+      naive_reads_max = std::max(naive_reads_max, frame_max(fs.pixel_reads));
+      naive_ray_max = std::max(naive_ray_max, frame_max(fs.pixel_samples));
       fs.keep_pixel_counts = false;
       std::vector<double> ms;
       for (int k = 0; k < o.repeat; ++k) {
@@ -307,7 +311,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       renderer.render(cams[c], st, &fs, &dda_view);
       ideal[c] = double(fs.samples);
       ideal_simd[c] = simd_count(fs, fs.pixel_samples, st.width, st.height);
-      ideal_ray_max = std::max(ideal_ray_max, longest_ray(fs));
+      ideal_ray_max = std::max(ideal_ray_max, frame_max(fs.pixel_samples));
     }
     double naive_ms = 0, ideal_mean = 0, naive_simd_mean = 0, ideal_simd_mean = 0;
     for (size_t c = 0; c < cams.size(); ++c) {
@@ -321,8 +325,8 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
                 size.c_str(), group_w, group_h, naive_simd_mean, ideal_simd_mean,
                 ideal_simd_mean > 0 ? naive_simd_mean / ideal_simd_mean : 0.0, naive_ray_max, ideal_ray_max);
 
-    std::printf("%-40s %-9s %10s %10s %9s %12s %8s %8s %8s %6s\n", "configuration", "size", "build_ms", "render_ms",
-                "speedup", "samples", "/ideal", "simd_x", "visits", "exact");
+    std::printf("%-40s %-9s %10s %10s %9s %12s %8s %8s %8s %7s %6s\n", "configuration", "size", "build_ms",
+                "render_ms", "speedup", "samples", "/ideal", "simd_x", "visits", "chain", "exact");
     for (const EssConfig& cfg : configs) {
       // Structure builds: warm-up, then the median of build_repeat builds per phase.
       std::map<std::string, std::vector<double>> phase_runs;
@@ -356,6 +360,8 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       for (auto& runs : depth_runs) depth_ms.push_back(median(runs));
       std::vector<double> per_cam_ms;
       uint32_t ray_samples_max = 0;  // the longest ray's chain of dependent samples bounds a GPU's render time
+      uint32_t ray_reads_max = 0;    // and, read in batches, its chain of dependent reads
+      int sample_batch = 0;
       double samples = 0, lane_samples = 0, lane_visits = 0, visited = 0, empty_boxes = 0, filled_boxes = 0,
              worst_diff = 0;
       uint64_t bound_hits = 0;
@@ -366,6 +372,8 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
           samples += naive_samples[c] / double(cams.size());
           lane_samples += naive_simd[c] / double(cams.size());
           ray_samples_max = naive_ray_max;
+          ray_reads_max = naive_reads_max;
+          sample_batch = naive_batch;
           continue;
         }
         FrameStats fs;
@@ -373,7 +381,9 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
         const Image img = renderer.render(cams[c], st, &fs, &view);  // warm-up
         lane_samples += simd_count(fs, fs.pixel_samples, st.width, st.height) / double(cams.size());
         lane_visits += simd_count(fs, fs.pixel_visited, st.width, st.height) / double(cams.size());
-        ray_samples_max = std::max(ray_samples_max, longest_ray(fs));
+        ray_samples_max = std::max(ray_samples_max, frame_max(fs.pixel_samples));
+        ray_reads_max = std::max(ray_reads_max, frame_max(fs.pixel_reads));
+        sample_batch = fs.sample_batch;
         fs.keep_pixel_counts = false;
         equal = equal && img.rgba.size() == naive[c].rgba.size() &&
                 std::memcmp(img.rgba.data(), naive[c].rgba.data(), img.rgba.size() * sizeof(float)) == 0;
@@ -393,9 +403,10 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
       double render_ms = 0;
       for (double m : per_cam_ms) render_ms += m / double(per_cam_ms.size());
       const double speedup = render_ms > 0 ? naive_ms / render_ms : 0;
-      std::printf("%-40s %-9s %10.2f %10.2f %8.2fx %12.0f %8.3f %7.2fx %8.2f %6s\n", cfg.label().c_str(),
+      std::printf("%-40s %-9s %10.2f %10.2f %8.2fx %12.0f %8.3f %7.2fx %8.2f %7u %6s\n", cfg.label().c_str(),
                   size.c_str(), build_ms, render_ms, speedup, samples, ideal_mean > 0 ? samples / ideal_mean : 0.0,
-                  lane_samples > 0 ? naive_simd_mean / lane_samples : 0.0, visited / rays, equal ? "yes" : "NO");
+                  lane_samples > 0 ? naive_simd_mean / lane_samples : 0.0, visited / rays, ray_reads_max,
+                  equal ? "yes" : "NO");
       std::fflush(stdout);
       results.push_back({{"input", o.input},
                          {"structure", structure_name(cfg.structure)},
@@ -424,6 +435,8 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
                          {"ideal_simd_samples", ideal_simd_mean},
                          {"ray_samples_max", ray_samples_max},
                          {"ideal_ray_samples_max", ideal_ray_max},
+                         {"ray_reads_max", ray_reads_max},
+                         {"sample_batch", sample_batch},
                          {"nodes_visited", visited},
                          {"nodes_visited_per_ray", visited / rays},
                          {"empty_boxes_per_ray", empty_boxes / rays},

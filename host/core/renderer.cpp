@@ -355,6 +355,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     stats->render_ms = ms;
     stats->group_w = int(lx);
     stats->group_h = int(ly);
+    stats->sample_batch = m.sample_batch(mode != 0);
     stats->samples = 0;
     for (cl_uint n : samples) stats->samples += n;
     stats->bound_hits = bound_hits;
@@ -369,10 +370,15 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
       stats->pixel_visited.assign(pixels, 0);
       stats->pixel_empty_boxes.assign(pixels, 0);
       stats->pixel_filled_boxes.assign(pixels, 0);
+      // The naive ray composites one interval, read in batches of its samples.
+      stats->pixel_reads.resize(pixels);
+      for (size_t i = 0; i < pixels; ++i)
+        stats->pixel_reads[i] = (samples[i] + cl_uint(stats->sample_batch) - 1) / cl_uint(stats->sample_batch);
       for (size_t i = 0; i < pixels && !counts.empty(); ++i) {
         stats->pixel_visited[i] = counts[4 * i];
         stats->pixel_empty_boxes[i] = counts[4 * i + 1];
         stats->pixel_filled_boxes[i] = counts[4 * i + 2];
+        stats->pixel_reads[i] = counts[4 * i + 3];
       }
     }
   }

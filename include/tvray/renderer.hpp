@@ -51,11 +51,15 @@ struct FrameStats {
   uint64_t bound_hits = 0;  // rays stopped by a loop bound (sample count or traversal steps; should be 0)
   // Empty-space skipping only: nodes or cells visited, boxes met (sums over the image).
   uint64_t visited = 0, empty_boxes = 0, filled_boxes = 0;
-  // The work-group shape the kernel ran with (pixels in x, y).
-  int group_w = 0, group_h = 0;
+  // The work-group shape the kernel ran with (pixels in x, y), and the
+  // samples its compositing loop reads at once (TVRAY_SAMPLE_BATCH).
+  int group_w = 0, group_h = 0, sample_batch = 0;
   // Per pixel, row 0 at the top, filled if keep_pixel_counts is set before render().
   bool keep_pixel_counts = false;
   std::vector<uint32_t> pixel_samples, pixel_visited, pixel_empty_boxes, pixel_filled_boxes;
+  // The ray's chain of dependent sample reads: the batches it read (with
+  // group sampling, TVRAY_ESS_GROUP=1, the rounds until it ended).
+  std::vector<uint32_t> pixel_reads;
 };
 
 struct SkipView;  // tvray/ess.hpp
