@@ -370,15 +370,16 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
       stats->pixel_visited.assign(pixels, 0);
       stats->pixel_empty_boxes.assign(pixels, 0);
       stats->pixel_filled_boxes.assign(pixels, 0);
-      // The naive ray composites one interval, read in batches of its samples.
+      // The ESS kernel counts its reads; the naive ray composites one
+      // interval, read in batches of its samples.
+      const cl_uint batch = cl_uint(stats->sample_batch);
       stats->pixel_reads.resize(pixels);
       for (size_t i = 0; i < pixels; ++i)
-        stats->pixel_reads[i] = (samples[i] + cl_uint(stats->sample_batch) - 1) / cl_uint(stats->sample_batch);
+        stats->pixel_reads[i] = counts.empty() ? (samples[i] + batch - 1) / batch : counts[4 * i + 3];
       for (size_t i = 0; i < pixels && !counts.empty(); ++i) {
         stats->pixel_visited[i] = counts[4 * i];
         stats->pixel_empty_boxes[i] = counts[4 * i + 1];
         stats->pixel_filled_boxes[i] = counts[4 * i + 2];
-        stats->pixel_reads[i] = counts[4 * i + 3];
       }
     }
   }
