@@ -34,8 +34,6 @@ typedef float16 vf;
 typedef int16 vi;
 typedef uint16 vu;
 typedef uchar16 vuc;
-typedef long16 vl;
-#define gen_to_vl convert_long16
 #define GEN_LANES ((vf)(0.5f, 1.5f, 2.5f, 3.5f, 4.5f, 5.5f, 6.5f, 7.5f, 8.5f, 9.5f, 10.5f, 11.5f, 12.5f, 13.5f, 14.5f, 15.5f))
 #define GEN_LANE_INT ((vi)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
 #define gen_vstore_f vstore16
@@ -50,8 +48,6 @@ typedef float8 vf;
 typedef int8 vi;
 typedef uint8 vu;
 typedef uchar8 vuc;
-typedef long8 vl;
-#define gen_to_vl convert_long8
 #define GEN_LANES ((vf)(0.5f, 1.5f, 2.5f, 3.5f, 4.5f, 5.5f, 6.5f, 7.5f))
 #define GEN_LANE_INT ((vi)(0, 1, 2, 3, 4, 5, 6, 7))
 #define gen_vstore_f vstore8
@@ -442,10 +438,14 @@ __kernel void gen_analytic(gen_params p, __global uchar* out, int8 i) {
       on = (vi)-1;
       break;
     case 2: {
-      const vl dx = gen_to_vl(xs - i.s1);
-      const long dy = y - i.s2, dz = z - i.s3;
-      const vl d2 = dx * dx + (dy * dy + dz * dz);
-      on = gen_to_vi((d2 > (long)i.s4) & (d2 <= (long)i.s5));
+      /* Unsigned lanes, not long vectors (PoCL warns of their ABI on CPUs
+       * without AVX-512). |dx| clamped to 65535 and the saturating sum are
+       * exact below 2^32 and stay above every int radius^2 beyond it. */
+      const vu ax = min(abs_diff(xs, (vi)i.s1), (vu)65535u);
+      const long dy = (long)y - i.s2, dz = (long)z - i.s3;
+      const vu d2 = add_sat(ax * ax, (vu)(uint)min(dy * dy + dz * dz, (long)UINT_MAX));
+      const vi beyond_inner = i.s4 < 0 ? (vi)-1 : d2 > (vu)(uint)i.s4;
+      on = beyond_inner & (d2 <= (vu)(uint)i.s5);
       break;
     }
     case 3:

@@ -652,6 +652,23 @@ TEST_CASE("generate: small analytic volumes hold exactly the intended voxels", "
   CHECK(8 * k + 8 <= Z);
 }
 
+TEST_CASE("generate: voxels far from a sphere's centre stay outside it", "[generate]") {
+  // The moving sphere (radius 1) sits at (X/4, Y/2, Z/2) at step 0. In a long
+  // row, |dx|^2 passes 2^32; in a tall column beside a 3-voxel row, dz^2
+  // passes 2^32 and adds to dx^2: 32-bit lanes must neither wrap.
+  for (const Dims d : {Dims{140000, 1, 1}, Dims{3, 1, 140000}}) {
+    INFO(d.x << "x" << d.y << "x" << d.z);
+    const Volume v = generate_all(params("moving-sphere", d, 2)).at(0);
+    REQUIRE(v.bytes.size() == size_t(d.count()));
+    const int64_t cx = d.x / 4, cz = d.z / 2;
+    uint64_t wrong = 0;
+    for (int64_t z = 0; z < int64_t(d.z); ++z)
+      for (int64_t x = 0; x < int64_t(d.x); ++x)
+        wrong += v.bytes[size_t(z * d.x + x)] != ((x - cx) * (x - cx) + (z - cz) * (z - cz) <= 1 ? 255 : 0);
+    CHECK(wrong == 0);
+  }
+}
+
 TEST_CASE("generate: bad arguments are errors", "[generate]") {
   CHECK_THROWS_AS(Generator(&device(), params("nope", {8, 8, 8}, 1)), tvray::Error);
   CHECK_THROWS_AS(Generator(nullptr, params("lambda2", {8, 8, 8}, 1)), tvray::Error);  // needs a device
