@@ -62,7 +62,7 @@ TVRAY_INLINE int tvray_interval_first(TVRAY_REAL t_entry, TVRAY_REAL step, TVRAY
  * in one call: every batch it reads composites at least its first sample
  * (unless the per-ray sample bound stops the ray), so a ray's chain of
  * dependent batch reads is the sum of this over its intervals. */
-TVRAY_INLINE int tvray_interval_reads(int n) { return (n + TVRAY_SAMPLE_BATCH - 1) / TVRAY_SAMPLE_BATCH; }
+TVRAY_INLINE int tvray_interval_reads(int n) { return tvray_batch_reads(n, TVRAY_SAMPLE_BATCH); }
 
 /* Composites lattice samples k >= *k_next with t_begin <= t_k < t_end and
  * leaves *k_next at the first sample not taken. Keeping k across calls means

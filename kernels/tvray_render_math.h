@@ -103,6 +103,10 @@ TVRAY_INLINE int tvray_lattice_first(TVRAY_REAL t_entry, TVRAY_REAL step, TVRAY_
   return k;
 }
 
+/* The dependent reads of n lattice samples read batch at a time (the
+ * compositing loop's TVRAY_SAMPLE_BATCH): a ray's chain of them. */
+TVRAY_INLINE int tvray_batch_reads(int n, int batch) { return (n + batch - 1) / batch; }
+
 /* Continuous voxel coordinate of world point p: voxel i covers [i, i+1) and
  * its centre is at i + 1/2. */
 TVRAY_INLINE tvray_vec3 tvray_voxel_coord(tvray_vec3 p, tvray_vec3 box_min, tvray_vec3 voxels_per_unit) {

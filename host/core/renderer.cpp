@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "host/core/render_math.hpp"
 #include "host/core/render_setup.hpp"
 #include "kernels/tvray_layout.h"
 #include "kernels/tvray_render_params.h"
@@ -372,10 +373,10 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
       stats->pixel_filled_boxes.assign(pixels, 0);
       // The ESS kernel counts its reads; the naive ray composites one
       // interval, read in batches of its samples.
-      const cl_uint batch = cl_uint(stats->sample_batch);
       stats->pixel_reads.resize(pixels);
       for (size_t i = 0; i < pixels; ++i)
-        stats->pixel_reads[i] = counts.empty() ? (samples[i] + batch - 1) / batch : counts[4 * i + 3];
+        stats->pixel_reads[i] = counts.empty() ? cl_uint(f32::tvray_batch_reads(int(samples[i]), stats->sample_batch))
+                                               : counts[4 * i + 3];
       for (size_t i = 0; i < pixels && !counts.empty(); ++i) {
         stats->pixel_visited[i] = counts[4 * i];
         stats->pixel_empty_boxes[i] = counts[4 * i + 1];
