@@ -17,8 +17,9 @@
 #      construct_depth_group, TVRAY_KD_GROUP_NODES=0);
 #   4. the flower table with the thesis's inline compositing schedule;
 #   5. the same structures on lambda2 and on the real head CT (if .gpu holds it).
-# Little device time left: QUICK=1 runs only 0 and group sampling (naive at
-# the sweep's fastest batch); LEAN=1 skips 4 and most diagnosis variants;
+# Little device time left: QUICK=1 runs only 0, bar 2's pair (naive and the
+# kd-tree, each at its fastest batch) in one process, and group sampling
+# (naive at the sweep's fastest batch); LEAN=1 skips 4 and most diagnosis variants;
 # DIAGS="NAME ..." picks variants.
 source "$(dirname "$0")/gpu_env.sh"
 REPEAT=${REPEAT:-5}
@@ -84,7 +85,15 @@ diag_group() {
   diag group4 TVRAY_ESS_GROUP=1 TVRAY_SAMPLE_BATCH=${nb:-1},4
   diag group2 TVRAY_ESS_GROUP=1 TVRAY_SAMPLE_BATCH=${nb:-1},2
 }
-if [ "${QUICK:-0}" = 1 ]; then # a call of about three minutes: the sweep and group sampling, then stop
+if [ "${QUICK:-0}" = 1 ]; then # a call of about three minutes: the sweep, bar 2's pair, group sampling
+  # Bar 2's ratio from one process: naive and the kd-tree each at its
+  # fastest batch (the sweep's files hold both at one batch).
+  if [ -n "${bn:-}" ] && [ -n "${bs:-}" ] && [ "$bn" != "$bs" ]; then
+    step bar at batches $bn,$bs
+    timeout 60 $T bench "$data/flower.raw" --structures naive,kdtree --traversals stack --node-layouts box8 \
+      --slab-searches summed --max-depths 24 --sizes $SIZE --orbit $CAMS --repeat $REPEAT --build-repeat 1 \
+      > "$OUT/bar.txt" 2>&1
+  fi
   diag_group
   step done; exit 0
 fi
