@@ -39,8 +39,8 @@ timeout 60 $T generate flower $GEN --out "$data/flower.raw" >> "$R" 2>&1
 # sweep on the flower, then every later step runs at the fastest batches
 # for the naive renderer and for the kd-tree at depth 24 (TVRAY_SAMPLE_BATCH
 # set by hand skips the sweep).
-SWEEP="--structures naive,octree,kdtree,macrocell,distmap --traversals restart,stack,dda,leap --node-layouts box8
-       --slab-searches summed --max-depths 24 --sizes $SIZE --orbit $CAMS --repeat $REPEAT --build-repeat 1"
+AT_D24="--slab-searches summed --max-depths 24 --sizes $SIZE --orbit $CAMS --repeat $REPEAT --build-repeat 1"
+SWEEP="--structures naive,octree,kdtree,macrocell,distmap --traversals restart,stack,dda,leap --node-layouts box8 $AT_D24"
 BATCHES=${BATCHES:-"1 2 4 8 16"}
 fastest_ms() { # FILE ROW-PATTERN: the fastest render ms of the bench table's rows matching the pattern
   awk -v p="$2" '$1 ~ p { if (m == "" || $4 < m) m = $4 } END { print m }' "$1"
@@ -90,8 +90,7 @@ if [ "${QUICK:-0}" = 1 ]; then # a call of about three minutes: the sweep, bar 2
   # fastest batch (the sweep's files hold both at one batch).
   if [ -n "${bn:-}" ] && [ -n "${bs:-}" ] && [ "$bn" != "$bs" ]; then
     step bar at batches $bn,$bs
-    timeout 60 $T bench "$data/flower.raw" --structures naive,kdtree --traversals stack --node-layouts box8 \
-      --slab-searches summed --max-depths 24 --sizes $SIZE --orbit $CAMS --repeat $REPEAT --build-repeat 1 \
+    timeout 60 $T bench "$data/flower.raw" --structures naive,kdtree --traversals stack --node-layouts box8 $AT_D24 \
       > "$OUT/bar.txt" 2>&1
   fi
   diag_group
