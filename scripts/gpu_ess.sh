@@ -20,7 +20,7 @@
 # Little device time left: QUICK=1 runs only 0, bar 2's pair (naive and the
 # kd-tree, each at its fastest batch) in one process, and group sampling
 # (naive at the sweep's fastest batch); LEAN=1 skips 4 and most diagnosis variants;
-# DIAGS="NAME ..." picks variants.
+# DIAGS="NAME ..." picks variants; TESTS=0 skips step 3.
 source "$(dirname "$0")/gpu_env.sh"
 REPEAT=${REPEAT:-5}
 CAMS=${CAMS:-2}
@@ -136,9 +136,11 @@ if [ "$best" != verbose ]; then
     --json "$OUT/ess_flower_1024_best.json" \
     > "$OUT/ess_flower_1024_best.txt" 2>&1
 fi
-step tests
-timeout 120 $BUILD/tests/test_ess "[bitwise]" > "$OUT/tests.txt" 2>&1; echo "test_ess rc=$?" >> "$OUT/tests.txt"
-timeout 60 $BUILD/tests/test_render >> "$OUT/tests.txt" 2>&1; echo "test_render rc=$?" >> "$OUT/tests.txt"
+if [ "${TESTS:-1}" = 1 ]; then # TESTS=0 (little device time left): the bench rows' exact column still checks bitwise identity
+  step tests
+  timeout 120 $BUILD/tests/test_ess "[bitwise]" > "$OUT/tests.txt" 2>&1; echo "test_ess rc=$?" >> "$OUT/tests.txt"
+  timeout 60 $BUILD/tests/test_render >> "$OUT/tests.txt" 2>&1; echo "test_render rc=$?" >> "$OUT/tests.txt"
+fi
 step lambda2 build
 KB="--structures kdtree --traversals stack --node-layouts box8 --mixed-leaves composite --slab-searches scan,summed
     --max-depths 14,18,24 --cells-per-axis 64 --sizes $SIZE --orbit 1 --repeat 3 --build-repeat 5"
