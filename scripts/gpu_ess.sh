@@ -136,7 +136,7 @@ if [ "$best" != verbose ]; then
     --json "$OUT/ess_flower_1024_best.json" \
     > "$OUT/ess_flower_1024_best.txt" 2>&1
 fi
-if [ "${TESTS:-1}" = 1 ]; then # TESTS=0 (little device time left): the bench rows' exact column still checks bitwise identity
+if [ "${TESTS:-1}" = 1 ]; then # TESTS=0 (little device time left): the bench rows' exact column still compares with naive, at the bench's cameras only
   step tests
   timeout 120 $BUILD/tests/test_ess "[bitwise]" > "$OUT/tests.txt" 2>&1; echo "test_ess rc=$?" >> "$OUT/tests.txt"
   timeout 60 $BUILD/tests/test_render >> "$OUT/tests.txt" 2>&1; echo "test_render rc=$?" >> "$OUT/tests.txt"
