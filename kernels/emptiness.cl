@@ -8,7 +8,7 @@
 
 #define TVRAY_REAL float
 #include "tvray_render_math.h"
-#include "tvray_emptiness.h"
+#include "tvray_classify.h"
 
 #ifndef TVRAY_VOXEL_T
 #error "define TVRAY_VOXEL_T (uchar, ushort, short or float)"
@@ -16,8 +16,9 @@
 
 /* One work-item per cell. A sample in cell i (voxel coordinates
  * [cs*i, cs*(i+1))) blends voxels cs*i-1 .. cs*(i+1) (clamped): the cell plus
- * a one-voxel apron. Non-finite voxels are transparent in the renderer and
- * are skipped; a cell of only those keeps min = +inf > max = -inf. */
+ * a one-voxel apron. NaN voxels are transparent in the renderer and are
+ * skipped; a cell of only those keeps min = +inf > max = -inf. Infinite
+ * voxels count: a sample next to one can map to the table's last entry. */
 __kernel void compute_cell_minmax(__global const TVRAY_VOXEL_T* volume, int nx, int ny, int nz, int cell_size,
                                   __global float* cell_min, __global float* cell_max) {
   const int cx = (int)get_global_id(0), cy = (int)get_global_id(1), cz = (int)get_global_id(2);
@@ -33,7 +34,7 @@ __kernel void compute_cell_minmax(__global const TVRAY_VOXEL_T* volume, int nx, 
       const size_t row = ((size_t)z * (size_t)ny + (size_t)y) * (size_t)nx;
       for (int x = x0; x <= x1; ++x) {
         const float v = (float)volume[row + (size_t)x];
-        if (!isfinite(v)) continue;
+        if (isnan(v)) continue;
         lo = fmin(lo, v);
         hi = fmax(hi, v);
       }
@@ -43,27 +44,15 @@ __kernel void compute_cell_minmax(__global const TVRAY_VOXEL_T* volume, int nx, 
   cell_max[c] = hi;
 }
 
-/* One work-item per cell: occupied iff some value in [min, max] maps to a
- * table entry with alpha > 0 that a lookup may blend. next_visible[i] is the
- * first entry j >= i with alpha > 0 (or n), so the test is O(1). density <= 0
- * (or NaN) makes every opacity 0 (tvray_correct_opacity clamps). */
+/* One work-item per cell: tvray_cell_occupied. */
 __kernel void classify_cells(__global const float* cell_min, __global const float* cell_max, int cell_count,
-                             __global const int* next_visible, int tf_size, float value_scale, float value_offset,
-                             float tf_offset, float tf_scale, float density, __global uchar* occupied) {
+                             __global const int* next_visible, int tf_size, float value_origin, float value_to_tf,
+                             float spread_guard, float value_guard, float value_floor, float density,
+                             __global uchar* occupied) {
   const int c = (int)get_global_id(0);
   if (c >= cell_count) return;
-  const float mn = cell_min[c], mx = cell_max[c];
-  uchar occ = 0;
-  if (density > 0.0f && mn <= mx) {
-    /* The renderer's mapping; tf_scale < 0 reverses the order, which
-     * tvray_tf_entry_range undoes by swapping. */
-    const float u0 = tvray_tf_coord(mn, value_scale, value_offset, tf_offset, tf_scale);
-    const float u1 = tvray_tf_coord(mx, value_scale, value_offset, tf_offset, tf_scale);
-    int lo, hi;
-    tvray_tf_entry_range(u0, u1, tf_size, &lo, &hi);
-    occ = next_visible[lo] <= hi ? 1 : 0;
-  }
-  occupied[c] = occ;
+  occupied[c] = (uchar)tvray_cell_occupied(cell_min[c], cell_max[c], next_visible, tf_size, value_origin, value_to_tf,
+                                           spread_guard, value_guard, value_floor, density);
 }
 
 /* Inclusive 3-D prefix sums of occupancy, one separable pass per axis with

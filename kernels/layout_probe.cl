@@ -11,7 +11,7 @@ __kernel void layout_probe(__global uint* out) {
   out[3] = TVRAY_OFFSET(tvray_render_params, box_min);
   out[4] = TVRAY_OFFSET(tvray_render_params, voxels_per_unit);
   out[5] = TVRAY_OFFSET(tvray_render_params, step);
-  out[6] = TVRAY_OFFSET(tvray_render_params, value_offset);
+  out[6] = TVRAY_OFFSET(tvray_render_params, value_to_tf);
   out[7] = TVRAY_OFFSET(tvray_render_params, dims);
   out[8] = TVRAY_OFFSET(tvray_render_params, width);
   out[9] = TVRAY_OFFSET(tvray_render_params, max_samples);

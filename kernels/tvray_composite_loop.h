@@ -28,7 +28,7 @@ TVRAY_INLINE TVRAY_REAL tvray_lattice_value(TVRAY_VOLUME_PARAM, const TVRAY_PRIV
  * coordinate (NaN stays NaN: tvray_blend_sample skips it). */
 TVRAY_INLINE tvray_rgba tvray_sample_colour(const TVRAY_TF_SPACE float* tf, const TVRAY_PRIVATE tvray_shade* s,
                                             TVRAY_PRIVATE TVRAY_REAL* value) {
-  *value = tvray_tf_coord(*value, s->value_scale, s->value_offset, s->tf_offset, s->tf_scale);
+  *value = tvray_tf_coord(*value, s->value_origin, s->value_to_tf);
   return tvray_tf_lookup(tf, s->tf_size, *value == *value ? *value : (TVRAY_REAL)0);
 }
 

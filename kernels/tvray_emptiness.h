@@ -1,9 +1,6 @@
-/* Emptiness grid rules shared by kernels/emptiness.cl and the host
- * (TransferFunction::max_alpha, EmptinessGrid, tests), thesis 4.1:
- *   - which table entries a linear TF lookup over [u0, u1] can blend,
- *   - the O(1) count of occupied cells in a cell box from the 3-D summed table.
- * Float arithmetic on purpose (explicit casts), so that C, C++ and OpenCL C
- * compute the same indices as tvray_tf_lookup with TVRAY_REAL = float. */
+/* Emptiness grid layout shared by the kernels and the host, thesis 4.1: cell
+ * coordinates and the O(1) count of occupied cells in a cell box from the
+ * 3-D summed table. How a cell is classified is kernels/tvray_classify.h. */
 #ifndef TVRAY_EMPTINESS_H
 #define TVRAY_EMPTINESS_H
 #include "tvray_compat.h"
@@ -19,31 +16,6 @@ TVRAY_INLINE tvray_cell3 tvray_make_cell3(tvray_i32 x, tvray_i32 y, tvray_i32 z)
   c.y = y;
   c.z = z;
   return c;
-}
-
-/* The lower table entry tvray_tf_lookup reads for u (NaN reads entry 0). */
-TVRAY_INLINE int tvray_tf_entry(float u, int n) {
-  float c = (float)fmin(fmax(u, 0.0f), 1.0f);
-  float x = c * (float)(n - 1);
-  return (int)floor(x);
-}
-
-/* Entries [*lo, *hi] a lookup of any u in [u0, u1] (either order) may blend:
- * floor(x0) .. floor(x1) + 1. NaN bounds say nothing, so the whole table. */
-TVRAY_INLINE void tvray_tf_entry_range(float u0, float u1, int n, TVRAY_PRIVATE int* lo, TVRAY_PRIVATE int* hi) {
-  if (!(u0 == u0) || !(u1 == u1)) {
-    *lo = 0;
-    *hi = n - 1;
-    return;
-  }
-  if (u0 > u1) {
-    float t = u0;
-    u0 = u1;
-    u1 = t;
-  }
-  *lo = tvray_tf_entry(u0, n);
-  int h = tvray_tf_entry(u1, n) + 1;
-  *hi = h < n - 1 ? h : n - 1;
 }
 
 /* Inclusive summed table S over a grid of dims d, x fastest; terms outside

@@ -175,10 +175,15 @@ TVRAY_INLINE TVRAY_REAL tvray_correct_opacity(TVRAY_REAL alpha, TVRAY_REAL densi
   return (TVRAY_REAL)1 - pow((TVRAY_REAL)1 - a, exponent);
 }
 
-/* Transfer-function coordinate of a sampler value; NaN stays NaN. */
-TVRAY_INLINE TVRAY_REAL tvray_tf_coord(TVRAY_REAL sample, TVRAY_REAL value_scale, TVRAY_REAL value_offset,
-                                       TVRAY_REAL tf_offset, TVRAY_REAL tf_scale) {
-  return (sample * value_scale + value_offset - tf_offset) * tf_scale;
+/* Transfer-function coordinate of a sampler value: u = (sample - origin) *
+ * to_tf, where the host folds the series' range and the transfer offset and
+ * scale (thesis 5.4) into origin and to_tf (host/core/render_setup.cpp). One
+ * subtraction and one product, both correctly rounded and with nothing a
+ * compiler may fuse, so the emptiness classification (kernels/emptiness.cl)
+ * reproduces the renderer's coordinate bit for bit; a sample equal to the
+ * origin maps to exactly 0. NaN stays NaN. */
+TVRAY_INLINE TVRAY_REAL tvray_tf_coord(TVRAY_REAL sample, TVRAY_REAL origin, TVRAY_REAL to_tf) {
+  return (sample - origin) * to_tf;
 }
 
 /* Front-to-back emission-absorption, thesis eq. 3.12/3.13. */

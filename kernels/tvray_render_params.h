@@ -17,17 +17,15 @@ typedef struct tvray_render_params {
   float ert_threshold;     /*  4B (88)  early ray termination opacity */
   float opacity_exponent;  /*  4B (92)  step / opacity_unit: alpha' = 1 - (1 - alpha)^e */
   float density;           /*  4B (96)  opacity scale (thesis 5.4) */
-  float tf_scale;          /*  4B (100) u = (sample * value_scale + value_offset - tf_offset) * tf_scale */
-  float tf_offset;         /*  4B (104) */
-  float value_scale;       /*  4B (108) sampler value -> normalised [0,1] over the series' range */
-  float value_offset;      /*  4B (112) */
-  tvray_i32 dims[3];       /* 12B (116) voxels per axis */
-  tvray_i32 width;         /*  4B (128) image size */
-  tvray_i32 height;        /*  4B (132) */
-  tvray_i32 tf_size;       /*  4B (136) transfer-function entries */
-  tvray_i32 orthographic;  /*  4B (140) 0: perspective, 1: orthographic */
-  tvray_i32 max_samples;   /*  4B (144) loop bound per ray; hitting it is counted */
-  tvray_i32 pad[3];        /* 12B (148) to 160 bytes */
+  float value_origin;      /*  4B (100) u = (sample - value_origin) * value_to_tf, see tvray_tf_coord */
+  float value_to_tf;       /*  4B (104) */
+  tvray_i32 dims[3];       /* 12B (108) voxels per axis */
+  tvray_i32 width;         /*  4B (120) image size */
+  tvray_i32 height;        /*  4B (124) */
+  tvray_i32 tf_size;       /*  4B (128) transfer-function entries */
+  tvray_i32 orthographic;  /*  4B (132) 0: perspective, 1: orthographic */
+  tvray_i32 max_samples;   /*  4B (136) loop bound per ray; hitting it is counted */
+  tvray_i32 pad[5];        /* 20B (140) to 160 bytes */
 } tvray_render_params;     /* 160B */
 
 #endif /* TVRAY_RENDER_PARAMS_H */

@@ -5,7 +5,7 @@ typedef struct tvray_shade {
   tvray_vec3 box_min;
   tvray_vec3 voxels_per_unit;
   TVRAY_REAL step, ert_threshold, opacity_exponent, density;
-  TVRAY_REAL tf_scale, tf_offset, value_scale, value_offset;
+  TVRAY_REAL value_origin, value_to_tf;
   int nx, ny, nz, tf_size, max_samples;
 } tvray_shade;
 
@@ -19,10 +19,8 @@ TVRAY_INLINE tvray_shade tvray_shade_from_params(const TVRAY_PRIVATE tvray_rende
   s.ert_threshold = p->ert_threshold;
   s.opacity_exponent = p->opacity_exponent;
   s.density = p->density;
-  s.tf_scale = p->tf_scale;
-  s.tf_offset = p->tf_offset;
-  s.value_scale = p->value_scale;
-  s.value_offset = p->value_offset;
+  s.value_origin = p->value_origin;
+  s.value_to_tf = p->value_to_tf;
   s.nx = p->dims[0];
   s.ny = p->dims[1];
   s.nz = p->dims[2];

@@ -58,7 +58,7 @@ TEST_CASE("a cell is empty exactly when the TF is transparent over its value ran
   TransferFunction tf = test::constant_tf(1, 1, 1, 0);
   for (int i = TransferFunction::kTableSize / 2; i < TransferFunction::kTableSize; ++i) tf.table[i][3] = 0.5f;
   const CellGrid g = cell_min_max(v, 8);
-  const auto occ = occupied_cells(g, tf, {0, 255});
+  const auto occ = occupied_cells(g, tf, ValueRange{0, 255});
   REQUIRE(occ.size() == 8);
   CHECK(occ[0] == 1);
   for (size_t c = 1; c < 8; ++c) CHECK(occ[c] == 0);

@@ -70,17 +70,10 @@ TransferFunction spike_tf(int entry) {
   return tf;
 }
 
-// The renderer's float mapping applied on the host, then max_alpha: the
-// occupancy classify_cells must reproduce for any mapping.
+// The shared rule (tvray_cell_occupied) run on the host: the occupancy
+// classify_cells must reproduce for any mapping.
 std::vector<uint8_t> reference_occupancy(const CellGrid& g, const TransferFunction& tf, const EmptinessMapping& m) {
-  std::vector<uint8_t> occ(g.min.size(), 0);
-  for (size_t c = 0; c < g.min.size(); ++c) {
-    if (!(g.min[c] <= g.max[c]) || !(m.density > 0.0f)) continue;
-    const float u0 = (g.min[c] * m.value_scale + m.value_offset - m.tf_offset) * m.tf_scale;
-    const float u1 = (g.max[c] * m.value_scale + m.value_offset - m.tf_offset) * m.tf_scale;
-    occ[c] = tf.max_alpha(u0, u1) > 0.0f;
-  }
-  return occ;
+  return occupied_cells(g, tf, m);
 }
 
 size_t count_ones(const std::vector<uint8_t>& v) {
@@ -173,7 +166,7 @@ TEST_CASE("device occupancy under tf_offset, tf_scale and density", "[emptiness_
           INFO("type " << int(v->type) << " tf " << tf.name << " offset " << off << " scale " << scale);
           const RenderSettings s = settings_for(range, off, scale, density);
           grid.classify(tf, s);
-          const auto want = reference_occupancy(g, tf, EmptinessMapping::from_settings(s));
+          const auto want = reference_occupancy(g, tf, EmptinessMapping::from_settings(s, v->type));
           CHECK(grid.read_back().occupied == want);
         }
       }
@@ -266,8 +259,51 @@ TEST_CASE("emptiness grid phase times, 256^3 uint8, cell size 8", "[emptiness_gr
   const auto h = grid.read_back();
   CHECK(h.min == g.min);
   CHECK(h.max == g.max);
-  CHECK(h.occupied == occupied_cells(g, gap_tf(), {0, 255}));
+  CHECK(h.occupied == occupied_cells(g, gap_tf(), ValueRange{0, 255}));
   CHECK(t.minmax_ms > 0);
   CHECK(t.classify_ms > 0);
   CHECK(t.summed_ms > 0);
+}
+
+TEST_CASE("cells of only the series' minimum are empty under a ramp from it, on the device", "[emptiness_grid]") {
+  // The case that made every skipper take the naive renderer's samples: a
+  // background of exactly the minimum and a TF whose opacity is 0 there and
+  // rises from the next value on. A cell is empty iff all its voxels (apron
+  // included) are the minimum; the grid must find exactly those.
+  const TransferFunction ramp = TransferFunction::preset("grayscale");
+  auto field = [](double x, double y, double z) {
+    const double r = std::sqrt((x - 0.35) * (x - 0.35) + (y - 0.5) * (y - 0.5) + (z - 0.6) * (z - 0.6));
+    return r < 0.3 ? std::floor(200 * (0.3 - r) / 0.3) + 1 : 0.0;
+  };
+  struct Case {
+    Volume volume;
+    ValueRange range;
+    double background;
+  };
+  std::vector<Case> cases;
+  cases.push_back({test::make_volume<uint8_t>(Dims{61, 47, 40}, VoxelType::UInt8, field), {0, 255}, 0});
+  cases.push_back({test::make_volume<uint8_t>(Dims{61, 47, 40}, VoxelType::UInt8,
+                                              [&](double x, double y, double z) { return 37 + field(x, y, z) / 4; }),
+                   {37, 200}, 37});
+  cases.push_back({test::make_volume<int16_t>(Dims{61, 47, 40}, VoxelType::Int16,
+                                              [&](double x, double y, double z) { return -1024 + 9 * field(x, y, z); }),
+                   {-1024, 3071}, -1024});
+  for (const Case& c : cases) {
+    EmptinessGrid grid(device(), 8);
+    grid.build(c.volume);
+    grid.classify(ramp, settings_for(c.range));
+    const auto h = grid.read_back();
+    const CellGrid g = cell_min_max(c.volume, 8);
+    size_t truly_empty = 0, empty = 0, wrong = 0;
+    for (size_t k = 0; k < g.max.size(); ++k) {
+      const bool only_background = g.max[k] == float(c.background);
+      truly_empty += only_background;
+      empty += !h.occupied[k];
+      wrong += only_background == bool(h.occupied[k]);
+    }
+    INFO("type " << int(c.volume.type) << " background " << c.background);
+    CHECK(wrong == 0);
+    CHECK(empty == truly_empty);
+    CHECK(truly_empty > g.max.size() / 2);
+  }
 }

@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <random>
 #include <string>
@@ -402,6 +403,9 @@ struct Scene {
   TransferFunction tf;
   int cell_size;
   int cameras;  // how many of the camera list to use
+  ValueRange range{0, 0};  // mapped onto the TF; lo == hi: the volume's finite range
+  double tf_offset = 0, tf_scale = 1;
+  bool edge = false;  // made to hit the classification's edges: must have empty cells
 };
 
 // Transparent below `threshold` of the range, a colour ramp above.
@@ -410,6 +414,97 @@ TransferFunction step_tf(float threshold) {
   for (int i = 0; i < TransferFunction::kTableSize; ++i)
     if (float(i) / (TransferFunction::kTableSize - 1) < threshold) tf.table[size_t(i)][3] = 0.0f;
   return tf;
+}
+
+RenderSettings scene_settings(const Scene& sc, int width, int height) {
+  RenderSettings st;
+  st.width = width;
+  st.height = height;
+  st.range = sc.range.hi > sc.range.lo ? sc.range : sc.volume.finite_range();
+  st.tf_offset = sc.tf_offset;
+  st.tf_scale = sc.tf_scale;
+  return st;
+}
+
+// The first value v >= from whose table position under `range` is exactly an
+// integer (as the renderer computes it): a TF edge placed there is hit exactly.
+int exact_position_value(ValueRange range, int from) {
+  RenderSettings st;
+  st.range = range;
+  const EmptinessMapping m = EmptinessMapping::from_settings(st, VoxelType::UInt16);
+  for (int v = from; v < from + 1000; ++v) {
+    const float x = (float(v) - m.value_origin) * m.value_to_tf * float(TransferFunction::kTableSize - 1);
+    if (x == std::floor(x)) return v;
+  }
+  throw Error("no exact table position found");
+}
+
+TransferFunction alpha_tf(const std::string& name, const std::function<float(int)>& alpha) {
+  TransferFunction tf = test::ramp_tf(1.0f);
+  tf.name = name;
+  for (int i = 0; i < TransferFunction::kTableSize; ++i) tf.table[size_t(i)][3] = alpha(i);
+  return tf;
+}
+
+// Volumes and transfer functions made to hit the classification's edges:
+// cells of exactly the minimum under a ramp from it, TF steps and spikes at
+// exact table positions with plateaus of voxels on them, transfer offset and
+// scale (thesis 5.4).
+void add_edge_scenes(std::vector<Scene>& s) {
+  auto blob = [](double x, double y, double z, double cx, double cy, double cz, double r) {
+    return (x - cx) * (x - cx) + (y - cy) * (y - cy) + (z - cz) * (z - cz) < r * r;
+  };
+  // Zero background (most cells hold only zeros), grayscale ramp from 0.
+  s.push_back({"zero background, ramp from 0, 48^3", test::make_volume<uint8_t>(Dims{48, 48, 48}, VoxelType::UInt8,
+                                                                                   [&](double x, double y, double z) {
+                                                                                     const double d = std::sqrt(
+                                                                                         (x - .4) * (x - .4) +
+                                                                                         (y - .5) * (y - .5) +
+                                                                                         (z - .55) * (z - .55));
+                                                                                     return d < 0.3 ? std::floor(
+                                                                                                          250 * (0.3 - d) / 0.3)
+                                                                                                    : 0.0;
+                                                                                   }),
+               TransferFunction::preset("grayscale"), 4, 220, {0, 255}});
+  const ValueRange wide{0, 1023};
+  const int edge = exact_position_value(wide, 300);
+  // A step right above an exact position; shells of voxels exactly on it.
+  s.push_back({"step edge on a plateau, 40^3", test::make_volume<uint16_t>(Dims{40, 40, 40}, VoxelType::UInt16,
+                                                                            [&](double x, double y, double z) {
+                                                                              if (blob(x, y, z, .5, .5, .5, .15))
+                                                                                return double(edge + 40);
+                                                                              if (blob(x, y, z, .5, .5, .5, .35) ||
+                                                                                  blob(x, y, z, .15, .2, .8, .1))
+                                                                                return double(edge);
+                                                                              return 0.0;
+                                                                            }),
+               alpha_tf("step above " + std::to_string(edge), [&](int i) { return i > edge ? 0.6f : 0.0f; }), 4, 220,
+               wide});
+  // A spike between two plateaus one value either side of it.
+  const int spike = exact_position_value(wide, 150);
+  s.push_back({"spike between plateaus, 40^3", test::make_volume<uint8_t>(Dims{40, 40, 40}, VoxelType::UInt8,
+                                                                           [&](double x, double y, double z) {
+                                                                             if (blob(x, y, z, .3, .5, .5, .2))
+                                                                               return double(spike - 1);
+                                                                             if (blob(x, y, z, .72, .5, .5, .2))
+                                                                               return double(spike + 1);
+                                                                             if (blob(x, y, z, .5, .2, .2, .06))
+                                                                               return double(spike);
+                                                                             return 0.0;
+                                                                           }),
+               alpha_tf("spike at " + std::to_string(spike), [&](int i) { return i == spike ? 1.0f : 0.0f; }), 4, 220,
+               wide});
+  // CT-like int16: air at -1024, the series' minimum, under a ramp from it.
+  auto ct = [&](double x, double y, double z) {
+    if (blob(x, y, z, .5, .5, .5, .25)) return 1200.0;
+    if (blob(x, y, z, .5, .5, .5, .4)) return 40.0;
+    return -1024.0;
+  };
+  s.push_back({"int16 air at the minimum, 36^3", test::make_volume<int16_t>(Dims{36, 36, 36}, VoxelType::Int16, ct),
+               TransferFunction::preset("grayscale"), 4, 100, {-1024, 3071}});
+  s.push_back({"int16 with transfer offset and scale, 36^3",
+               test::make_volume<int16_t>(Dims{36, 36, 36}, VoxelType::Int16, ct), step_tf(0.3f), 4, 100,
+               {-1024, 3071}, 0.2, 1.7});
 }
 
 std::vector<Scene> scenes() {
@@ -474,8 +569,11 @@ std::vector<Scene> scenes() {
     SeriesSpec spec;
     spec.path = std::string(TVRAY_SOURCE_KERNEL_DIR) + "/../data/small/cranium_ct_64x64x27_uint16.raw";
     Volume ct = VolumeSeries::open(spec).load(0);
-    s.push_back({"head CT 64x64x27 (real)", std::move(ct), TransferFunction::preset("ct-bone"), 4, 220});
+    s.push_back({"head CT 64x64x27 (real)", std::move(ct), TransferFunction::preset("ct-bone"), 4, 220, {0, 4095}});
   }
+  const size_t first_edge = s.size();
+  add_edge_scenes(s);
+  for (size_t k = first_edge; k < s.size(); ++k) s[k].edge = true;
   return s;
 }
 
@@ -559,16 +657,22 @@ void check_bitwise(SamplerKind sampler, int camera_limit, bool inline_composite 
   uint64_t ideal_mismatches = 0, ideal_compared = 0;
   uint64_t renders = 0, differing = 0, frames_with_samples = 0, skipped_samples = 0;
   for (Scene& sc : scenes()) {
-    RenderSettings st;
-    st.width = W;
-    st.height = H;
-    st.range = sc.name.find("head CT") != std::string::npos ? ValueRange{0, 4095} : sc.volume.finite_range();
+    const RenderSettings st = scene_settings(sc, W, H);
     Renderer renderer(device(), sampler);
     renderer.upload(sc.volume);
     renderer.set_transfer_function(sc.tf);
     EmptySpaceSkipping ess(device(), sc.cell_size);
     ess.build_grid(sc.volume);
-    ess.classify(sc.tf, st);
+    ess.classify(sc.tf, st, renderer.sampler());
+    // The buffer sampler's classification is exact and finds empty cells
+    // here; the image sampler's guard band may not (it must stay bitwise).
+    if (sc.edge && renderer.sampler() == SamplerKind::Buffer) {
+      size_t occupied = 0;
+      const auto occ = ess.grid().read_back().occupied;
+      for (uint8_t o : occ) occupied += o;
+      INFO(sc.name << ", " << sampler_name(renderer.sampler()) << " sampler");
+      CHECK(occupied < occ.size());
+    }
     std::vector<SkipView> views(configs.size());
     for (size_t k = 0; k < configs.size(); ++k) {
       ess.prepare(configs[k]);
@@ -680,9 +784,7 @@ TEST_CASE("the compositing loop's sample batch changes no image", "[ess][bitwise
   std::vector<SamplerKind> samplers = {SamplerKind::Buffer};
   if (device().info().image_support) samplers.push_back(SamplerKind::Image);
   for (Scene& sc : scenes()) {
-    RenderSettings st;
-    st.width = st.height = 21;
-    st.range = sc.name.find("head CT") != std::string::npos ? ValueRange{0, 4095} : sc.volume.finite_range();
+    const RenderSettings st = scene_settings(sc, 21, 21);
     std::vector<Camera> cams = cameras(sc, st.width, rng);
     cams.resize(std::min<size_t>(cams.size(), 8));
     for (SamplerKind sampler : samplers) {
@@ -762,7 +864,7 @@ TEST_CASE("structures rebuilt for each step of a series render that step bitwise
     renderer.upload(steps[s]);
     renderer.set_transfer_function(tf);
     ess.build_grid(steps[s]);
-    ess.classify(tf, st);
+    ess.classify(tf, st, renderer.sampler());
     SkipView stale;
     for (const EssConfig& c : configs)  // the last step's structures are not this step's
       if (c.structure != Structure::Macrocell) CHECK_THROWS(ess.view(c, stale));

@@ -204,12 +204,7 @@ std::vector<uint8_t> occupied(const Volume& v, const tvray::TransferFunction& tf
                               Dims* cells = nullptr) {
   const tvray::CellGrid g = tvray::cell_min_max(v, 8);
   if (cells) *cells = g.cells;
-  const double span = range.hi > range.lo ? range.hi - range.lo : 1.0;
-  std::vector<uint8_t> occ(g.min.size(), 0);
-  for (size_t c = 0; c < occ.size(); ++c)
-    if (g.min[c] <= g.max[c])
-      occ[c] = tf.max_alpha(float((g.min[c] - range.lo) / span), float((g.max[c] - range.lo) / span)) > 0.0f;
-  return occ;
+  return tvray::occupied_cells(g, tf, range);
 }
 
 size_t cell_index(const Dims& n, uint32_t x, uint32_t y, uint32_t z) { return (size_t(z) * n.y + y) * n.x + x; }

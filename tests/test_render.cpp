@@ -88,7 +88,7 @@ TEST_CASE("shared structs have the same layout on host and device", "[layout]") 
   CHECK(got[3] == offsetof(tvray_render_params, box_min));
   CHECK(got[4] == offsetof(tvray_render_params, voxels_per_unit));
   CHECK(got[5] == offsetof(tvray_render_params, step));
-  CHECK(got[6] == offsetof(tvray_render_params, value_offset));
+  CHECK(got[6] == offsetof(tvray_render_params, value_to_tf));
   CHECK(got[7] == offsetof(tvray_render_params, dims));
   CHECK(got[8] == offsetof(tvray_render_params, width));
   CHECK(got[9] == offsetof(tvray_render_params, max_samples));
@@ -402,8 +402,8 @@ TEST_CASE("overlapping intervals never composite a sample twice", "[math][lattic
   s.ert_threshold = 0.999f;
   s.opacity_exponent = 1;
   s.density = 1;
-  s.tf_scale = 1;
-  s.value_scale = 1;
+  s.value_origin = 0;
+  s.value_to_tf = 1;
   s.nx = 64;
   s.ny = s.nz = 1;
   s.tf_size = int(tf.table.size());

@@ -486,7 +486,7 @@ TEST_CASE("data/tf files load and equal the built-in presets") {
   }
 }
 
-TEST_CASE("max_alpha covers every entry a linear lookup blends") {
+TEST_CASE("max_alpha is the largest alpha among the entries a linear lookup weights") {
   // A random table makes any missed entry visible.
   std::mt19937 rng(1234);
   std::uniform_real_distribution<float> unit(0.0f, 1.0f);
@@ -497,7 +497,8 @@ TEST_CASE("max_alpha covers every entry a linear lookup blends") {
   const float* table = tf.table.front().data();
 
   // Brute force: scan u densely (step far below one table cell) and record
-  // every entry the kernel's lookup touches, plus the value it returns.
+  // every entry the kernel's lookup gives a non-zero weight (the upper entry
+  // has weight x - floor(x)), plus the value it returns.
   auto brute = [&](float u0, float u1, float* max_lookup) {
     float best = 0.0f;
     *max_lookup = 0.0f;
@@ -505,7 +506,7 @@ TEST_CASE("max_alpha covers every entry a linear lookup blends") {
       const float x = std::fmin(std::fmax(u, 0.0f), 1.0f) * float(kN - 1);
       const int i0 = int(std::floor(x));
       const int i1 = i0 + 1 < kN ? i0 + 1 : kN - 1;
-      best = std::max({best, tf.table[i0][3], tf.table[i1][3]});
+      best = std::max({best, tf.table[i0][3], x > float(i0) ? tf.table[i1][3] : 0.0f});
       *max_lookup = std::max(*max_lookup, float(tvray::f32::tvray_tf_lookup(table, kN, u).a));
     };
     const int steps = 20 * kN;
@@ -528,14 +529,15 @@ TEST_CASE("max_alpha covers every entry a linear lookup blends") {
     REQUIRE(tf.max_alpha(u0, u1) >= max_lookup);
     REQUIRE(tf.max_alpha(u1, u0) == expected);  // order does not matter
   }
-  // Exactly on table entries: entry i at u = i/(N-1) blends i and i+1.
+  // Exactly on table entries: u = i/(N-1) weights entry i alone where the
+  // float position is exactly i.
   for (int i : {0, 1, 511, kN - 2, kN - 1}) {
     const float u = float(i) / float(kN - 1);
     float max_lookup = 0;
     REQUIRE(tf.max_alpha(u, u) == brute(u, u, &max_lookup));
   }
   // Out of range clamps; NaN is conservative.
-  CHECK(tf.max_alpha(-5.0f, -1.0f) == std::max(tf.table[0][3], tf.table[1][3]));
+  CHECK(tf.max_alpha(-5.0f, -1.0f) == tf.table[0][3]);
   CHECK(tf.max_alpha(2.0f, 3.0f) == tf.table[kN - 1][3]);
   float all = 0;
   for (const auto& e : tf.table) all = std::max(all, e[3]);

@@ -259,7 +259,7 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
   // Build the grid twice: the first run pays for program builds and caches.
   for (int k = 0; k < 2; ++k) {
     ess.build_grid(vol);
-    ess.classify(tf, base);
+    ess.classify(tf, base, renderer.sampler());
   }
   const Dims& cells = ess.grid().cells();
   std::fprintf(stderr, "tvray bench: %s, %zu configuration(s), %zu camera(s), cells %s of %d^3 voxels, %s\n",

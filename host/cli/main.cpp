@@ -218,7 +218,7 @@ int run_render(RenderOptions& o) {
     BuildReport build;
     if (ess) {  // structures are rebuilt for every step
       ess->build_grid(vol);
-      ess->classify(tf, o.settings);
+      ess->classify(tf, o.settings, renderer.sampler());
       build = ess->prepare(ess_config);
       ess->view(ess_config, view);
     }
@@ -264,6 +264,17 @@ int run_render(RenderOptions& o) {
   std::fprintf(stderr, "tvray: %d image(s) written%s, e.g. %s; stats in %s\n", rendered,
                kept ? (", " + std::to_string(kept) + " kept (use --force to redo)").c_str() : "", first_out.c_str(),
                stats_path.c_str());
+  return 0;
+}
+
+// The table the renderer looks up: what a peer renderer needs to reproduce
+// the transfer function exactly (scripts/bench_peers.py).
+int run_tf(const std::string& name) {
+  const TransferFunction tf = TransferFunction::load(name);
+  nlohmann::json table = nlohmann::json::array();
+  for (const auto& e : tf.table) table.push_back({e[0], e[1], e[2], e[3]});
+  const nlohmann::json doc = {{"name", tf.name}, {"entries", tf.table.size()}, {"table", table}};
+  std::printf("%s\n", doc.dump().c_str());
   return 0;
 }
 
@@ -501,6 +512,12 @@ int main(int argc, char** argv) {
   info->add_flag("--json", info_json, "Print one JSON object");
   info->footer("Example:\n  tvray info data/generated/blobs_96x96x96x8_uint8.raw --tf blobs");
 
+  std::string tf_name;
+  CLI::App* tf_cmd = app.add_subcommand("tf", "Print a transfer function's lookup table as JSON");
+  tf_cmd->add_option("tf", tf_name, "Preset name or ParaView colormap JSON")->required();
+  tf_cmd->footer("Table entry i is the RGBA at u = i / (entries - 1) of the value range; lookups are linear.\n"
+                 "Example:\n  tvray tf ct-bone > ct-bone-table.json");
+
   GenerateCommand generate_cmd(app);
 
   BenchOptions bo;
@@ -566,6 +583,7 @@ int main(int argc, char** argv) {
   try {
     if (render->parsed()) return run_render(ro);
     if (devices->parsed()) return run_devices();
+    if (tf_cmd->parsed()) return run_tf(tf_name);
     if (info->parsed()) return run_info(io, info_tf, info_cell, info_json);
     if (bench->parsed())
       return run_bench(bo, bench->count("--baseline") + bench->count("--samplers") + bench->count("--layouts") > 0);

@@ -4,11 +4,42 @@
 #include <cmath>
 #include <limits>
 
+#include "host/core/render_math.hpp"
+#include "host/core/render_setup.hpp"
+#include "tvray/error.hpp"
+
 namespace tvray {
+
+EmptinessMapping EmptinessMapping::from_settings(const RenderSettings& settings, VoxelType type,
+                                                 SamplerKind sampler) {
+  if (sampler == SamplerKind::Auto)
+    throw Error("emptiness mapping: needs the renderer's active sampler (image or buffer), not auto");
+  // The renderer folds the image sampler's normalisation into its own map;
+  // the grid sees raw voxels, so it keeps the raw map and the image's guard.
+  const TfCoordMap map = tf_coord_map(settings);
+  EmptinessMapping m;
+  m.value_origin = float(map.origin);
+  m.value_to_tf = float(map.to_tf);
+  m.density = float(settings.density);
+  if (type == VoxelType::Float32) m.spread_guard = TVRAY_SAMPLE_GUARD;
+  if (sampler == SamplerKind::Image) {
+    m.spread_guard = m.value_guard = TVRAY_SAMPLE_GUARD;
+    if (type == VoxelType::Int16) m.value_floor = -32767.0f;  // snorm reads clamp at -1
+  }
+  return m;
+}
+
+std::vector<int32_t> next_visible_entries(const TransferFunction& tf) {
+  const size_t n = tf.table.size();
+  std::vector<int32_t> next(n + 1, int32_t(n));
+  for (size_t i = n; i-- > 0;) next[i] = tf.table[i][3] > 0.0f ? int32_t(i) : next[i + 1];
+  return next;
+}
 
 CellGrid cell_min_max(const Volume& volume, int cell_size) {
   CellGrid g;
   g.cell_size = cell_size;
+  g.type = volume.type;
   const Dims& d = volume.dims;
   g.cells = {(d.x + cell_size - 1) / cell_size, (d.y + cell_size - 1) / cell_size, (d.z + cell_size - 1) / cell_size};
   g.min.assign(g.cells.count(), std::numeric_limits<float>::infinity());
@@ -24,7 +55,7 @@ CellGrid cell_min_max(const Volume& volume, int cell_size) {
     for (uint32_t y = 0; y < d.y; ++y)
       for (uint32_t x = 0; x < d.x; ++x) {
         const double v = volume.value(x, y, z);
-        if (!std::isfinite(v)) continue;
+        if (std::isnan(v)) continue;  // transparent; infinities count, as on the device
         uint32_t x0, x1, y0, y1, z0, z1;
         cell_span(x, d.x, g.cells.x, x0, x1);
         cell_span(y, d.y, g.cells.y, y0, y1);
@@ -40,15 +71,21 @@ CellGrid cell_min_max(const Volume& volume, int cell_size) {
   return g;
 }
 
-std::vector<uint8_t> occupied_cells(const CellGrid& grid, const TransferFunction& tf, const ValueRange& range) {
-  const double span = range.hi > range.lo ? range.hi - range.lo : 1.0;
+std::vector<uint8_t> occupied_cells(const CellGrid& grid, const TransferFunction& tf, const EmptinessMapping& m) {
+  const std::vector<int32_t> next = next_visible_entries(tf);
+  const int n = int(tf.table.size());
   std::vector<uint8_t> occ(grid.min.size(), 0);
-  for (size_t c = 0; c < grid.min.size(); ++c) {
-    if (grid.min[c] > grid.max[c]) continue;  // only non-finite voxels: transparent
-    const float u0 = float((grid.min[c] - range.lo) / span), u1 = float((grid.max[c] - range.lo) / span);
-    occ[c] = tf.max_alpha(u0, u1) > 0.0f;
-  }
+  for (size_t c = 0; c < grid.min.size(); ++c)
+    occ[c] = uint8_t(f32::tvray_cell_occupied(grid.min[c], grid.max[c], next.data(), n, m.value_origin,
+                                              m.value_to_tf, m.spread_guard, m.value_guard, m.value_floor,
+                                              m.density));
   return occ;
+}
+
+std::vector<uint8_t> occupied_cells(const CellGrid& grid, const TransferFunction& tf, const ValueRange& range) {
+  RenderSettings s;
+  s.range = range;
+  return occupied_cells(grid, tf, EmptinessMapping::from_settings(s, grid.type));
 }
 
 double empty_cell_fraction(const CellGrid& grid, const TransferFunction& tf, const ValueRange& range) {

@@ -26,19 +26,6 @@ double launch(ClContext& cl, cl::Kernel& k, const cl::NDRange& global, const cha
 
 }  // namespace
 
-EmptinessMapping EmptinessMapping::from_settings(const RenderSettings& settings) {
-  // The renderer's mapping for raw voxel values (what the buffer sampler returns).
-  double scale = 0, offset = 0;
-  value_mapping(settings.range, scale, offset);
-  EmptinessMapping m;
-  m.value_scale = float(scale);
-  m.value_offset = float(offset);
-  m.tf_offset = float(settings.tf_offset);
-  m.tf_scale = float(settings.tf_scale);
-  m.density = float(settings.density);
-  return m;
-}
-
 EmptinessGrid::EmptinessGrid(ClContext& cl, int cell_size) : cl_(cl), cell_size_(cell_size) {
   if (cell_size < 1) throw Error("emptiness grid: cell size must be at least 1, got " + std::to_string(cell_size));
 }
@@ -87,12 +74,10 @@ void EmptinessGrid::classify(const TransferFunction& tf, const EmptinessMapping&
   const int n = int(tf.table.size());
   if (n == 0) throw Error("transfer function '" + tf.name + "' has an empty table");
 
-  // next_visible[i]: the first entry j >= i with alpha > 0, or n; built on the
-  // host (N entries, once per TF) so that each cell's test is O(1).
-  std::vector<cl_int> next(size_t(n) + 1, n);
-  for (int i = n - 1; i >= 0; --i) next[size_t(i)] = tf.table[size_t(i)][3] > 0.0f ? i : next[size_t(i) + 1];
-  next_visible_ = cl_.buffer(CL_MEM_READ_ONLY, next.size() * sizeof(cl_int), "next_visible");
-  cl_check(cl_.queue().enqueueWriteBuffer(next_visible_, CL_TRUE, 0, next.size() * sizeof(cl_int), next.data()),
+  // Built on the host (N entries, once per TF) so that each cell's test is O(1).
+  const std::vector<int32_t> next = next_visible_entries(tf);
+  next_visible_ = cl_.buffer(CL_MEM_READ_ONLY, next.size() * sizeof(int32_t), "next_visible");
+  cl_check(cl_.queue().enqueueWriteBuffer(next_visible_, CL_TRUE, 0, next.size() * sizeof(int32_t), next.data()),
            "clEnqueueWriteBuffer", "next_visible");
 
   // The scan's program holds the classification kernels too: no second build.
@@ -104,10 +89,11 @@ void EmptinessGrid::classify(const TransferFunction& tf, const EmptinessMapping&
   set_kernel_arg(k, a++, count, "cell_count");
   set_kernel_arg(k, a++, next_visible_, "next_visible");
   set_kernel_arg(k, a++, cl_int(n), "tf_size");
-  set_kernel_arg(k, a++, cl_float(mapping.value_scale), "value_scale");
-  set_kernel_arg(k, a++, cl_float(mapping.value_offset), "value_offset");
-  set_kernel_arg(k, a++, cl_float(mapping.tf_offset), "tf_offset");
-  set_kernel_arg(k, a++, cl_float(mapping.tf_scale), "tf_scale");
+  set_kernel_arg(k, a++, cl_float(mapping.value_origin), "value_origin");
+  set_kernel_arg(k, a++, cl_float(mapping.value_to_tf), "value_to_tf");
+  set_kernel_arg(k, a++, cl_float(mapping.spread_guard), "spread_guard");
+  set_kernel_arg(k, a++, cl_float(mapping.value_guard), "value_guard");
+  set_kernel_arg(k, a++, cl_float(mapping.value_floor), "value_floor");
   set_kernel_arg(k, a++, cl_float(mapping.density), "density");
   set_kernel_arg(k, a++, occupied_, "occupied");
   times_.classify_ms = launch(cl_, k, cl::NDRange(size_t(count)), "classify_cells");

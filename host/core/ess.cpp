@@ -183,10 +183,10 @@ void EmptySpaceSkipping::build_grid(const Volume& volume) {
   m.drop_structures();
 }
 
-void EmptySpaceSkipping::classify(const TransferFunction& tf, const RenderSettings& settings) {
+void EmptySpaceSkipping::classify(const TransferFunction& tf, const RenderSettings& settings, SamplerKind sampler) {
   Impl& m = *impl_;
   if (!m.built) throw Error("EmptySpaceSkipping::classify called before build_grid");
-  m.grid.classify(tf, settings);
+  m.grid.classify(tf, EmptinessMapping::from_settings(settings, m.grid.type(), sampler));
   m.classified = true;
   m.drop_structures();
 }

@@ -52,10 +52,8 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
   s.ert_threshold = settings.ert_threshold;
   s.opacity_exponent = rs.opacity_exponent;
   s.density = settings.density;
-  s.tf_scale = settings.tf_scale;
-  s.tf_offset = settings.tf_offset;
-  s.value_scale = rs.value_scale;
-  s.value_offset = rs.value_offset;
+  s.value_origin = rs.tf_coord.origin;
+  s.value_to_tf = rs.tf_coord.to_tf;
   s.nx = int(volume.dims.x);
   s.ny = int(volume.dims.y);
   s.nz = int(volume.dims.z);

@@ -1,6 +1,7 @@
 #pragma once
 // The shared kernel headers instantiated for the host: tvray::f32 mirrors the
-// device's float arithmetic, tvray::f64 is the double-precision reference.
+// device's float arithmetic (and holds the emptiness classification, which is
+// float only), tvray::f64 is the double-precision reference.
 #include <cmath>
 
 #include "kernels/tvray_compat.h"
@@ -14,9 +15,11 @@ using std::fmax;
 using std::fmin;
 using std::pow;
 using std::sqrt;
+using std::fabs;
 #define TVRAY_REAL float
 #include "kernels/tvray_render_math.h"
 #include "kernels/tvray_shade.h"
+#include "kernels/tvray_classify.h"
 #undef TVRAY_REAL
 }  // namespace f32
 

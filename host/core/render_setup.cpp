@@ -23,11 +23,14 @@ double default_step(const Dims& dims) {
   return 2.0 / (5.0 * double(std::max({dims.x, dims.y, dims.z})));
 }
 
-void value_mapping(const ValueRange& range, double& scale, double& offset) {
-  double lo = range.lo, hi = range.hi;
+TfCoordMap tf_coord_map(const RenderSettings& settings) {
+  const double lo = settings.range.lo;
+  double hi = settings.range.hi;
   if (!(hi > lo)) hi = lo + 1.0;  // a constant series still maps to the table's start
-  scale = 1.0 / (hi - lo);
-  offset = -lo / (hi - lo);
+  const double span = hi - lo;
+  // origin is lo exactly when there is no transfer offset, so voxels at the
+  // series' minimum map to exactly 0 in float too.
+  return {lo + settings.tf_offset * span, settings.tf_scale / span};
 }
 
 const char* cl_voxel_type(VoxelType t) {
@@ -54,7 +57,7 @@ RenderSetup make_render_setup(const Dims& dims, const std::array<double, 3>& spa
   s.step = settings.step > 0 ? settings.step : default_step(dims);
   const double unit = settings.opacity_unit > 0 ? settings.opacity_unit : default_step(dims);
   s.opacity_exponent = s.step / unit;
-  value_mapping(settings.range, s.value_scale, s.value_offset);
+  s.tf_coord = tf_coord_map(settings);
   double diag = 0;
   for (int a = 0; a < 3; ++a) diag += std::pow(s.box.max[a] - s.box.min[a], 2);
   s.max_samples = settings.max_samples > 0 ? settings.max_samples : int(std::ceil(std::sqrt(diag) / s.step)) + 2;

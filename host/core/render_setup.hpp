@@ -5,18 +5,25 @@
 
 namespace tvray {
 
+// A sampler value's transfer-function coordinate, u = (v - origin) * to_tf
+// (kernels/tvray_render_math.h, tvray_tf_coord): the series' range [lo, hi]
+// onto [0, 1], then the transfer offset and scale of thesis 5.4,
+// u = ((v - lo) / (hi - lo) - tf_offset) * tf_scale, folded in double.
+struct TfCoordMap {
+  double origin = 0, to_tf = 1;
+  // For a sampler that returns v / norm (read_imagef of unorm/snorm data).
+  TfCoordMap for_sampler(double norm) const { return {origin / norm, to_tf * norm}; }
+};
+TfCoordMap tf_coord_map(const RenderSettings& settings);
+
 struct RenderSetup {
   VolumeBox box;
   double voxels_per_unit[3];
   double step, opacity_exponent;
-  double value_scale, value_offset;  // for raw voxel values; samplers that normalise scale further
+  TfCoordMap tf_coord;  // for raw voxel values; samplers that normalise use tf_coord.for_sampler(norm)
   int max_samples;
   CameraFrame frame;
 };
-
-// Raw voxel value v -> normalised TF coordinate v * scale + offset, mapping
-// the series' range [lo, hi] onto [0, 1] (a constant series maps to 0).
-void value_mapping(const ValueRange& range, double& scale, double& offset);
 
 // The OpenCL C type that holds voxels of `type` in a buffer: "uchar", ...
 const char* cl_voxel_type(VoxelType type);

@@ -265,11 +265,10 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   p.ert_threshold = float(settings.ert_threshold);
   p.opacity_exponent = float(s.opacity_exponent);
   p.density = float(settings.density);
-  p.tf_scale = float(settings.tf_scale);
-  p.tf_offset = float(settings.tf_offset);
   const double norm = m.active == SamplerKind::Image ? image_value_scale(m.type) : 1.0;
-  p.value_scale = float(s.value_scale * norm);
-  p.value_offset = float(s.value_offset);
+  const TfCoordMap tf_coord = s.tf_coord.for_sampler(norm);
+  p.value_origin = float(tf_coord.origin);
+  p.value_to_tf = float(tf_coord.to_tf);
   p.dims[0] = int(m.dims.x);
   p.dims[1] = int(m.dims.y);
   p.dims[2] = int(m.dims.z);

@@ -36,7 +36,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tvray/error.hpp"
-#include "kernels/tvray_emptiness.h"
+#include "host/core/render_math.hpp"
 
 namespace tvray {
 namespace {
@@ -613,10 +613,10 @@ TransferFunction TransferFunction::load(const std::string& file_or_preset) {
 float TransferFunction::max_alpha(float u0, float u1) const {
   const int n = int(table.size());
   if (n == 0) return 0.0f;
-  // The index rule shared with the device classification (kernels/tvray_emptiness.h),
+  // The index rule shared with the device classification (kernels/tvray_classify.h),
   // the same float arithmetic as tvray_tf_lookup, so the indices agree.
   int lo = 0, hi = n - 1;
-  tvray_tf_entry_range(u0, u1, n, &lo, &hi);
+  f32::tvray_tf_entry_range(u0, u1, n, &lo, &hi);
   float m = 0.0f;
   for (int i = lo; i <= hi; ++i) m = std::max(m, table[size_t(i)][3]);
   return m;

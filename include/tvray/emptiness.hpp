@@ -4,26 +4,49 @@
 // transfer function. Used by `tvray info`; the device version of later
 // structures is tested against it.
 #include <cstdint>
+#include <limits>
 #include <vector>
 
+#include "tvray/renderer.hpp"
 #include "tvray/transfer_function.hpp"
 #include "tvray/volume.hpp"
 
 namespace tvray {
 
+// How raw voxel values reach the table, as the renderer maps the samples of
+// one sampler: u = (v - value_origin) * value_to_tf, and the guard band of
+// that sampler (tvray_cell_sample_range in kernels/tvray_classify.h). The
+// buffer sampler on integer voxels has no guard: the classification is exact.
+struct EmptinessMapping {
+  float value_origin = 0, value_to_tf = 1, density = 1;
+  float spread_guard = 0, value_guard = 0, value_floor = -std::numeric_limits<float>::infinity();
+  // The renderer's mapping under `settings` for voxels of `type` read by
+  // `sampler` (Image or Buffer: the renderer's active sampler, not Auto).
+  static EmptinessMapping from_settings(const RenderSettings& settings, VoxelType type,
+                                        SamplerKind sampler = SamplerKind::Buffer);
+};
+
+// next_visible[i]: the first entry j >= i with alpha > 0, or n (n + 1 values),
+// so that a cell's test is O(1).
+std::vector<int32_t> next_visible_entries(const TransferFunction& tf);
+
 struct CellGrid {
   Dims cells;        // ceil(dims / cell_size)
   int cell_size = 8;
-  std::vector<float> min, max;  // per cell, over finite voxels; min > max if none
+  VoxelType type = VoxelType::UInt8;  // of the volume scanned
+  std::vector<float> min, max;  // per cell, over non-NaN voxels; min > max if none
 };
 CellGrid cell_min_max(const Volume& volume, int cell_size);
 
-// Fraction of cells that no sample can make visible: the TF's maximum alpha
-// over the cell's normalised [min, max] is zero.
-double empty_cell_fraction(const CellGrid& grid, const TransferFunction& tf, const ValueRange& range);
-
-// Per cell: 1 if some sample in it can be visible under the TF, else 0.
+// Per cell: 1 if some sample in it can be visible under the TF, else 0
+// (tvray_cell_occupied, the device's rule).
+std::vector<uint8_t> occupied_cells(const CellGrid& grid, const TransferFunction& tf, const EmptinessMapping& mapping);
+// The same for the buffer sampler with the series' range mapped onto the TF.
 std::vector<uint8_t> occupied_cells(const CellGrid& grid, const TransferFunction& tf, const ValueRange& range);
+
+// Fraction of cells that no sample can make visible (buffer sampler, range
+// mapped onto the TF).
+double empty_cell_fraction(const CellGrid& grid, const TransferFunction& tf, const ValueRange& range);
 
 // Cells occupied in `now` that were not occupied in `before` and have no
 // occupied cell of `before` among their 26 neighbours: new structure that

@@ -8,19 +8,13 @@
 #include <cstdint>
 #include <vector>
 
+#include "tvray/emptiness.hpp"
 #include "tvray/opencl.hpp"
 #include "tvray/renderer.hpp"
 #include "tvray/transfer_function.hpp"
 #include "tvray/volume.hpp"
 
 namespace tvray {
-
-// How raw voxel values reach the table: u = (v * value_scale + value_offset -
-// tf_offset) * tf_scale, exactly as the renderer maps samples (buffer sampler).
-struct EmptinessMapping {
-  float value_scale = 1, value_offset = 0, tf_offset = 0, tf_scale = 1, density = 1;
-  static EmptinessMapping from_settings(const RenderSettings& settings);
-};
 
 // Milliseconds of the last build()/classify() per phase, from profiling events.
 struct EmptinessTimes {
@@ -40,11 +34,14 @@ class EmptinessGrid {
 
   // Occupancy and summed table under `tf`; needs a build() first.
   void classify(const TransferFunction& tf, const EmptinessMapping& mapping);
+  // The same with the buffer sampler's mapping under `settings` (exact for
+  // integer voxels): what `tvray info` counts.
   void classify(const TransferFunction& tf, const RenderSettings& settings) {
-    classify(tf, EmptinessMapping::from_settings(settings));
+    classify(tf, EmptinessMapping::from_settings(settings, type_));
   }
 
   int cell_size() const { return cell_size_; }
+  VoxelType type() const { return type_; }
   const Dims& cells() const { return cells_; }
   const cl::Buffer& min_buffer() const { return min_; }        // float per cell
   const cl::Buffer& max_buffer() const { return max_; }        // float per cell

@@ -94,7 +94,9 @@ class EmptySpaceSkipping {
   explicit EmptySpaceSkipping(ClContext& cl, int cell_size = 8);
   ~EmptySpaceSkipping();
   void build_grid(const Volume& volume);
-  void classify(const TransferFunction& tf, const RenderSettings& settings);
+  // `sampler`: the renderer's active sampler (Renderer::sampler()), whose
+  // values the classification bounds.
+  void classify(const TransferFunction& tf, const RenderSettings& settings, SamplerKind sampler);
   // Builds what `config` needs (again if `rebuild`) and reports the phases
   // that config depends on (grid scan, classification, summed table,
   // structure), each measured when it was last built.

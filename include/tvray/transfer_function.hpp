@@ -27,8 +27,8 @@ struct TransferFunction {
   static std::vector<std::string> preset_names();
   // A preset name, or else a file path.
   static TransferFunction load(const std::string& file_or_preset);
-  // Largest table alpha over the normalised interval [u0, u1] including the
-  // entries a linear lookup blends (conservative); used for emptiness later.
+  // Largest table alpha over the entries to which a linear lookup of some u
+  // in [u0, u1] gives a non-zero weight (tvray_tf_entry_range: exact).
   float max_alpha(float u0, float u1) const;
 };
 
