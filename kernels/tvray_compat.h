@@ -8,10 +8,12 @@ typedef uint tvray_u32;
 typedef int tvray_i32;
 typedef ushort tvray_u16;
 typedef uchar tvray_u8;
-/* -DTVRAY_FORCE_INLINE (the host sets it for GPUs): shared functions take
+/* -DTVRAY_FORCE_INLINE (the host sets it for GPUs, and for the render kernels
+ * on CPUs): shared functions take
  * the ray state by pointer; inlined, it stays in registers instead of a
- * per-work-item stack frame. */
-#ifdef TVRAY_FORCE_INLINE
+ * per-work-item stack frame. -DTVRAY_NO_FORCE_INLINE (in TVRAY_BUILD_OPTIONS)
+ * turns it off for measuring. */
+#if defined(TVRAY_FORCE_INLINE) && !defined(TVRAY_NO_FORCE_INLINE)
 #define TVRAY_INLINE inline __attribute__((always_inline))
 #else
 #define TVRAY_INLINE inline

@@ -93,6 +93,19 @@ TVRAY_INLINE TVRAY_REAL tvray_lattice_t(TVRAY_REAL t_entry, TVRAY_REAL step, int
   return t_entry + ((TVRAY_REAL)k + (TVRAY_REAL)0.5) * step;
 }
 
+/* floor(x) as an int for |x| < 2^31. On CPUs (the host sets
+ * TVRAY_TRUNCATING_FLOOR) a truncation and a compare: PoCL's floor() is a
+ * branchy software sequence that made up a large part of every sample
+ * (docs/performance.md). GPUs keep floor(), one instruction there. */
+TVRAY_INLINE int tvray_ifloor(TVRAY_REAL x) {
+#ifdef TVRAY_TRUNCATING_FLOOR
+  const int i = (int)x;
+  return x < (TVRAY_REAL)i ? i - 1 : i;
+#else
+  return (int)floor(x);
+#endif
+}
+
 /* First lattice index whose sample lies at or after t (for resuming). */
 TVRAY_INLINE int tvray_lattice_first(TVRAY_REAL t_entry, TVRAY_REAL step, TVRAY_REAL t) {
   TVRAY_REAL kf = ceil((t - t_entry) / step - (TVRAY_REAL)0.5);
@@ -114,14 +127,14 @@ TVRAY_INLINE tvray_vec3 tvray_voxel_coord(tvray_vec3 p, tvray_vec3 box_min, tvra
                          (p.z - box_min.z) * voxels_per_unit.z);
 }
 
+
 /* Trilinear stencil along one axis with clamp-to-edge: the two voxel indices
  * and the weight of the upper one. */
 TVRAY_INLINE void tvray_trilinear_axis(TVRAY_REAL c, int n, TVRAY_PRIVATE int* i0, TVRAY_PRIVATE int* i1,
                                        TVRAY_PRIVATE TVRAY_REAL* w) {
   TVRAY_REAL f = c - (TVRAY_REAL)0.5;
-  TVRAY_REAL fl = floor(f);
-  int i = (int)fl;
-  *w = f - fl;
+  int i = tvray_ifloor(f);
+  *w = f - (TVRAY_REAL)i;
   *i0 = i < 0 ? 0 : (i > n - 1 ? n - 1 : i);
   *i1 = i + 1 < 0 ? 0 : (i + 1 > n - 1 ? n - 1 : i + 1);
 }
@@ -154,10 +167,9 @@ TVRAY_INLINE tvray_rgba tvray_tf_read_entry(const TVRAY_TF_SPACE float* table, i
 /* Linear lookup in an RGBA table of n entries spanning u in [0, 1]. */
 TVRAY_INLINE tvray_rgba tvray_tf_lookup(const TVRAY_TF_SPACE float* table, int n, TVRAY_REAL u) {
   TVRAY_REAL x = fmin(fmax(u, (TVRAY_REAL)0), (TVRAY_REAL)1) * (TVRAY_REAL)(n - 1);
-  TVRAY_REAL fl = floor(x);
-  int i0 = (int)fl;
+  int i0 = (int)x; /* x >= 0: truncation is floor */
   int i1 = i0 + 1 < n ? i0 + 1 : n - 1;
-  TVRAY_REAL w = x - fl;
+  TVRAY_REAL w = x - (TVRAY_REAL)i0;
   const tvray_rgba e0 = tvray_tf_read_entry(table, i0), e1 = tvray_tf_read_entry(table, i1);
   tvray_rgba c;
   c.r = tvray_lerp(e0.r, e1.r, w);

@@ -27,6 +27,14 @@ TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade*
 #ifndef TVRAY_VOXEL_T
 #error "define TVRAY_VOXEL_T (uchar, ushort, short or float) for the buffer sampler"
 #endif
+/* Voxel offsets in 32 bits on CPUs where the volume has fewer than 2^32
+ * voxels (the host sets TVRAY_VOXEL_INDEX32): PoCL's vectorised 64-bit index
+ * products were a large part of every sample (docs/performance.md). */
+#ifdef TVRAY_VOXEL_INDEX32
+typedef uint tvray_voxel_index;
+#else
+typedef size_t tvray_voxel_index;
+#endif
 #define TVRAY_VOLUME_PARAM __global const TVRAY_VOXEL_T* restrict volume
 #define TVRAY_VOLUME_ARG volume
 
@@ -48,8 +56,11 @@ TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade*
   v[6] = (float)volume[tvray_bricked_offset(x0, y1, z1, bx, by)];
   v[7] = (float)volume[tvray_bricked_offset(x1, y1, z1, bx, by)];
 #else
-  size_t sy = (size_t)s->nx, sz = (size_t)s->nx * (size_t)s->ny;
-  size_t r00 = y0 * sy + z0 * sz, r10 = y1 * sy + z0 * sz, r01 = y0 * sy + z1 * sz, r11 = y1 * sy + z1 * sz;
+  const tvray_voxel_index sy = (tvray_voxel_index)s->nx, sz = (tvray_voxel_index)s->nx * (tvray_voxel_index)s->ny;
+  const tvray_voxel_index r00 = (tvray_voxel_index)y0 * sy + (tvray_voxel_index)z0 * sz,
+                          r10 = (tvray_voxel_index)y1 * sy + (tvray_voxel_index)z0 * sz,
+                          r01 = (tvray_voxel_index)y0 * sy + (tvray_voxel_index)z1 * sz,
+                          r11 = (tvray_voxel_index)y1 * sy + (tvray_voxel_index)z1 * sz;
   v[0] = (float)volume[r00 + x0];
   v[1] = (float)volume[r00 + x1];
   v[2] = (float)volume[r10 + x0];

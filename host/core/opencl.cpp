@@ -213,9 +213,13 @@ cl::Program& ClContext::program(const std::string& file, const std::string& opti
   cl_check(err, "clCreateProgramWithSource", file);
   // Developer knobs for tuning on a device: extra compiler options (e.g.
   // -cl-nv-verbose, -cl-nv-maxrregcount=64) and the build log on success.
-  // GPUs: shared functions always inlined (see kernels/tvray_compat.h); on
-  // PoCL render times measured the same either way.
+  // GPUs: shared functions always inlined (see kernels/tvray_compat.h). On
+  // CPUs the renderer asks for it for its own kernels (host/core/renderer.cpp):
+  // PoCL then keeps the private arrays of every work-item of a work-group on
+  // one thread's stack, which the distance map's line kernels overflow.
   if (!is_cpu()) extra += " -DTVRAY_FORCE_INLINE";
+  // CPUs: floor() by truncation (kernels/tvray_render_math.h, tvray_ifloor).
+  if (is_cpu()) extra += " -DTVRAY_TRUNCATING_FLOOR";
   if (const char* env = std::getenv("TVRAY_BUILD_OPTIONS")) extra += std::string(" ") + env;
   const std::string opts = options + extra;
   err = program.build(std::vector<cl::Device>{device_}, opts.c_str());

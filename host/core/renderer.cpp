@@ -142,6 +142,9 @@ struct Renderer::Impl {
 
   cl::Kernel kernel(int ess_mode, bool inline_composite = false) {
     std::string opts = "-cl-std=CL1.2 -DTVRAY_SAMPLE_BATCH=" + std::to_string(sample_batch(ess_mode != 0));
+    // Inlined on CPUs too (GPUs get it for every program, ClContext::kernel):
+    // 1.1x faster renders on PoCL (docs/performance.md).
+    if (cl.is_cpu()) opts += " -DTVRAY_FORCE_INLINE";
     // Developer option: the skippers' group sampling (kernels/render_ess.cl), TVRAY_ESS_GROUP=1.
     if (const char* env = std::getenv("TVRAY_ESS_GROUP"); env && std::string(env) == "1" && ess_mode != 0) {
       const std::array<size_t, 2> l = local_size();
@@ -151,7 +154,9 @@ struct Renderer::Impl {
       opts += " -DTVRAY_SAMPLER_IMAGE";
     else
       opts += std::string(" -DTVRAY_VOXEL_T=") + cl_voxel_type(type) +
-              (layout == VolumeLayout::Bricked ? " -DTVRAY_BRICKED" : "");
+              (layout == VolumeLayout::Bricked ? " -DTVRAY_BRICKED"
+               : cl.is_cpu() && dims.count() <= 0xffffffffull ? " -DTVRAY_VOXEL_INDEX32"
+                                               : "");
     if (ess_mode == 0) return cl.kernel("render_naive.cl", opts, "render_naive");
     opts += " -DTVRAY_ESS_MODE=" + std::to_string(ess_mode);
     if (inline_composite) opts += " -DTVRAY_ESS_INLINE";
