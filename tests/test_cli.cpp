@@ -9,6 +9,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -138,7 +139,21 @@ TEST_CASE("render writes an image and a stats record; reruns keep it unless --fo
   CHECK(rec["samples"].get<uint64_t>() > 0);
   CHECK(rec["render_ms"].get<double>() >= 0);
   CHECK(rec.contains("device"));
-  CHECK(rec.contains("upload_ms"));
+  // The step pipeline's phases (host/core/pipeline.cpp), each a number >= 0.
+  for (const char* key : {"read_ms", "upload_ms", "grid_ms", "build_ms", "render_ms", "readback_ms", "wall_ms",
+                          "upload_hidden_fraction"}) {
+    INFO(key);
+    REQUIRE(rec[key].is_number());
+    CHECK(rec[key].get<double>() >= 0);
+  }
+  CHECK(rec["step"] == 0);
+  CHECK(rec["upload_hidden_fraction"] == 0);  // the first step has nothing to hide behind
+  CHECK(rec["read_ms"].get<double>() > 0);
+  CHECK(rec["wall_ms"].get<double>() >= rec["render_ms"].get<double>());
+  // The default structure is auto: a skipping structure the stats name.
+  CHECK(rec["structure_choice"] == "auto");
+  CHECK(rec["structure"].is_string());
+  CHECK(rec["traversal"].is_string());
   // No temporary files left beside the image.
   for (auto& e : fs::directory_iterator(tmp("render_ok")))
     CHECK_THAT(e.path().filename().string(), !Catch::Contains("tmp"));
@@ -256,6 +271,21 @@ TEST_CASE("render --structure: every structure and traversal gives the naive ima
   };
   Run naive = render("naive", "--structure naive");
   INFO(naive.err);
+  // --structure auto, the default, picks a skipping structure on every device class and renders the
+  // naive image bit for bit.
+  {
+    Run automatic = render("auto", "");
+    INFO(automatic.err);
+    REQUIRE(automatic.status == 0);
+    const auto rec = first_stats_record(dir + "/auto.jsonl");
+    CHECK(rec["structure_choice"] == "auto");
+    CHECK(rec["structure"] != "naive");
+    CHECK(rec["traversal"] != "none");
+    CHECK((slurp(dir + "/auto.raw") == slurp(dir + "/naive.raw")));
+    const auto naive_rec = first_stats_record(dir + "/naive.jsonl");
+    CHECK(naive_rec["structure_choice"] == "given");
+    CHECK(rec["samples"].get<uint64_t>() < naive_rec["samples"].get<uint64_t>());
+  }
   REQUIRE(naive.status == 0);
   const std::string naive_bytes = slurp(dir + "/naive.raw");
   REQUIRE(naive_bytes.size() == 32 * 24 * 4 * sizeof(float));
@@ -308,6 +338,80 @@ TEST_CASE("render --structure: every structure and traversal gives the naive ima
     CHECK(rec["samples"].get<uint64_t>() > 0);
     CHECK(rec["samples"].get<uint64_t>() <= naive_samples);
     CHECK(rec["visited"].get<uint64_t>() > 0);
+  }
+}
+
+// The step pipeline reads and uploads step t+1 while step t renders, into
+// the other of two device volumes: every image must still be its own step's.
+TEST_CASE("a series rendered through the step pipeline equals each step rendered alone", "[cli][pipeline]") {
+  const std::string dir = tmp("pipeline");
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string pattern = dir + "/blobs_%d.raw";
+  Run g = tvray("generate blobs --dims 40,36,32 --steps 4 --seed 3 --out " + pattern);
+  INFO(g.err);
+  REQUIRE(g.status == 0);
+  const std::string common = " --time 0:3 --range 0:255 --size 24x20 --no-progress";
+  for (const char* structure : {"naive", "kdtree"}) {
+    INFO(structure);
+    const std::string series_dir = dir + "/" + structure;
+    Run all = tvray("render " + pattern + common + " --structure " + structure + " --out " + series_dir +
+                    "/f_####.raw --stats " + series_dir + "/stats.jsonl");
+    INFO(all.err);
+    REQUIRE(all.status == 0);
+    std::ifstream stats(series_dir + "/stats.jsonl");
+    std::string line;
+    int records = 0;
+    std::set<std::string> images;
+    while (std::getline(stats, line)) {
+      const auto rec = nlohmann::json::parse(line);
+      CHECK(rec["step"] == records);
+      CHECK(rec["upload_hidden_fraction"].get<double>() >= 0);
+      CHECK(rec["upload_hidden_fraction"].get<double>() <= 1);
+      ++records;
+    }
+    CHECK(records == 4);
+    for (int t = 0; t < 4; ++t) {
+      char name[32];
+      std::snprintf(name, sizeof name, "/f_%04d.raw", t);
+      // Alone: one step, no pipelining.
+      const std::string alone = series_dir + "/alone" + name;
+      Run one = tvray("render " + pattern + " --time " + std::to_string(t) + ":" + std::to_string(t) +
+                      " --range 0:255 --size 24x20 --no-progress --structure " + structure + " --out " + alone +
+                      " --stats " + series_dir + "/alone.jsonl");
+      INFO(one.err);
+      REQUIRE(one.status == 0);
+      const std::string in_series = slurp(series_dir + name);
+      REQUIRE(in_series.size() == 24 * 20 * 4 * sizeof(float));
+      CHECK((in_series == slurp(alone)));
+      images.insert(in_series);
+    }
+    CHECK(images.size() == 4);  // the steps differ, so a stale step would show
+  }
+  SECTION("a truncated step is refused before any image is written") {
+    fs::resize_file(dir + "/blobs_2.raw", 1000);
+    const std::string series_dir = dir + "/truncated";
+    Run r = tvray("render " + pattern + common + " --out " + series_dir + "/f_####.raw");
+    require_one_line_error(r, "blobs_2.raw");
+    require_no_output(series_dir);
+  }
+  SECTION("a step that fails while it is read ahead fails after the steps before it are written") {
+    // Float steps of 8^3 with a NaN in step 2: --strict rejects it when the
+    // step is loaded, which the pipeline does on its reader thread.
+    for (int t = 0; t < 4; ++t) {
+      std::vector<float> v(512, float(t));
+      if (t == 2) v[100] = std::numeric_limits<float>::quiet_NaN();
+      std::ofstream f(dir + "/float_" + std::to_string(t) + ".raw", std::ios::binary);
+      f.write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * sizeof(float)));
+    }
+    const std::string series_dir = dir + "/nan";
+    Run r = tvray("render " + dir + "/float_%d.raw --dims 8,8,8 --type float32 --strict --time 0:3 --range 0:3 "
+                  "--size 8x8 --no-progress --out " + series_dir + "/f_####.raw");
+    CHECK(r.status != 0);
+    CHECK_THAT(r.err, Catch::Contains("float_2.raw"));
+    CHECK(fs::exists(series_dir + "/f_0000.raw"));
+    CHECK(fs::exists(series_dir + "/f_0001.raw"));
+    CHECK(!fs::exists(series_dir + "/f_0002.raw"));
   }
 }
 
@@ -374,7 +478,12 @@ TEST_CASE("render rejects unknown structure names and combinations", "[cli][ess]
     CHECK_THAT(r.err, Catch::Contains("octree"));
   }
   SECTION("traversal with the naive renderer") {
-    require_one_line_error(tvray("render " + vol + " --traversal dda" + out), "dda");
+    require_one_line_error(tvray("render " + vol + " --structure naive --traversal dda" + out), "dda");
+  }
+  SECTION("traversal with the automatic choice") {
+    Run r = tvray("render " + vol + " --traversal dda" + out);
+    require_one_line_error(r, "dda");
+    CHECK_THAT(r.err, Catch::Contains("auto"));
   }
   SECTION("unknown traversal") {
     require_one_line_error(tvray("render " + vol + " --structure kdtree --traversal zigzag" + out), "zigzag");
@@ -521,8 +630,8 @@ TEST_CASE("bench lists select configurations; cameras come from a file", "[cli][
   SECTION("warps follow the work-group shape the render ran with") {
     // 1x1 work-groups: every warp holds one ray, so warp-padded counts are
     // the plain counts. A 16x2 tiling assumed regardless would pad them.
-    Run r = tvray("bench " + vol + " --structures naive,distmap" + kBenchSmall + " --json " + json_path,
-                  "TVRAY_LOCAL_SIZE=1x1");
+    Run r = tvray("bench " + vol + " --structures naive,distmap --work-group 1x1" + kBenchSmall + " --json " +
+                  json_path);
     INFO(r.err);
     REQUIRE(r.status == 0);
     const auto results = read_json(json_path)["results"];
@@ -540,8 +649,8 @@ TEST_CASE("bench lists select configurations; cameras come from a file", "[cli][
     // Batch 4 for the skippers: a ray of runs n_i reads sum ceil(n_i / 4).
     for (const char* batches : {"1,1", "1,4"}) {
       Run r = tvray("bench " + vol + " --structures naive,kdtree,distmap --traversals none,stack,leap" +
-                        " --node-layouts box8 --slab-searches summed" + kBenchSmall + " --json " + json_path,
-                    std::string("TVRAY_SAMPLE_BATCH=") + batches);
+                    " --node-layouts box8 --slab-searches summed --sample-batch " + batches + kBenchSmall +
+                    " --json " + json_path);
       INFO(batches << ": " << r.err);
       REQUIRE(r.status == 0);
       const auto results = read_json(json_path)["results"];

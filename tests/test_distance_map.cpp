@@ -19,6 +19,7 @@
 #include "tvray/distance_map.hpp"
 #include "tvray/emptiness_grid.hpp"
 #include "tvray/error.hpp"
+#include "device_test_util.hpp"
 
 using namespace tvray;
 using test::empty_occupancy;
@@ -26,11 +27,6 @@ using test::Occupancy;
 using test::random_occupancy;
 
 namespace {
-
-ClContext& device() {
-  static ClContext ctx;  // $TVRAY_DEVICE or the first GPU, else device 0 (PoCL in CI)
-  return ctx;
-}
 
 constexpr int kSat = DistanceMap::kSaturated;
 
@@ -368,25 +364,16 @@ TEST_CASE("distance map launches are recorded per pass; bad grids throw", "[dist
   CHECK_THROWS_AS(fresh.build(occ, Dims{1u << 24, 1, 1}), Error);
 }
 
-TEST_CASE("distance map build times per pass, 128^3 cells", "[distance_map][timing]") {
+// At a size the small cases do not reach; build times are the bench's (tvray bench, build_phases).
+TEST_CASE("distance map of 128^3 cells leaps exactly, sparse and very sparse", "[distance_map]") {
   std::mt19937 rng(128);
   const Dims d{128, 128, 128};
   for (double p : {0.02, 0.0005}) {
     const Occupancy o = random_occupancy(d, p, 4, rng);
     const cl::Buffer occ = upload(o.occ);
     DistanceMap map(device());
-    map.build(occ, d);  // the first build may also compile the program: time the second
     map.build(occ, d);
-    const DistanceMapTimes& t = map.times();
-    const std::vector<uint8_t> got = map.read_back();
-    const LeapCheck c = check_leap(o, got);
-    std::printf(
-        "distance map 128^3 cells, %.4f%% occupied in 4^3 blocks (%s): x %.3f ms, y %.3f ms, z %.3f ms; "
-        "total %.3f ms; largest finite distance %zu, %zu saturated cells\n",
-        100.0 * double(std::count(o.occ.begin(), o.occ.end(), uint8_t(1))) / double(d.count()),
-        device().info().name.c_str(), t.x_ms, t.y_ms, t.z_ms, t.total_ms(), c.max_finite, c.saturated);
-    CHECK(t.x_ms > 0);
-    CHECK(t.y_ms > 0);
-    CHECK(t.z_ms > 0);
+    INFO(p << " occupied");
+    check_leap(o, map.read_back());
   }
 }

@@ -13,15 +13,11 @@
 #include "render_test_util.hpp"
 #include "tvray/emptiness.hpp"
 #include "tvray/emptiness_grid.hpp"
+#include "device_test_util.hpp"
 
 using namespace tvray;
 
 namespace {
-
-ClContext& device() {
-  static ClContext ctx;  // $TVRAY_DEVICE or the first GPU, else device 0 (PoCL in CI)
-  return ctx;
-}
 
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -241,28 +237,21 @@ TEST_CASE("a TF change re-classifies without rescanning", "[emptiness_grid]") {
   CHECK(device().launch_times().at("classify_cells").second >= 2);
 }
 
-TEST_CASE("emptiness grid phase times, 256^3 uint8, cell size 8", "[emptiness_grid][timing]") {
+// At a size the small cases do not reach; phase times are the bench's (tvray bench, build_phases).
+TEST_CASE("emptiness grid of a 256^3 uint8 volume, cell size 8, equals the host's", "[emptiness_grid]") {
   const Dims d{256, 256, 256};
   Volume v = test::make_volume<uint8_t>(d, VoxelType::UInt8, [](double x, double y, double z) {
     const double r = std::sqrt((x - 0.5) * (x - 0.5) + (y - 0.5) * (y - 0.5) + (z - 0.5) * (z - 0.5));
     return std::floor(std::fmin(255.0, r * 400.0));
   });
   EmptinessGrid grid(device(), 8);
-  grid.build(v);  // the first build also compiles the program: time the second
   grid.build(v);
   grid.classify(gap_tf(), settings_for({0, 255}));
-  grid.classify(gap_tf(), settings_for({0, 255}));
-  const EmptinessTimes t = grid.times();
-  std::printf("emptiness grid 256^3 uint8, cell 8 (%s): min/max %.3f ms, classify %.3f ms, summed table %.3f ms\n",
-              device().info().name.c_str(), t.minmax_ms, t.classify_ms, t.summed_ms);
   const CellGrid g = cell_min_max(v, 8);
   const auto h = grid.read_back();
   CHECK(h.min == g.min);
   CHECK(h.max == g.max);
   CHECK(h.occupied == occupied_cells(g, gap_tf(), ValueRange{0, 255}));
-  CHECK(t.minmax_ms > 0);
-  CHECK(t.classify_ms > 0);
-  CHECK(t.summed_ms > 0);
 }
 
 TEST_CASE("cells of only the series' minimum are empty under a ramp from it, on the device", "[emptiness_grid]") {

@@ -23,6 +23,7 @@
 
 #include "kernels/kdtree.h"
 #include "kernels/octree.h"
+#include "device_test_util.hpp"
 #include "occupancy_test_util.hpp"
 #include "render_test_util.hpp"
 #include "tvray/distance_map.hpp"
@@ -85,11 +86,6 @@ std::vector<Interval> resumed_walk(float t_lo, Traverse traverse, int max_resume
 }
 
 namespace {
-
-ClContext& device() {
-  static ClContext ctx;
-  return ctx;
-}
 
 // A cell-space ray and its part inside the grid's box [0, cells], by the
 // same IEEE-robust slab rule as the renderer's box test.
@@ -645,7 +641,7 @@ std::vector<EssConfig> bitwise_configs() {
   return out;
 }
 
-void check_bitwise(SamplerKind sampler, int camera_limit, bool inline_composite = false) {
+void check_bitwise(SamplerKind sampler, int camera_limit) {
   std::mt19937 rng(31337);
   const int W = 21, H = 21;
   const std::vector<EssConfig> configs = bitwise_configs();
@@ -677,7 +673,6 @@ void check_bitwise(SamplerKind sampler, int camera_limit, bool inline_composite 
     for (size_t k = 0; k < configs.size(); ++k) {
       ess.prepare(configs[k]);
       REQUIRE(ess.view(configs[k], views[k]));
-      views[k].inline_composite = inline_composite;
     }
     std::vector<Camera> cams = cameras(sc, W, rng);
     if (camera_limit > 0 && int(cams.size()) > camera_limit) cams.resize(size_t(camera_limit));
@@ -723,9 +718,8 @@ void check_bitwise(SamplerKind sampler, int camera_limit, bool inline_composite 
   }
   CHECK(ideal_compared > 0);
   CHECK(ideal_mismatches == 0);
-  std::printf("test_ess: %s sampler, %s schedule: %llu skipping renders, %llu differ from naive; %llu lattice "
-              "samples skipped\n",
-              sampler_name(sampler), inline_composite ? "inline" : "deferred", (unsigned long long)renders,
+  std::printf("test_ess: %s sampler: %llu skipping renders, %llu differ from naive; %llu lattice samples skipped\n",
+              sampler_name(sampler), (unsigned long long)renders,
               (unsigned long long)differing,
               (unsigned long long)skipped_samples);
   CHECK(differing == 0);
@@ -748,37 +742,23 @@ TEST_CASE("every structure and traversal renders bitwise the naive image (image 
   check_bitwise(SamplerKind::Image, 40);
 }
 
-TEST_CASE("the thesis's inline compositing schedule renders bitwise the naive image too", "[ess][bitwise]") {
-  check_bitwise(SamplerKind::Buffer, 40, true);
-}
-
-// The compositing loop reads samples in batches (TVRAY_SAMPLE_BATCH; the
-// defaults differ between CPUs and GPUs, and between the naive and the
-// skipping kernels): any batch must give the same image and sample count.
-// Sets a developer variable of the renderer for a scope and restores the
-// caller's setting on every exit.
-struct ScopedEnv {
-  std::string name, saved;
-  bool had = false;
-  ScopedEnv(const char* n, const char* v) : name(n) {
-    if (const char* old = std::getenv(n)) {
-      had = true;
-      saved = old;
-    }
-    setenv(n, v, 1);
+// The compositing loop reads samples in batches (DeveloperOptions::
+// sample_batch_*; the defaults differ between CPUs and GPUs, and between the
+// naive and the skipping kernels): any batch must give the same image and
+// sample count. Sets the device's batches for a scope and restores them on
+// every exit.
+struct ScopedBatches {
+  DeveloperOptions saved = device().developer();
+  ScopedBatches(int naive, int skipping) {
+    DeveloperOptions d = saved;
+    d.sample_batch_naive = naive;
+    d.sample_batch_skipping = skipping;
+    device().set_developer(d);
   }
-  ~ScopedEnv() {
-    if (had)
-      setenv(name.c_str(), saved.c_str(), 1);
-    else
-      unsetenv(name.c_str());
-  }
+  ~ScopedBatches() { device().set_developer(saved); }
 };
 
 TEST_CASE("the compositing loop's sample batch changes no image", "[ess][bitwise]") {
-  struct BatchEnv : ScopedEnv {
-    explicit BatchEnv(const char* v) : ScopedEnv("TVRAY_SAMPLE_BATCH", v) {}
-  };
   std::mt19937 rng(4242);
   uint64_t compared = 0;
   std::vector<SamplerKind> samplers = {SamplerKind::Buffer};
@@ -795,14 +775,15 @@ TEST_CASE("the compositing loop's sample batch changes no image", "[ess][bitwise
         FrameStats one_stats;
         Image one;
         {
-          BatchEnv env("1");
+          ScopedBatches batches(1, 1);
           one = renderer.render(cam, st, &one_stats);
         }
-        for (const char* batch : {"2", "5", "8"}) {
-          BatchEnv env(batch);
+        for (int batch : {2, 5, 8}) {
+          ScopedBatches batches(batch, batch);
           FrameStats fs;
           const Image img = renderer.render(cam, st, &fs);
           INFO(sc.name << ", " << sampler_name(sampler) << " sampler, batch " << batch);
+          CHECK(fs.sample_batch == batch);
           CHECK(std::memcmp(img.rgba.data(), one.rgba.data(), img.rgba.size() * sizeof(float)) == 0);
           CHECK(fs.samples == one_stats.samples);
           ++compared;
@@ -812,26 +793,27 @@ TEST_CASE("the compositing loop's sample batch changes no image", "[ess][bitwise
   }
   CHECK(compared > 0);
   // Skippers at other batches than naive's, against that naive image.
-  for (const char* batches : {"3,8", "8,2"}) {
-    BatchEnv env(batches);
+  for (const auto& [naive, skipping] : {std::pair<int, int>{3, 8}, {8, 2}}) {
+    ScopedBatches batches(naive, skipping);
     check_bitwise(SamplerKind::Buffer, 6);
   }
 }
 
-// Group sampling (TVRAY_ESS_GROUP=1, kernels/render_ess.cl): the work-group
-// reads the samples of its rays' runs together, each ray blends its own. Also
-// at slot counts that are no power of two and with one slot an item (rays
-// then wait for slots), and in work-groups that are no power of two and
-// overhang the image.
-TEST_CASE("group sampling renders bitwise the naive image", "[ess][bitwise]") {
-  ScopedEnv group("TVRAY_ESS_GROUP", "1");
-  for (const char* batches : {"1,4", "1,3", "2,1"}) {
-    ScopedEnv batch("TVRAY_SAMPLE_BATCH", batches);
-    INFO("TVRAY_SAMPLE_BATCH=" << batches);
+// Work-groups that are no power of two and overhang the image (the stacks
+// interleave by the group's size) render the same image.
+TEST_CASE("an odd work-group shape renders bitwise the naive image", "[ess][bitwise]") {
+  const DeveloperOptions saved = device().developer();
+  DeveloperOptions odd = saved;
+  odd.group_w = 5;
+  odd.group_h = 3;
+  device().set_developer(odd);
+  try {
     check_bitwise(SamplerKind::Buffer, 8);
+  } catch (...) {
+    device().set_developer(saved);
+    throw;
   }
-  ScopedEnv local("TVRAY_LOCAL_SIZE", "5x3");
-  check_bitwise(SamplerKind::Buffer, 8);
+  device().set_developer(saved);
 }
 
 // A time series: the structures of one EmptySpaceSkipping are rebuilt step

@@ -24,6 +24,7 @@
 #include "tvray/error.hpp"
 #include "tvray/generate.hpp"
 #include "tvray/transfer_function.hpp"
+#include "device_test_util.hpp"
 
 namespace {
 
@@ -167,11 +168,6 @@ using tvray::Dims;
 using tvray::GenerateParams;
 using tvray::Generator;
 using tvray::Volume;
-
-tvray::ClContext& device() {
-  static tvray::ClContext ctx;  // $TVRAY_DEVICE or the first GPU, else device 0 (PoCL in CI)
-  return ctx;
-}
 
 GenerateParams params(const std::string& name, Dims dims, int steps, uint32_t seed = 1) {
   GenerateParams p;

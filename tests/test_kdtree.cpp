@@ -22,17 +22,13 @@
 #include "tvray/emptiness_grid.hpp"
 #include "tvray/error.hpp"
 #include "tvray/kdtree.hpp"
+#include "device_test_util.hpp"
 
 using namespace tvray;
 using test::Occupancy;
 using test::random_occupancy;
 
 namespace {
-
-ClContext& device() {
-  static ClContext ctx;  // $TVRAY_DEVICE or the first GPU, else device 0 (PoCL in CI)
-  return ctx;
-}
 
 unsigned test_seed() {
   static const unsigned seed = [] {
@@ -745,7 +741,8 @@ TEST_CASE("kd-tree layouts, launch records and bad input", "[kdtree]") {
   }
 }
 
-TEST_CASE("kd-tree construct_depth times, 128^3 cells, max depth 24", "[kdtree][timing]") {
+// At a size the small cases do not reach; build times are the bench's (tvray bench, kd_depth_ms).
+TEST_CASE("kd-tree of 128^3 cells at max depth 24 equals the host's, both searches", "[kdtree]") {
   std::mt19937 rng(128);
   const Dims d{128, 128, 128};
   const Occupancy o = random_occupancy(d, 0.4, 4, rng);
@@ -753,18 +750,8 @@ TEST_CASE("kd-tree construct_depth times, 128^3 cells, max depth 24", "[kdtree][
   const auto want = build_kdtree_host(o.occ, o.cells, 24);
   for (KdSlabSearch search : {KdSlabSearch::Scan, KdSlabSearch::Summed}) {
     KdTree tree(device());
-    tree.build(u.occupied, u.summed, d, 24, search);  // the first build also compiles: time the second
     tree.build(u.occupied, u.summed, d, 24, search);
-    const KdTreeTimes& t = tree.times();
-    uint64_t nodes = 0;
-    for (uint32_t n : t.live) nodes += n;
-    std::printf("kd-tree 128^3 cells (%s), max depth 24, %s search: %zu launches, %llu nodes decided, "
-                "construct_depth total %.3f ms; per depth:",
-                device().info().name.c_str(), kd_slab_search_name(search), t.depth_ms.size(),
-                static_cast<unsigned long long>(nodes), t.total_ms());
-    for (size_t i = 0; i < t.depth_ms.size(); ++i) std::printf(" %zu:%u/%.2f", i, t.live[i], t.depth_ms[i]);
-    std::printf(" (depth:live/ms)\n");
-    CHECK(t.total_ms() > 0);
+    INFO(kd_slab_search_name(search) << " search");
     CHECK(same_bytes(tree.read_back_box8(), want));
   }
 }

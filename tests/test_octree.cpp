@@ -15,17 +15,13 @@
 #include "tvray/emptiness_grid.hpp"
 #include "tvray/error.hpp"
 #include "tvray/octree.hpp"
+#include "device_test_util.hpp"
 
 using namespace tvray;
 using test::Occupancy;
 using test::random_occupancy;
 
 namespace {
-
-ClContext& device() {
-  static ClContext ctx;  // $TVRAY_DEVICE or the first GPU, else device 0 (PoCL in CI)
-  return ctx;
-}
 
 int expected_depth(Dims d) {
   const uint32_t m = std::max({d.x, d.y, d.z});
@@ -284,20 +280,14 @@ TEST_CASE("octree launches are recorded per level; bad grids throw", "[octree]")
   CHECK_THROWS_AS(fresh.build(upload(o.occ), Dims{0, 4, 4}), Error);
 }
 
-TEST_CASE("octree build times per level, 128^3 cells", "[octree][timing]") {
+// At a size the small cases do not reach; build times are the bench's (tvray bench, build_phases).
+TEST_CASE("octree of 128^3 cells equals its occupancy", "[octree]") {
   std::mt19937 rng(128);
   const Dims d{128, 128, 128};
   const Occupancy o = random_occupancy(d, 0.4, 4, rng);
   const cl::Buffer occ = upload(o.occ);
   Octree tree(device());
-  tree.build(occ, d);  // the first build also compiles the program: time the second
   tree.build(occ, d);
-  const OctreeTimes& t = tree.times();
-  std::printf("octree 128^3 cells (%s), depth %d, %llu nodes: leaves (level %d) %.3f ms", device().info().name.c_str(),
-              tree.depth(), static_cast<unsigned long long>(tree.node_count()), tree.depth(), t.leaves_ms);
-  for (int L = tree.depth() - 1; L >= 0; --L) std::printf(", level %d %.3f ms", L, t.level_ms[size_t(L)]);
-  std::printf("; total %.3f ms\n", t.total_ms());
   CHECK(tree.depth() == 7);
-  CHECK(t.leaves_ms > 0);
   check_tree(tree, o);
 }

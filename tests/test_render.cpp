@@ -5,6 +5,7 @@
 #include <cstring>
 #include <random>
 
+#include "device_test_util.hpp"
 #include "host/core/render_math.hpp"
 #include "render_test_util.hpp"
 #include "tvray/error.hpp"
@@ -13,11 +14,6 @@ using namespace tvray;
 using namespace tvray::test;
 
 namespace {
-
-ClContext& device() {
-  static ClContext ctx;  // $TVRAY_DEVICE or the first GPU, else device 0 (PoCL in CI)
-  return ctx;
-}
 
 struct NamedCamera {
   const char* name;

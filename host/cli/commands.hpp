@@ -13,6 +13,16 @@
 
 namespace tvray {
 
+// --device and the developer knobs (host/cli/device_options.cpp).
+struct DeviceOptions {
+  std::string device, sample_batch, work_group;
+  DeveloperOptions developer;
+  void add(CLI::App* cmd, bool developer_flags = true);
+  DeveloperOptions developer_options() const;  // validated; throws tvray::Error
+  std::string selector() const;                // --device, else $TVRAY_DEVICE
+  ClContext context() const { return ClContext(selector(), developer_options()); }
+};
+
 // `tvray generate NAME ...`: writes generated data sets (raw + JSON sidecar).
 class GenerateCommand {
  public:
@@ -22,7 +32,8 @@ class GenerateCommand {
 
  private:
   CLI::App* cmd_;
-  std::string time_, name_, dims_, out_, device_;
+  std::string time_, name_, dims_, out_;
+  DeviceOptions device_;
   int steps_ = 0;  // 0: the data set's default
   uint32_t seed_ = 1;
   bool list_ = false;
@@ -33,11 +44,14 @@ std::vector<std::string> split_list(const std::string& text);
 
 // The options that pick an empty-space skipping configuration (render, bench).
 struct EssOptions {
-  std::string structure = "naive", traversal, node_layout = "box8", slab_search = "summed", view = "image";
+  std::string structure = "auto", traversal, node_layout = "box8", slab_search = "summed", view = "image";
   std::string mixed_leaves = "composite";
   int max_depth = 24, cell_size = 8;
   void add(CLI::App* cmd, bool with_view);
-  EssConfig config() const;  // validated; throws tvray::Error on bad names or combinations
+  // Validated; throws tvray::Error on bad names or combinations. For auto
+  // (resolved per device by StepPipeline) the structure is Naive.
+  EssConfig config() const;
+  bool is_auto() const { return structure == "auto"; }
 };
 
 // The --view image of a render that kept its per-pixel counts: "boxes"
@@ -48,7 +62,8 @@ Image debug_view(const FrameStats& stats, int width, int height, const std::stri
                  double heat_full_scale = 0);
 
 struct EssBenchOptions {
-  std::string input, device, sampler = "auto", sizes = "512x512", json_path, cameras_file;
+  DeviceOptions device;
+  std::string input, sampler = "auto", sizes = "512x512", json_path, cameras_file;
   std::string structures, traversals, node_layouts, slab_searches, mixed_leaves, max_depths = "14,18,24";
   int repeat = 5, build_repeat = 3, orbit = 4, cell_size = 8, cells_per_axis = 0;
 };
@@ -60,7 +75,7 @@ struct EssBenchOptions {
 // the file on failure, so no half-written JSON is left.
 void write_json_atomically(const nlohmann::json& doc, const std::string& path);
 
-int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFunction& tf, RenderSettings base,
-                  double fit_distance);
+int run_ess_bench(const EssBenchOptions& o, const VolumeSeries& series, const TransferFunction& tf,
+                  RenderSettings base, double fit_distance);
 
 }  // namespace tvray

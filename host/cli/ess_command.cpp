@@ -12,13 +12,16 @@
 
 #include "host/cli/commands.hpp"
 #include "tvray/error.hpp"
+#include "tvray/pipeline.hpp"
 
 namespace tvray {
 
 using nlohmann::json;
 
 void EssOptions::add(CLI::App* cmd, bool with_view) {
-  cmd->add_option("--structure", structure, "Empty-space skipping: naive|octree|kdtree|macrocell|distmap")
+  cmd->add_option("--structure", structure,
+                  "Empty-space skipping: auto (the fastest measured on this device class; the image is the naive "
+                  "one)|naive|octree|kdtree|macrocell|distmap")
       ->capture_default_str();
   cmd->add_option("--traversal", traversal,
                   "octree: stack|restart; kdtree: stack|restart|backtrack; macrocell: dda; distmap: leap "
@@ -44,7 +47,9 @@ void EssOptions::add(CLI::App* cmd, bool with_view) {
 
 EssConfig EssOptions::config() const {
   EssConfig c;
-  c.structure = parse_structure(structure);
+  if (is_auto() && !traversal.empty())
+    throw Error("--traversal " + traversal + ": --structure auto chooses its own; name a structure to pick one");
+  c.structure = is_auto() ? Structure::Naive : parse_structure(structure);
   c.traversal = traversal.empty() ? Traversal::None : parse_traversal(traversal);
   c.node_layout = parse_node_layout(node_layout);
   c.slab_search = parse_slab_search(slab_search);
@@ -166,7 +171,7 @@ std::vector<EssConfig> requested_configs(const EssBenchOptions& o) {
   return out;
 }
 
-std::vector<Camera> bench_cameras(const EssBenchOptions& o, const Volume& vol, double fit_distance) {
+std::vector<Camera> bench_cameras(const EssBenchOptions& o, double fit_distance) {
   std::vector<Camera> cams;
   if (!o.cameras_file.empty()) {
     std::ifstream in(o.cameras_file);
@@ -182,7 +187,6 @@ std::vector<Camera> bench_cameras(const EssBenchOptions& o, const Volume& vol, d
       cams.push_back(Camera::from_json_text(list[i].dump(), o.cameras_file + " camera " + std::to_string(i)));
     return cams;
   }
-  (void)vol;
   for (int c = 0; c < o.orbit; ++c) cams.push_back(Camera::orbit(30.0 + 360.0 * c / o.orbit, 20, fit_distance, 30.0));
   return cams;
 }
@@ -229,12 +233,12 @@ float max_abs_diff(const Image& a, const Image& b) {
 
 }  // namespace
 
-int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFunction& tf, RenderSettings base,
-                  double fit_distance) {
+int run_ess_bench(const EssBenchOptions& o, const VolumeSeries& series, const TransferFunction& tf,
+                  RenderSettings base, double fit_distance) {
   if (o.repeat < 1 || o.orbit < 1 || o.build_repeat < 1)
     throw Error("bench: --repeat, --build-repeat and --orbit must be >= 1");
   const std::vector<EssConfig> configs = requested_configs(o);
-  const std::vector<Camera> cams = bench_cameras(o, vol, fit_distance);
+  const std::vector<Camera> cams = bench_cameras(o, fit_distance);
   std::vector<std::pair<int, int>> sizes;
   for (const std::string& size : split(o.sizes)) {
     int w = 0, h = 0;
@@ -245,22 +249,25 @@ int run_ess_bench(const EssBenchOptions& o, const Volume& vol, const TransferFun
   }
   if (sizes.empty()) throw Error("--sizes: no image size given");
   if (!o.json_path.empty()) ensure_output_folder(o.json_path);
-  ClContext cl(o.device);
-  Renderer renderer(cl, parse_sampler(o.sampler), VolumeLayout::Linear);
-  const double upload_ms = renderer.upload(vol);
-  renderer.set_transfer_function(tf);
-
   int cell_size = o.cell_size;
   if (o.cells_per_axis > 0) {  // e.g. the thesis's 64 cells per axis for lambda2
-    const uint32_t longest = std::max({vol.dims.x, vol.dims.y, vol.dims.z});
+    const uint32_t longest = std::max({series.dims().x, series.dims().y, series.dims().z});
     cell_size = int((longest + o.cells_per_axis - 1) / o.cells_per_axis);
   }
-  EmptySpaceSkipping ess(cl, cell_size);
-  // Build the grid twice: the first run pays for program builds and caches.
-  for (int k = 0; k < 2; ++k) {
-    ess.build_grid(vol);
-    ess.classify(tf, base, renderer.sampler());
-  }
+  // Step 0 through the step pipeline: one upload shared by grid and renderer.
+  ClContext cl = o.device.context();
+  PipelineOptions po;
+  po.sampler = parse_sampler(o.sampler);
+  po.grid = true;
+  po.cell_size = cell_size;
+  StepPipeline pipeline(cl, series, {0}, tf, base, po);
+  pipeline.next();
+  const Volume& vol = pipeline.volume();
+  const double upload_ms = pipeline.times().upload_ms;
+  Renderer& renderer = pipeline.renderer();
+  EmptySpaceSkipping& ess = *pipeline.skipping();
+  // Classify again: the first run paid for program builds and caches.
+  ess.classify(tf, base, renderer.sampler());
   const Dims& cells = ess.grid().cells();
   std::fprintf(stderr, "tvray bench: %s, %zu configuration(s), %zu camera(s), cells %s of %d^3 voxels, %s\n",
                o.input.c_str(), configs.size(), cams.size(), to_string(cells).c_str(), cell_size,

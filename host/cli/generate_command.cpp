@@ -35,7 +35,7 @@ GenerateCommand::GenerateCommand(CLI::App& app) {
   cmd_->add_option("--seed", seed_, "Random seed (same seed and device, same bytes)")->capture_default_str();
   cmd_->add_option("--time", time_, "Write only steps FIRST:LAST[:STRIDE] of the series (needs a per-step --out pattern)");
   cmd_->add_option("--out", out_, "One .raw file for all steps, or a pattern (step_%03d.raw, step_###.raw) for one per step");
-  cmd_->add_option("--device", device_, "OpenCL device: index or name substring (default $TVRAY_DEVICE, a GPU, device 0)");
+  device_.add(cmd_, false);
   cmd_->add_flag("--list", list_, "List the data sets and exit");
   cmd_->footer(
       "Sidecars name the data set's transfer function (\"transfer_function\") and the generator settings.\n"
@@ -61,7 +61,7 @@ int GenerateCommand::run() {
   p.seed = seed_;
 
   std::unique_ptr<ClContext> cl;
-  if (ds.uses_device) cl = std::make_unique<ClContext>(device_);
+  if (ds.uses_device) cl = std::make_unique<ClContext>(device_.selector());
   Generator gen(cl.get(), p);
   const GenerateParams& gp = gen.params();
   const bool per_step_files = out_.find('%') != std::string::npos || out_.find('#') != std::string::npos;

@@ -23,6 +23,7 @@
 #include "tvray/error.hpp"
 #include "host/cli/commands.hpp"
 #include "tvray/image_io.hpp"
+#include "tvray/pipeline.hpp"
 #include "tvray/renderer.hpp"
 
 namespace fs = std::filesystem;
@@ -116,7 +117,8 @@ class Progress {
 
 struct RenderOptions {
   SeriesOptions series;
-  std::string device, sampler = "auto", layout = "linear", range = "auto", tf, size = "512x512";
+  DeviceOptions device;
+  std::string sampler = "auto", layout = "linear", range = "auto", tf, size = "512x512";
   std::string camera_file, eye, target, up, out, stats, background = "0,0,0";
   double azimuth = 30, elevation = 20, distance = 0, fov = 30, orbit_step = 0;
   bool ortho = false, force = false, no_progress = false;
@@ -180,17 +182,16 @@ int run_render(RenderOptions& o) {
                        expand_output_pattern(o.out, series.time_index(series.step_count() - 1), true))
     throw Error("--out: pattern '" + o.out + "' gives every step the same file name");
   // Options first, so a bad one leaves nothing behind.
-  const EssConfig ess_config = o.ess.config();
-  const bool skipping = ess_config.structure != Structure::Naive;
-  if (o.ess.view == "boxes" && !skipping) throw Error("--view boxes needs a --structure other than naive");
+  PipelineOptions po;
+  po.structure = o.ess.config();
+  po.auto_structure = o.ess.is_auto();
+  po.cell_size = o.ess.cell_size;
+  po.sampler = parse_sampler(o.sampler);
+  po.layout = parse_layout(o.layout);
+  if (o.ess.view == "boxes" && !po.auto_structure && po.structure.structure == Structure::Naive)
+    throw Error("--view boxes needs a --structure other than naive");
   ensure_output_folder(first_out);
   o.settings.range = o.range == "auto" ? series.scan_range() : parse_range(o.range);
-
-  ClContext cl(o.device);
-  Renderer renderer(cl, parse_sampler(o.sampler), parse_layout(o.layout));
-  renderer.set_transfer_function(tf);
-  std::unique_ptr<EmptySpaceSkipping> ess;
-  if (skipping) ess = std::make_unique<EmptySpaceSkipping>(cl, o.ess.cell_size);
 
   std::string stats_path = o.stats.empty() ? (fs::path(first_out).parent_path() / "stats.jsonl").string() : o.stats;
   std::ofstream stats_file;
@@ -200,31 +201,34 @@ int run_render(RenderOptions& o) {
   }
   std::ostream& stats_out = stats_path == "-" ? std::cout : stats_file;
 
-  Progress progress(series.step_count(), !o.no_progress);
-  bool warned = false;
-  int rendered = 0, kept = 0;
+  // A rerun resumes where it stopped: steps whose image exists are kept.
+  std::vector<int> todo;
+  int kept = 0;
   for (int i = 0; i < series.step_count(); ++i) {
-    const std::string out = expand_output_pattern(o.out, series.time_index(i), is_series);
-    progress.update(i, fs::path(out).filename().string());
-    if (!o.force && fs::exists(out)) {  // a rerun resumes where it stopped
+    if (!o.force && fs::exists(expand_output_pattern(o.out, series.time_index(i), is_series)))
       ++kept;
-      continue;
-    }
-    Volume vol = series.load(i);
+    else
+      todo.push_back(i);
+  }
+  ClContext cl = o.device.context();
+  StepPipeline pipeline(cl, series, todo, tf, o.settings, po);
+  const EssConfig& ess_config = pipeline.structure();
+  if (o.ess.view == "boxes" && ess_config.structure == Structure::Naive)
+    throw Error("--view boxes needs a skipping structure (--structure auto chose naive)");
+
+  Progress progress(int(todo.size()), !o.no_progress);
+  bool warned = false;
+  int rendered = 0;
+  while (pipeline.next()) {
+    const int i = pipeline.index();
+    const std::string out = expand_output_pattern(o.out, series.time_index(i), is_series);
+    progress.update(rendered, fs::path(out).filename().string());
+    const Volume& vol = pipeline.volume();
     warn_nonfinite(vol, warned);
     FrameStats st;
-    st.upload_ms = renderer.upload(vol);
-    SkipView view;
-    BuildReport build;
-    if (ess) {  // structures are rebuilt for every step
-      ess->build_grid(vol);
-      ess->classify(tf, o.settings, renderer.sampler());
-      build = ess->prepare(ess_config);
-      ess->view(ess_config, view);
-    }
     st.keep_pixel_counts = o.ess.view != "image";
-    Camera cam = o.orbit_step != 0 ? base_camera.orbited(o.orbit_step * i) : base_camera;
-    Image img = renderer.render(cam, o.settings, &st, ess ? &view : nullptr);
+    const Camera cam = o.orbit_step != 0 ? base_camera.orbited(o.orbit_step * i) : base_camera;
+    Image img = pipeline.render(cam, o.settings, &st);
     if (o.ess.view != "image") {
       // Heat is white at the lattice samples of the box's diagonal, the same for every structure.
       const VolumeBox b = volume_box(vol.dims, vol.spacing);
@@ -234,32 +238,41 @@ int run_render(RenderOptions& o) {
       img = debug_view(st, img.width, img.height, o.ess.view, std::sqrt(diag) / step);
     }
     write_image(img, out, background);
+    const StepTimes& t = pipeline.finish_step();
     json phases = json::object();
-    for (const auto& ph : build.phases) phases[ph.first] = ph.second;
-    json rec = {{"step", series.time_index(i)},
+    for (const auto& ph : pipeline.build_report().phases) phases[ph.first] = ph.second;
+    json rec = {{"step", t.step},
                 {"input", series.step_file(i)},
                 {"output", out},
                 {"device", cl.info().name},
                 {"platform", cl.info().platform},
-                {"sampler", sampler_name(renderer.sampler())},
-                {"layout", layout_name(renderer.layout())},
+                {"sampler", sampler_name(pipeline.renderer().sampler())},
+                {"layout", layout_name(pipeline.renderer().layout())},
                 {"width", img.width},
                 {"height", img.height},
-                {"upload_ms", st.upload_ms},
-                {"render_ms", st.render_ms},
+                {"structure", ess_config.label()},
+                {"structure_choice", po.auto_structure ? "auto" : "given"},
+                {"traversal", traversal_name(ess_config.traversal)},
+                {"read_ms", t.read_ms},
+                {"upload_ms", t.upload_ms},
+                {"grid_ms", t.grid_ms},
+                {"build_ms", t.build_ms},
+                {"render_ms", t.render_ms},
+                {"readback_ms", t.readback_ms},
+                {"wall_ms", t.wall_ms},
+                {"wait_ms", t.wait_ms},
+                {"upload_hidden_fraction", t.upload_hidden_fraction},
+                {"build_phases", phases},
                 {"samples", st.samples},
                 {"bound_hits", st.bound_hits},
-                {"structure", ess_config.label()},
-                {"build_ms", build.total_ms()},
-                {"build_phases", phases},
                 {"visited", st.visited}};
     stats_out << rec.dump() << "\n" << std::flush;
     if (st.bound_hits > 0)
-      std::fprintf(stderr, "tvray: warning: step %d: %llu rays hit the per-ray sample bound\n", series.time_index(i),
+      std::fprintf(stderr, "tvray: warning: step %d: %llu rays hit the per-ray sample bound\n", t.step,
                    (unsigned long long)st.bound_hits);
     ++rendered;
   }
-  progress.update(series.step_count(), "done");
+  progress.update(int(todo.size()), "done");
   progress.finish();
   std::fprintf(stderr, "tvray: %d image(s) written%s, e.g. %s; stats in %s\n", rendered,
                kept ? (", " + std::to_string(kept) + " kept (use --force to redo)").c_str() : "", first_out.c_str(),
@@ -287,22 +300,30 @@ int run_devices() {
   return 0;
 }
 
-int run_info(const SeriesOptions& so, const std::string& tf_name, int cell_size, bool as_json) {
+int run_info(const SeriesOptions& so, const DeviceOptions& device, const std::string& tf_name, int cell_size,
+             bool as_json) {
   VolumeSeries series = VolumeSeries::open(so.spec());
   const TransferFunction tf = TransferFunction::load(default_tf(tf_name, series));
   const ValueRange range = series.scan_range();
   json steps = json::array();
   std::vector<uint8_t> previous;
-  // The renderer's device emptiness grid (thesis 4.1): the cells info counts
-  // are the ones the skipping structures see.
-  ClContext cl;
-  EmptinessGrid grid(cl, cell_size);
+  // The renderer's device emptiness grid (thesis 4.1), through the step
+  // pipeline: the cells info counts are the ones the skipping structures see
+  // (the buffer sampler's exact classification).
+  ClContext cl = device.context();
   RenderSettings mapping;
   mapping.range = range;
-  for (int i = 0; i < series.step_count(); ++i) {
-    Volume v = series.load(i);
-    grid.build(v);
-    grid.classify(tf, mapping);
+  PipelineOptions po;
+  po.grid = true;
+  po.cell_size = cell_size;
+  po.sampler = SamplerKind::Buffer;
+  std::vector<int> all(size_t(series.step_count()));
+  for (int i = 0; i < series.step_count(); ++i) all[size_t(i)] = i;
+  StepPipeline pipeline(cl, series, all, tf, mapping, po);
+  while (pipeline.next()) {
+    const int i = pipeline.index();
+    const Volume& v = pipeline.volume();
+    const EmptinessGrid& grid = pipeline.skipping()->grid();
     const std::vector<uint8_t> occupied = grid.read_back().occupied;
     uint64_t occupied_count = 0;
     for (uint8_t o : occupied) occupied_count += o;
@@ -361,7 +382,7 @@ void add_sampling_options(CLI::App* cmd, RenderSettings& settings) {
 struct BenchOptions {
   SeriesOptions series;
   EssBenchOptions ess;
-  std::string device, tf, range = "auto", sizes = "512x512", samplers = "buffer,image", json_path;
+  std::string tf, range = "auto", sizes = "512x512", samplers = "buffer,image", json_path;
   std::string layouts = "linear,bricked";
   int repeat = 5, orbit = 4;
   RenderSettings settings;  // step, ERT, per-ray sample bound (size and range come from --sizes, --range)
@@ -379,14 +400,13 @@ int run_bench(BenchOptions& o, bool baseline) {
   base.range = o.range == "auto" ? vol.finite_range() : parse_range(o.range);
   if (!baseline) {
     o.ess.input = o.series.input;
-    o.ess.device = o.device;
     o.ess.sizes = o.sizes;
     o.ess.json_path = o.json_path;
     o.ess.repeat = o.repeat;
     o.ess.orbit = o.orbit;
-    return run_ess_bench(o.ess, vol, tf, base, fit_distance(vol, 30.0));
+    return run_ess_bench(o.ess, series, tf, base, fit_distance(vol, 30.0));
   }
-  ClContext cl(o.device);
+  ClContext cl = o.ess.device.context();
   json results = json::array();
   std::printf("%-10s %-7s %-8s %-10s %12s %12s %14s\n", "structure", "sampler", "layout", "size", "render_ms",
               "samples", "samples/s");
@@ -486,7 +506,7 @@ int main(int argc, char** argv) {
   render->add_option("--sampler", ro.sampler, "auto|image|buffer (auto: image on GPUs, buffer on CPUs)")
       ->capture_default_str();
   render->add_option("--layout", ro.layout, "Buffer layout: linear|bricked (8^3 bricks)")->capture_default_str();
-  render->add_option("--device", ro.device, "OpenCL device index or name substring (or $TVRAY_DEVICE)");
+  ro.device.add(render);
   ro.ess.add(render, true);
   render->add_option("--stats", ro.stats, "JSON-lines stats file, '-' for stdout (default OUTDIR/stats.jsonl)");
   render->add_flag("--force", ro.force, "Overwrite existing images (default: keep them, so reruns resume)");
@@ -498,7 +518,7 @@ int main(int argc, char** argv) {
       "  tvray render scan_%03d.nrrd --time 0:40:2 --range 0:4095 --tf ct-bone --out frames/%04d.png");
 
   CLI::App* devices = app.add_subcommand("devices", "List OpenCL platforms and devices");
-  devices->footer("Example:\n  tvray devices\n  TVRAY_DEVICE=pthread tvray render ...   # choose a device by name");
+  devices->footer("Example:\n  tvray devices\n  tvray render ... --device pthread   # or TVRAY_DEVICE=pthread: choose a device by name");
 
   SeriesOptions io;
   std::string info_tf;
@@ -510,6 +530,8 @@ int main(int argc, char** argv) {
   info->add_option("--cell-size", info_cell, "Emptiness cell size in voxels")->capture_default_str()
       ->check(CLI::Range(1, 256));
   info->add_flag("--json", info_json, "Print one JSON object");
+  DeviceOptions info_device;
+  info_device.add(info, false);
   info->footer("Example:\n  tvray info data/generated/blobs_96x96x96x8_uint8.raw --tf blobs");
 
   std::string tf_name;
@@ -535,7 +557,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, std::numeric_limits<int>::max()));
   bench->add_option("--repeat", bo.repeat, "Timed renders per camera after one warm-up")->capture_default_str();
   bench->add_option("--orbit", bo.orbit, "Number of cameras around the volume")->capture_default_str();
-  bench->add_option("--device", bo.device, "OpenCL device index or name substring");
+  bo.ess.device.add(bench);
   bench->add_option("--json", bo.json_path, "Write the results as JSON");
   const size_t first_structure_option = bench->get_options().size();
   bench->add_option("--structures", bo.ess.structures,
@@ -584,7 +606,7 @@ int main(int argc, char** argv) {
     if (render->parsed()) return run_render(ro);
     if (devices->parsed()) return run_devices();
     if (tf_cmd->parsed()) return run_tf(tf_name);
-    if (info->parsed()) return run_info(io, info_tf, info_cell, info_json);
+    if (info->parsed()) return run_info(io, info_device, info_tf, info_cell, info_json);
     if (bench->parsed())
       return run_bench(bo, bench->count("--baseline") + bench->count("--samplers") + bench->count("--layouts") > 0);
     if (generate_cmd.parsed()) return generate_cmd.run();

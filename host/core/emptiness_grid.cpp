@@ -50,10 +50,13 @@ void EmptinessGrid::build(const cl::Buffer& volume, const Dims& dims, VoxelType 
   type_ = type;
   cells_ = {(dims.x + cs - 1) / cs, (dims.y + cs - 1) / cs, (dims.z + cs - 1) / cs};
   const size_t n = cells_.count();
-  min_ = cl_.buffer(CL_MEM_READ_WRITE, n * sizeof(float), "cell min");
-  max_ = cl_.buffer(CL_MEM_READ_WRITE, n * sizeof(float), "cell max");
-  occupied_ = cl_.buffer(CL_MEM_READ_WRITE, n, "cell occupancy");
-  summed_ = cl_.buffer(CL_MEM_READ_WRITE, n * sizeof(cl_uint), "summed table");
+  if (n != allocated_cells_) {  // a series keeps its grid: allocated once
+    min_ = cl_.buffer(CL_MEM_READ_WRITE, n * sizeof(float), "cell min");
+    max_ = cl_.buffer(CL_MEM_READ_WRITE, n * sizeof(float), "cell max");
+    occupied_ = cl_.buffer(CL_MEM_READ_WRITE, n, "cell occupancy");
+    summed_ = cl_.buffer(CL_MEM_READ_WRITE, n * sizeof(cl_uint), "summed table");
+    allocated_cells_ = n;
+  }
 
   cl::Kernel k = make_kernel(cl_, type, "compute_cell_minmax");
   set_kernel_arg(k, 0, volume, "volume");

@@ -3,6 +3,7 @@
 #include <map>
 #include <set>
 
+#include "kernels/tvray_skip_method.h"
 #include "tvray/distance_map.hpp"
 #include "tvray/error.hpp"
 #include "tvray/kdtree.hpp"
@@ -50,6 +51,20 @@ const char* name_of(const NameTable<E> (&table)[N], E value) {
   return "?";
 }
 
+struct SkipMethod {
+  Structure structure;
+  Traversal traversal;
+  int method;
+};
+const SkipMethod kSkipMethods[] = {{Structure::Naive, Traversal::None, TVRAY_SKIP_NONE},
+                                   {Structure::Octree, Traversal::Restart, TVRAY_SKIP_OCTREE_RESTART},
+                                   {Structure::Octree, Traversal::Stack, TVRAY_SKIP_OCTREE_STACK},
+                                   {Structure::KdTree, Traversal::Restart, TVRAY_SKIP_KD_RESTART},
+                                   {Structure::KdTree, Traversal::Backtrack, TVRAY_SKIP_KD_BACKTRACK},
+                                   {Structure::KdTree, Traversal::Stack, TVRAY_SKIP_KD_STACK},
+                                   {Structure::Macrocell, Traversal::Dda, TVRAY_SKIP_MACROCELL_DDA},
+                                   {Structure::DistMap, Traversal::Leap, TVRAY_SKIP_DISTMAP_LEAP}};
+
 KdSlabSearch kd_search(SlabSearch s) { return s == SlabSearch::Scan ? KdSlabSearch::Scan : KdSlabSearch::Summed; }
 
 }  // namespace
@@ -65,6 +80,12 @@ const char* node_layout_name(NodeLayout l) { return name_of(kLayouts, l); }
 const char* slab_search_name(SlabSearch s) { return name_of(kSearches, s); }
 const char* mixed_leaves_name(MixedLeaves m) { return name_of(kMixed, m); }
 
+int skip_method(Structure s, Traversal t) {
+  for (const SkipMethod& m : kSkipMethods)
+    if (m.structure == s && m.traversal == t) return m.method;
+  throw Error(std::string("no skipping method for ") + structure_name(s) + "/" + traversal_name(t));
+}
+
 std::string EssConfig::label() const {
   std::string s = structure_name(structure);
   if (structure == Structure::Naive) return s;
@@ -73,6 +94,32 @@ std::string EssConfig::label() const {
     s += std::string("/") + node_layout_name(node_layout) + "/" + slab_search_name(slab_search) + "/" +
          std::to_string(max_depth) + (mixed_leaves == MixedLeaves::Dda ? "+dda" : "");
   return s;
+}
+
+EssConfig auto_config(bool cpu, const Dims& cells) {
+  EssConfig c;
+  const bool kd_fits = cells.x <= TVRAY_KD_MAX_CELLS && cells.y <= TVRAY_KD_MAX_CELLS && cells.z <= TVRAY_KD_MAX_CELLS;
+  if (!kd_fits) {  // split planes are one byte: the cell-exact DDA has no such bound
+    c.structure = Structure::Macrocell;
+    return normalized(c);
+  }
+  c.structure = Structure::KdTree;
+  c.traversal = Traversal::Stack;
+  c.slab_search = SlabSearch::Summed;
+  if (cpu) {
+    // PoCL, blobs 256^3 at 512^2 (docs/performance.md): 283 ms against the
+    // DDA's 369, the distance map's 421 and naive's 600.
+    c.node_layout = NodeLayout::Compact2;
+    c.max_depth = 18;
+    c.mixed_leaves = MixedLeaves::Dda;
+  } else {
+    // GPUs: the thesis's fastest (kd-restart's successor, stack, box8 at
+    // depth 24, ch. 5) until scripts/gpu_check.sh ranks them on our kernels.
+    c.node_layout = NodeLayout::Box8;
+    c.max_depth = 24;
+    c.mixed_leaves = MixedLeaves::Composite;
+  }
+  return normalized(c);
 }
 
 std::vector<Traversal> traversals_of(Structure s) {
@@ -166,6 +213,12 @@ struct EmptySpaceSkipping::Impl {
     have_octree = have_distmap = false;
     kd_current.clear();
   }
+  void grid_built() {
+    minmax_ms = grid.times().minmax_ms;
+    built = true;
+    classified = false;
+    drop_structures();
+  }
 };
 
 EmptySpaceSkipping::EmptySpaceSkipping(ClContext& cl, int cell_size) : impl_(std::make_unique<Impl>(cl, cell_size)) {}
@@ -175,12 +228,13 @@ const EmptinessGrid& EmptySpaceSkipping::grid() const { return impl_->grid; }
 int EmptySpaceSkipping::cell_size() const { return impl_->grid.cell_size(); }
 
 void EmptySpaceSkipping::build_grid(const Volume& volume) {
-  Impl& m = *impl_;
-  m.grid.build(volume);
-  m.minmax_ms = m.grid.times().minmax_ms;
-  m.built = true;
-  m.classified = false;
-  m.drop_structures();
+  impl_->grid.build(volume);
+  impl_->grid_built();
+}
+
+void EmptySpaceSkipping::build_grid(const cl::Buffer& volume, const Dims& dims, VoxelType type) {
+  impl_->grid.build(volume, dims, type);
+  impl_->grid_built();
 }
 
 void EmptySpaceSkipping::classify(const TransferFunction& tf, const RenderSettings& settings, SamplerKind sampler) {
@@ -246,39 +300,36 @@ bool EmptySpaceSkipping::view(const EssConfig& config, SkipView& v) const {
   v.cells[1] = int(cells.y);
   v.cells[2] = int(cells.z);
   v.cell_size = m.grid.cell_size();
+  v.method = skip_method(c.structure, c.traversal);
   switch (c.structure) {
     case Structure::Octree:
       if (!m.have_octree) throw Error("EmptySpaceSkipping::view: octree not prepared");
       if (m.octree.depth() > 10)
         throw Error("octree of depth " + std::to_string(m.octree.depth()) +
                     ": the traversals support at most 1024 cells per axis (use a larger --cell-size)");
-      v.mode = c.traversal == Traversal::Restart ? 1 : 2;
       v.bytes = &m.octree.nodes();
       v.depth = m.octree.depth();
       // Only the stack traversal has a stack: __local memory it does not use
       // would still cut the work-groups a GPU core can hold.
-      if (v.mode == 2) v.stack_capacity = 3 * v.depth + 1;
+      if (c.traversal == Traversal::Stack) v.stack_capacity = 3 * v.depth + 1;
       break;
     case Structure::KdTree: {
       auto it = m.kdtrees.find({c.max_depth, int(c.slab_search)});
       if (it == m.kdtrees.end() || !m.kd_current.count(it->first))
         throw Error("EmptySpaceSkipping::view: kd-tree not prepared");
-      v.mode = c.traversal == Traversal::Restart ? 3 : c.traversal == Traversal::Backtrack ? 4 : 5;
       const bool box8 = c.node_layout == NodeLayout::Box8;
       v.bytes = box8 ? &it->second->box8_buffer() : &it->second->compact2_buffer();
       v.node_stride = box8 ? 8 : 2;
       v.depth = c.max_depth;
-      if (v.mode == 5) v.stack_capacity = c.max_depth + 1;
+      if (c.traversal == Traversal::Stack) v.stack_capacity = c.max_depth + 1;
       if (c.mixed_leaves == MixedLeaves::Dda) v.mixed_cells = &m.grid.occupied_buffer();
       break;
     }
     case Structure::Macrocell:
-      v.mode = 6;
       v.bytes = &m.grid.occupied_buffer();
       break;
     case Structure::DistMap:
       if (!m.have_distmap) throw Error("EmptySpaceSkipping::view: distance map not prepared");
-      v.mode = 7;
       v.bytes = &m.distmap.distances();
       break;
     default:

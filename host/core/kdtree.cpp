@@ -57,7 +57,7 @@ void KdTree::check_build(const Dims& cells, int max_depth) {
 
 KdTree::KdTree(ClContext& cl) : cl_(cl) {
   group_nodes_max_ = cl.is_cpu() ? 0u : 4096u;
-  if (const char* env = std::getenv("TVRAY_KD_GROUP_NODES")) group_nodes_max_ = uint32_t(std::strtoul(env, nullptr, 10));
+  if (cl.developer().kd_group_nodes >= 0) group_nodes_max_ = uint32_t(cl.developer().kd_group_nodes);
 }
 
 bool KdTree::has(KdLayout layout) const {

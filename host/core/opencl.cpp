@@ -150,11 +150,7 @@ std::vector<DeviceInfo> list_devices() {
   return out;
 }
 
-ClContext::ClContext(const std::string& selector_arg) {
-  std::string selector = selector_arg;
-  if (selector.empty()) {
-    if (const char* env = std::getenv("TVRAY_DEVICE")) selector = env;
-  }
+ClContext::ClContext(const std::string& selector, const DeveloperOptions& developer) : developer_(developer) {
   auto found = enumerate();
   const Found* chosen = nullptr;
   if (selector.empty()) {
@@ -195,14 +191,15 @@ cl::Program& ClContext::program(const std::string& file, const std::string& opti
   if (it != programs_.end()) return it->second;
 
   std::string source, extra;
-  if (const char* dir = std::getenv("TVRAY_KERNEL_DIR")) {
+  if (!developer_.kernel_dir.empty()) {
     // Development: kernels straight from disk; the compiler resolves includes.
-    std::ifstream in(std::string(dir) + "/" + file);
-    if (!in) throw Error(std::string(dir) + "/" + file + ": cannot read kernel source ($TVRAY_KERNEL_DIR)");
+    const std::string& dir = developer_.kernel_dir;
+    std::ifstream in(dir + "/" + file);
+    if (!in) throw Error(dir + "/" + file + ": cannot read kernel source (kernel folder)");
     std::ostringstream ss;
     ss << in.rdbuf();
     source = ss.str();
-    extra = std::string(" -I ") + dir;
+    extra = " -I " + dir;
   } else {
     for (auto& k : embedded_kernels())
       if (k.name == file) source = k.source;
@@ -220,10 +217,10 @@ cl::Program& ClContext::program(const std::string& file, const std::string& opti
   if (!is_cpu()) extra += " -DTVRAY_FORCE_INLINE";
   // CPUs: floor() by truncation (kernels/tvray_render_math.h, tvray_ifloor).
   if (is_cpu()) extra += " -DTVRAY_TRUNCATING_FLOOR";
-  if (const char* env = std::getenv("TVRAY_BUILD_OPTIONS")) extra += std::string(" ") + env;
+  if (!developer_.build_options.empty()) extra += " " + developer_.build_options;
   const std::string opts = options + extra;
   err = program.build(std::vector<cl::Device>{device_}, opts.c_str());
-  if (err == CL_SUCCESS && std::getenv("TVRAY_BUILD_LOG")) {
+  if (err == CL_SUCCESS && developer_.build_log) {
     const std::string log = program.getBuildInfo<CL_PROGRAM_BUILD_LOG>(device_);
     std::fprintf(stderr, "tvray: build log of kernels/%s [%s]:\n%s\n", file.c_str(), opts.c_str(), log.c_str());
     // Per kernel: private memory (on NVIDIA: spilled "local memory" bytes
@@ -237,17 +234,17 @@ cl::Program& ClContext::program(const std::string& file, const std::string& opti
                      (unsigned long long)k.getWorkGroupInfo<CL_KERNEL_LOCAL_MEM_SIZE>(device_),
                      k.getWorkGroupInfo<CL_KERNEL_WORK_GROUP_SIZE>(device_));
   }
-  if (const char* dir = std::getenv("TVRAY_DUMP_BINARIES"); err == CL_SUCCESS && dir) {
+  if (const std::string& dir = developer_.dump_binaries; err == CL_SUCCESS && !dir.empty()) {
     // Developer: the device's program binary (NVIDIA: PTX text), one file
     // per build, numbered in build order, to read the code a GPU runs.
     std::vector<std::vector<unsigned char>> binaries;
     if (program.getInfo(CL_PROGRAM_BINARIES, &binaries) == CL_SUCCESS && !binaries.empty()) {
       static int count = 0;
-      const std::string path = std::string(dir) + "/" + std::to_string(count++) + "_" + file + ".bin";
+      const std::string path = dir + "/" + std::to_string(count++) + "_" + file + ".bin";
       std::ofstream out(path, std::ios::binary);
       out.write(reinterpret_cast<const char*>(binaries[0].data()), std::streamsize(binaries[0].size()));
       out << "\n// build options: " << opts << "\n";
-      if (!out) throw Error(path + ": cannot write the program binary ($TVRAY_DUMP_BINARIES)");
+      if (!out) throw Error(path + ": cannot write the program binary (binary dump folder)");
       std::fprintf(stderr, "tvray: wrote %s\n", path.c_str());
     }
   }

@@ -9,6 +9,7 @@
 #include "host/core/render_setup.hpp"
 #include "kernels/tvray_layout.h"
 #include "kernels/tvray_render_params.h"
+#include "kernels/tvray_skip_method.h"
 #include "tvray/error.hpp"
 #include "tvray/ess.hpp"
 #include "tvray/renderer.hpp"
@@ -100,6 +101,7 @@ struct Renderer::Impl {
   VoxelType type = VoxelType::UInt8;
   std::array<double, 3> spacing{1, 1, 1};
   bool have_volume = false;
+  bool owns_buffer = false;  // volume_buffer is ours (not a caller's shared step)
   cl::Buffer volume_buffer;
   cl::Image3D volume_image;
   cl::Buffer tf_buffer;
@@ -112,44 +114,26 @@ struct Renderer::Impl {
   // Samples the compositing loop reads before compositing them
   // (kernels/tvray_composite_loop.h): any value gives the same image; the
   // defaults are the fastest measured per device class and renderer
-  // (README.md, "The longest ray"). Developer override: TVRAY_SAMPLE_BATCH=N
-  // or N,M (naive, skipping).
+  // (docs/performance.md); DeveloperOptions::sample_batch_* override them.
   int sample_batch(bool skipping) const {
-    int naive = cl.is_cpu() ? 4 : 1, skip = 4;
-    if (const char* env = std::getenv("TVRAY_SAMPLE_BATCH"); env && *env) {
-      int a = 0, b = 0;
-      char tail = 0;
-      const int n = std::sscanf(env, "%d,%d%c", &a, &b, &tail);
-      const bool one = n == 1 && std::sscanf(env, "%d%c", &a, &tail) == 1;
-      if (!(one || n == 2) || a < 1 || a > 64 || (n == 2 && (b < 1 || b > 64)))
-        throw Error(std::string("TVRAY_SAMPLE_BATCH: expected N or N,M with 1..64, got '") + env + "'");
-      naive = a;
-      skip = n == 2 ? b : a;
-    }
-    return skipping ? skip : naive;
+    const DeveloperOptions& dev = cl.developer();
+    const int chosen = skipping ? dev.sample_batch_skipping : dev.sample_batch_naive;
+    if (chosen > 0) return chosen;
+    return skipping ? 4 : (cl.is_cpu() ? 4 : 1);
   }
 
   // 2-D work-groups of neighbouring pixels keep their rays coherent.
-  // Developer override for measuring: TVRAY_LOCAL_SIZE=WxH.
   std::array<size_t, 2> local_size() const {
-    std::array<size_t, 2> l{cl.is_cpu() ? 32u : 16u, cl.is_cpu() ? 4u : 8u};
-    if (const char* env = std::getenv("TVRAY_LOCAL_SIZE")) {
-      unsigned a = 0, b = 0;
-      if (std::sscanf(env, "%ux%u", &a, &b) == 2 && a > 0 && b > 0) l = {a, b};
-    }
-    return l;
+    const DeveloperOptions& dev = cl.developer();
+    if (dev.group_w > 0 && dev.group_h > 0) return {size_t(dev.group_w), size_t(dev.group_h)};
+    return {cl.is_cpu() ? 32u : 16u, cl.is_cpu() ? 4u : 8u};
   }
 
-  cl::Kernel kernel(int ess_mode, bool inline_composite = false) {
-    std::string opts = "-cl-std=CL1.2 -DTVRAY_SAMPLE_BATCH=" + std::to_string(sample_batch(ess_mode != 0));
+  cl::Kernel kernel(int method) {
+    std::string opts = "-cl-std=CL1.2 -DTVRAY_SAMPLE_BATCH=" + std::to_string(sample_batch(method != TVRAY_SKIP_NONE));
     // Inlined on CPUs too (GPUs get it for every program, ClContext::kernel):
     // 1.1x faster renders on PoCL (docs/performance.md).
     if (cl.is_cpu()) opts += " -DTVRAY_FORCE_INLINE";
-    // Developer option: the skippers' group sampling (kernels/render_ess.cl), TVRAY_ESS_GROUP=1.
-    if (const char* env = std::getenv("TVRAY_ESS_GROUP"); env && std::string(env) == "1" && ess_mode != 0) {
-      const std::array<size_t, 2> l = local_size();
-      opts += " -DTVRAY_ESS_GROUP=" + std::to_string(l[0] * l[1]);
-    }
     if (active == SamplerKind::Image)
       opts += " -DTVRAY_SAMPLER_IMAGE";
     else
@@ -157,9 +141,8 @@ struct Renderer::Impl {
               (layout == VolumeLayout::Bricked ? " -DTVRAY_BRICKED"
                : cl.is_cpu() && dims.count() <= 0xffffffffull ? " -DTVRAY_VOXEL_INDEX32"
                                                : "");
-    if (ess_mode == 0) return cl.kernel("render_naive.cl", opts, "render_naive");
-    opts += " -DTVRAY_ESS_MODE=" + std::to_string(ess_mode);
-    if (inline_composite) opts += " -DTVRAY_ESS_INLINE";
+    if (method == TVRAY_SKIP_NONE) return cl.kernel("render_naive.cl", opts, "render_naive");
+    opts += " -DTVRAY_SKIP_METHOD=" + std::to_string(method);
     return cl.kernel("render_ess.cl", opts, "render_ess");
   }
 };
@@ -175,16 +158,16 @@ Renderer::~Renderer() = default;
 SamplerKind Renderer::sampler() const { return impl_->active; }
 VolumeLayout Renderer::layout() const { return impl_->layout; }
 
-double Renderer::upload(const Volume& volume) {
+double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
   Impl& m = *impl_;
   const uint64_t bytes = volume.bytes.size();
-  if (bytes != volume.dims.count() * voxel_size(volume.type))
+  const uint64_t voxel_bytes = volume.dims.count() * voxel_size(volume.type);
+  if (on_device ? (*on_device)() == nullptr : bytes != voxel_bytes)
     throw Error(volume.source + ": volume holds " + std::to_string(bytes) + " bytes, dims say otherwise");
-  check_fits_device(m.cl.info(), bytes, volume.source);
+  check_fits_device(m.cl.info(), voxel_bytes, volume.source);
 
   // Images are faster on GPUs (texture units), buffers on PoCL (measured).
   m.active = m.requested;
-  m.layout = VolumeLayout::Linear;
   if (m.active == SamplerKind::Auto)
     m.active = (!m.cl.is_cpu() && m.cl.info().image_support) ? SamplerKind::Image : SamplerKind::Buffer;
   if (m.active == SamplerKind::Image) {
@@ -199,43 +182,65 @@ double Renderer::upload(const Volume& volume) {
       m.active = SamplerKind::Buffer;
     }
   }
+  const VolumeLayout layout = m.active == SamplerKind::Image ? VolumeLayout::Linear : m.layout_requested;
+  if (on_device && layout == VolumeLayout::Bricked && volume.bytes.size() != voxel_bytes)
+    throw Error(volume.source + ": the bricked layout needs the step's voxels on the host");
+  // Allocations are kept while a series keeps its dims and type.
+  const bool same_shape = m.have_volume && m.dims.x == volume.dims.x && m.dims.y == volume.dims.y &&
+                          m.dims.z == volume.dims.z && m.type == volume.type && m.layout == layout;
 
   cl_int err = CL_SUCCESS;
   cl::Event ev;
   m.dims = volume.dims;
   m.type = volume.type;
   m.spacing = volume.spacing;
+  m.layout = layout;
+  double ms = 0;
   if (m.active == SamplerKind::Image) {
-    cl::ImageFormat format(CL_R, CL_FLOAT);
-    if (volume.type == VoxelType::UInt8) format.image_channel_data_type = CL_UNORM_INT8;
-    if (volume.type == VoxelType::UInt16) format.image_channel_data_type = CL_UNORM_INT16;
-    if (volume.type == VoxelType::Int16) format.image_channel_data_type = CL_SNORM_INT16;
-    m.volume_image = cl::Image3D(m.cl.context(), CL_MEM_READ_ONLY, format, volume.dims.x, volume.dims.y,
-                                 volume.dims.z, 0, 0, nullptr, &err);
-    cl_check(err, "clCreateImage", volume.source + " (" + human_bytes(bytes) + ")");
-    err = m.cl.queue().enqueueWriteImage(m.volume_image, CL_TRUE, {0, 0, 0},
-                                         {volume.dims.x, volume.dims.y, volume.dims.z}, 0, 0,
-                                         const_cast<uint8_t*>(volume.bytes.data()), nullptr, &ev);
-    cl_check(err, "clEnqueueWriteImage", volume.source);
+    if (!same_shape || !m.volume_image()) {
+      cl::ImageFormat format(CL_R, CL_FLOAT);
+      if (volume.type == VoxelType::UInt8) format.image_channel_data_type = CL_UNORM_INT8;
+      if (volume.type == VoxelType::UInt16) format.image_channel_data_type = CL_UNORM_INT16;
+      if (volume.type == VoxelType::Int16) format.image_channel_data_type = CL_SNORM_INT16;
+      m.volume_image = cl::Image3D(m.cl.context(), CL_MEM_READ_ONLY, format, volume.dims.x, volume.dims.y,
+                                   volume.dims.z, 0, 0, nullptr, &err);
+      cl_check(err, "clCreateImage", volume.source + " (" + human_bytes(voxel_bytes) + ")");
+    }
+    if (on_device) {  // a device-side copy: the step crossed the bus once
+      err = m.cl.queue().enqueueCopyBufferToImage(*on_device, m.volume_image, 0, {0, 0, 0},
+                                                  {volume.dims.x, volume.dims.y, volume.dims.z}, nullptr, &ev);
+      cl_check(err, "clEnqueueCopyBufferToImage", volume.source);
+      cl_check(ev.wait(), "clWaitForEvents", volume.source);
+    } else {
+      err = m.cl.queue().enqueueWriteImage(m.volume_image, CL_TRUE, {0, 0, 0},
+                                           {volume.dims.x, volume.dims.y, volume.dims.z}, 0, 0,
+                                           const_cast<uint8_t*>(volume.bytes.data()), nullptr, &ev);
+      cl_check(err, "clEnqueueWriteImage", volume.source);
+    }
+    ms = ClContext::event_ms(ev);
     m.volume_buffer = cl::Buffer();
+  } else if (on_device && layout == VolumeLayout::Linear) {
+    m.volume_buffer = *on_device;  // shared, not copied
   } else {
-    m.layout = m.layout_requested;
     std::vector<uint8_t> bricked;
-    if (m.layout == VolumeLayout::Bricked) {
+    if (layout == VolumeLayout::Bricked) {
       bricked = to_bricked(volume);
       check_fits_device(m.cl.info(), bricked.size(), volume.source + " (bricked)");
     }
     const uint8_t* data = bricked.empty() ? volume.bytes.data() : bricked.data();
     const size_t size = bricked.empty() ? bytes : bricked.size();
-    m.volume_buffer = cl::Buffer(m.cl.context(), CL_MEM_READ_ONLY, size, nullptr, &err);
-    cl_check(err, "clCreateBuffer", volume.source + " (" + human_bytes(size) + ")");
+    if (!same_shape || !m.owns_buffer) {
+      m.volume_buffer = cl::Buffer(m.cl.context(), CL_MEM_READ_ONLY, size, nullptr, &err);
+      cl_check(err, "clCreateBuffer", volume.source + " (" + human_bytes(size) + ")");
+    }
     err = m.cl.queue().enqueueWriteBuffer(m.volume_buffer, CL_TRUE, 0, size, data, nullptr, &ev);
     cl_check(err, "clEnqueueWriteBuffer", volume.source);
+    ms = ClContext::event_ms(ev);
     m.volume_image = cl::Image3D();
   }
+  m.owns_buffer = !(on_device && layout == VolumeLayout::Linear && m.active == SamplerKind::Buffer);
   m.have_volume = true;
-  double ms = ClContext::event_ms(ev);
-  m.cl.record("upload", ms);
+  if (ms > 0) m.cl.record("upload", ms);
   return ms;
 }
 
@@ -300,9 +305,10 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   const cl_uint zero = 0;
   cl_check(m.cl.queue().enqueueWriteBuffer(m.bound_buffer, CL_TRUE, 0, sizeof zero, &zero), "clEnqueueWriteBuffer");
 
-  const int mode = skip ? skip->mode : 0;
-  cl::Kernel k = m.kernel(mode, skip && skip->inline_composite);
-  const char* kernel_name = mode ? "render_ess" : "render_naive";
+  const int method = skip ? skip->method : TVRAY_SKIP_NONE;
+  const bool skipping = method != TVRAY_SKIP_NONE;
+  cl::Kernel k = m.kernel(method);
+  const char* kernel_name = skipping ? "render_ess" : "render_naive";
   int arg = 0;
   cl_check(k.setArg(arg++, sizeof p, &p), "clSetKernelArg", "render params");
   if (m.active == SamplerKind::Image)
@@ -312,11 +318,11 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   cl_check(k.setArg(arg++, m.tf_buffer), "clSetKernelArg", "tf");
   cl_check(k.setArg(arg++, m.image_buffer), "clSetKernelArg", "image");
   cl_check(k.setArg(arg++, m.samples_buffer), "clSetKernelArg", "samples");
-  if (mode) set_kernel_arg(k, arg++, m.counts_buffer, "per-pixel counts");
+  if (skipping) set_kernel_arg(k, arg++, m.counts_buffer, "per-pixel counts");
   cl_check(k.setArg(arg++, m.bound_buffer), "clSetKernelArg", "bound hits");
 
   const auto [lx, ly] = m.local_size();
-  if (mode) {
+  if (skipping) {
     if (!skip->bytes || !(*skip->bytes)()) throw Error("render: the skipping structure is not built");
     set_kernel_arg(k, arg++, *skip->bytes, "structure");
     set_kernel_arg(k, arg++, cl_int(skip->node_stride), "node stride");
@@ -341,26 +347,25 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   img.rgba.resize(pixels * 4);
   std::vector<cl_uint> samples(pixels);
   cl_uint bound_hits = 0;
-  cl_check(m.cl.queue().enqueueReadBuffer(m.image_buffer, CL_TRUE, 0, pixels * 4 * sizeof(float), img.rgba.data()),
-           "clEnqueueReadBuffer", "image");
-  cl_check(m.cl.queue().enqueueReadBuffer(m.samples_buffer, CL_TRUE, 0, pixels * sizeof(cl_uint), samples.data()),
-           "clEnqueueReadBuffer", "samples");
-  cl_check(m.cl.queue().enqueueReadBuffer(m.bound_buffer, CL_TRUE, 0, sizeof bound_hits, &bound_hits),
-           "clEnqueueReadBuffer", "bound hits");
-  std::vector<cl_uint> counts;
-  if (mode) {
-    counts.resize(pixels * 4);
-    cl_check(m.cl.queue().enqueueReadBuffer(m.counts_buffer, CL_TRUE, 0, counts.size() * sizeof(cl_uint),
-                                            counts.data()),
-             "clEnqueueReadBuffer", "per-pixel counts");
-  }
+  std::vector<cl_uint> counts(skipping ? pixels * 4 : 0);
+  double readback_ms = 0;
+  const auto read = [&](const cl::Buffer& from, size_t size, void* to, const char* what) {
+    cl::Event done;
+    cl_check(m.cl.queue().enqueueReadBuffer(from, CL_TRUE, 0, size, to, nullptr, &done), "clEnqueueReadBuffer", what);
+    readback_ms += ClContext::event_ms(done);
+  };
+  read(m.image_buffer, pixels * 4 * sizeof(float), img.rgba.data(), "image");
+  read(m.samples_buffer, pixels * sizeof(cl_uint), samples.data(), "samples");
+  read(m.bound_buffer, sizeof bound_hits, &bound_hits, "bound hits");
+  if (skipping) read(m.counts_buffer, counts.size() * sizeof(cl_uint), counts.data(), "per-pixel counts");
   const double ms = ClContext::event_ms(ev);
   m.cl.record(kernel_name, ms);
   if (stats) {
     stats->render_ms = ms;
+    stats->readback_ms = readback_ms;
     stats->group_w = int(lx);
     stats->group_h = int(ly);
-    stats->sample_batch = m.sample_batch(mode != 0);
+    stats->sample_batch = m.sample_batch(skipping);
     stats->samples = 0;
     for (cl_uint n : samples) stats->samples += n;
     stats->bound_hits = bound_hits;

@@ -62,6 +62,7 @@ class EmptinessGrid {
   Dims dims_{0, 0, 0}, cells_{0, 0, 0};
   VoxelType type_ = VoxelType::UInt8;
   bool built_ = false, classified_ = false;
+  size_t allocated_cells_ = 0;
   cl::Buffer uploaded_, min_, max_, occupied_, summed_, next_visible_;
   EmptinessTimes times_;
 };

@@ -47,6 +47,11 @@ struct EssConfig {
   std::string label() const;
 };
 
+// `--structure auto`: the configuration the project's measurements show
+// fastest on the device class (docs/performance.md), for a grid of `cells`;
+// every choice renders bitwise the naive image.
+EssConfig auto_config(bool cpu, const Dims& cells);
+
 // The traversals a structure has (the first is its default).
 std::vector<Traversal> traversals_of(Structure s);
 // Fills the defaults of a structure's unset fields and throws tvray::Error
@@ -58,7 +63,7 @@ std::vector<EssConfig> all_configs(const std::vector<int>& kd_depths);
 
 // What the ESS render kernel needs of a built structure (non-owning).
 struct SkipView {
-  int mode = 0;                 // TVRAY_ESS_MODE of kernels/render_ess.cl
+  int method = 0;               // TVRAY_SKIP_* of kernels/tvray_skip_method.h (skip_method())
   const cl::Buffer* bytes = nullptr;
   int node_stride = 1;          // kd nodes: 8 (box8) or 2 (compact2)
   int cells[3] = {0, 0, 0};
@@ -66,11 +71,10 @@ struct SkipView {
   int depth = 0;                // octree depth D or kd max depth
   int stack_capacity = 1;       // entries per work-item (stack traversals)
   const cl::Buffer* mixed_cells = nullptr;  // kd-tree: cell occupancy to walk MIXED leaves by DDA
-  // The thesis's schedule, compositing each filled interval inside the
-  // traversal loop; by default runs of filled intervals are gathered and
-  // composited after it (same image, faster on GPUs). For tests and tuning.
-  bool inline_composite = false;
 };
+
+// The kernels' name of a structure and traversal (TVRAY_SKIP_*; TVRAY_SKIP_NONE for naive).
+int skip_method(Structure s, Traversal t);
 
 // Build times of one configuration's structures, phase by phase (ms).
 struct BuildReport {
@@ -94,6 +98,8 @@ class EmptySpaceSkipping {
   explicit EmptySpaceSkipping(ClContext& cl, int cell_size = 8);
   ~EmptySpaceSkipping();
   void build_grid(const Volume& volume);
+  // The same from a step already on the device (linear voxels of `type`).
+  void build_grid(const cl::Buffer& volume, const Dims& dims, VoxelType type);
   // `sampler`: the renderer's active sampler (Renderer::sampler()), whose
   // values the classification bounds.
   void classify(const TransferFunction& tf, const RenderSettings& settings, SamplerKind sampler);

@@ -77,8 +77,8 @@ class KdTree {
   // Summed search: depths with at most this many live nodes run
   // construct_depth_group (a work-group per node) instead of construct_depth
   // (a work-item per node); both build the same tree. Default: 4096 on GPUs,
-  // 0 on CPUs (where one work-item per node is already fastest); the
-  // developer variable TVRAY_KD_GROUP_NODES overrides the default.
+  // 0 on CPUs (where one work-item per node is already fastest);
+  // DeveloperOptions::kd_group_nodes overrides the default.
   void set_group_nodes_max(uint32_t nodes) { group_nodes_max_ = nodes; }
   uint32_t group_nodes_max() const { return group_nodes_max_; }
 

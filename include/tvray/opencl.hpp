@@ -29,20 +29,40 @@ void set_kernel_arg(cl::Kernel& k, cl_uint index, const T& value, const char* na
   cl_check(k.setArg(index, value), "clSetKernelArg", name);
 }
 
+// Developer knobs for measuring and tuning (docs/tuning.md). The defaults
+// are the product's; the CLI fills them from its documented developer flags,
+// and the core library reads no environment variable.
+struct DeveloperOptions {
+  std::string kernel_dir;     // build kernels from this folder instead of the embedded copies
+  std::string build_options;  // appended to every program's build options
+  bool build_log = false;     // print each build's log and its kernels' resource use
+  std::string dump_binaries;  // write each program binary (NVIDIA: PTX) into this folder
+  // Samples the compositing loop reads at once (naive, skipping); 0: the
+  // device class's default (host/core/renderer.cpp).
+  int sample_batch_naive = 0, sample_batch_skipping = 0;
+  int group_w = 0, group_h = 0;  // the render kernels' work-group shape; 0: the default
+  // kd-tree summed build: construct_depth_group for depths with at most this
+  // many live nodes; -1: the default (KdTree).
+  long kd_group_nodes = -1;
+};
+
 class ClContext {
  public:
-  // `selector`: "" (then $TVRAY_DEVICE, then the first GPU, then device 0),
-  // a global index, or a case-insensitive substring of "platform device".
-  explicit ClContext(const std::string& selector = "");
+  // `selector`: "" (the first GPU, else device 0), a global index, or a
+  // case-insensitive substring of "platform device".
+  explicit ClContext(const std::string& selector = "", const DeveloperOptions& developer = {});
 
   const DeviceInfo& info() const { return info_; }
   cl::Context& context() { return context_; }
   cl::CommandQueue& queue() { return queue_; }
   cl::Device& device() { return device_; }
   bool is_cpu() const { return is_cpu_; }
+  const DeveloperOptions& developer() const { return developer_; }
+  // Later builds and launches use the new knobs (tests sweep them).
+  void set_developer(const DeveloperOptions& developer) { developer_ = developer; }
 
   // Builds (and caches by name + options) a program from kernels/NAME: the
-  // embedded copy, or the file under $TVRAY_KERNEL_DIR if that is set. A
+  // embedded copy, or the file under developer().kernel_dir if that is set. A
   // failed build throws with the build log.
   cl::Program& program(const std::string& file, const std::string& options = "");
 
@@ -63,6 +83,7 @@ class ClContext {
   cl::Context context_;
   cl::CommandQueue queue_;
   bool is_cpu_ = false;
+  DeveloperOptions developer_;
   std::map<std::string, cl::Program> programs_;
   std::map<std::string, std::pair<double, int>> launches_;
 };

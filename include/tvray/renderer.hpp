@@ -47,18 +47,18 @@ void check_fits_device(const DeviceInfo& device, uint64_t bytes, const std::stri
 
 struct FrameStats {
   double upload_ms = 0, render_ms = 0;
+  double readback_ms = 0;  // image and counters back to the host (events)
   uint64_t samples = 0;
   uint64_t bound_hits = 0;  // rays stopped by a loop bound (sample count or traversal steps; should be 0)
   // Empty-space skipping only: nodes or cells visited, boxes met (sums over the image).
   uint64_t visited = 0, empty_boxes = 0, filled_boxes = 0;
   // The work-group shape the kernel ran with (pixels in x, y), and the
-  // samples its compositing loop reads at once (TVRAY_SAMPLE_BATCH).
+  // samples its compositing loop reads at once (DeveloperOptions::sample_batch_*).
   int group_w = 0, group_h = 0, sample_batch = 0;
   // Per pixel, row 0 at the top, filled if keep_pixel_counts is set before render().
   bool keep_pixel_counts = false;
   std::vector<uint32_t> pixel_samples, pixel_visited, pixel_empty_boxes, pixel_filled_boxes;
-  // The ray's chain of dependent sample reads: the batches it read (with
-  // group sampling, TVRAY_ESS_GROUP=1, the rounds until it ended).
+  // The ray's chain of dependent sample reads: the batches it read.
   std::vector<uint32_t> pixel_reads;
 };
 
@@ -72,7 +72,12 @@ class Renderer {
   SamplerKind sampler() const;
   VolumeLayout layout() const;  // the layout in use (Linear for images)
   // Uploads a step (replaces the previous one); returns upload ms (events).
-  double upload(const Volume& volume);
+  // With `on_device` (the step's voxels already on this device, linear, as
+  // StepPipeline holds them) nothing crosses the bus again: the buffer
+  // sampler reads that buffer itself, the image sampler copies it on the
+  // device, and only the bricked layout rebuilds from volume.bytes. Device
+  // allocations are kept while the dims and type stay.
+  double upload(const Volume& volume, const cl::Buffer* on_device = nullptr);
   void set_transfer_function(const TransferFunction& tf);
   // With `skip` (a structure of EmptySpaceSkipping over the same step), only
   // the intervals its traversal reports as non-empty are sampled; the image

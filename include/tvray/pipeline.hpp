@@ -1,0 +1,77 @@
+#pragma once
+// One time step's path through tvray, the same for `render`, `info` and
+// `bench`: read the step's file -> upload it once into a device volume that
+// the emptiness grid and the renderer share -> grid (min/max, classify,
+// summed table) -> structure build -> render -> read back. While a step
+// works, a second host thread reads the next step's file and a second queue
+// uploads it (non-blocking, from pinned host memory on GPUs) into the other
+// of two device volumes, allocated once per series.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "tvray/ess.hpp"
+#include "tvray/opencl.hpp"
+#include "tvray/renderer.hpp"
+#include "tvray/transfer_function.hpp"
+#include "tvray/volume.hpp"
+
+namespace tvray {
+
+// One step's phases (ms). read and wall are host clocks; upload, grid,
+// build, render and readback come from profiling events.
+struct StepTimes {
+  int step = 0;  // the series' time index
+  double read_ms = 0, upload_ms = 0, grid_ms = 0, build_ms = 0, render_ms = 0, readback_ms = 0;
+  double wait_ms = 0;  // the step's start waited this long for its read and upload
+  double wall_ms = 0;  // from the step's start to StepPipeline::finish_step()
+  // Of read + upload, the share that ran while the step before worked
+  // (0 for the first step, which nothing hides).
+  double upload_hidden_fraction = 0;
+};
+
+struct PipelineOptions {
+  SamplerKind sampler = SamplerKind::Auto;
+  VolumeLayout layout = VolumeLayout::Linear;
+  EssConfig structure;   // naive: no structure (and no grid unless `grid`)
+  bool auto_structure = false;  // replace `structure` by auto_config() for this device and series
+  int cell_size = 8;
+  bool grid = false;     // build and classify the emptiness grid even for naive (`tvray info`)
+  bool prefetch = true;  // overlap the next step's read and upload with this step's work
+};
+
+class StepPipeline {
+ public:
+  // `steps`: indices into `series`, in the order they are processed. The
+  // series, the context and the transfer function must outlive the pipeline.
+  StepPipeline(ClContext& cl, const VolumeSeries& series, std::vector<int> steps, const TransferFunction& tf,
+               const RenderSettings& settings, const PipelineOptions& options);
+  ~StepPipeline();
+
+  // Finishes the current step if that was not done, then makes the next
+  // step current: waits for its read and upload, starts the ones after it,
+  // binds it to the renderer and builds the grid and the structure. false
+  // when no step is left. A step whose file fails throws here, after every
+  // step before it has been processed.
+  bool next();
+  // The current step: its series index, host voxels and the renderer's view.
+  int index() const;
+  const Volume& volume() const;
+  // Renders the current step; its render and readback times add to the step's.
+  Image render(const Camera& camera, const RenderSettings& settings, FrameStats* stats = nullptr);
+  // Ends the current step's wall clock (call after its outputs are written).
+  const StepTimes& finish_step();
+  const StepTimes& times() const;
+
+  const EssConfig& structure() const;  // normalized
+  const BuildReport& build_report() const;  // the current step's grid and structure phases
+  Renderer& renderer();
+  EmptySpaceSkipping* skipping();  // nullptr without a grid
+  const SkipView* view() const;    // nullptr for naive
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tvray
