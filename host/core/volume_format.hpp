@@ -75,6 +75,9 @@ void byte_swap(uint8_t* p, uint64_t count, size_t size);
 // the renderer needs a single test; returns how many were non-finite.
 uint64_t fix_voxels(uint8_t* p, uint64_t count, VoxelType type, bool swap);
 
+// Min/max over finite voxels. Each add() keeps its extremes in the voxel type
+// and merges them once, so the loops stay tight: a step can hold 10^9 voxels
+// (scans and the raw writer run over every one).
 struct RangeAcc {
   double lo = std::numeric_limits<double>::infinity();
   double hi = -std::numeric_limits<double>::infinity();
@@ -83,13 +86,18 @@ struct RangeAcc {
   void add_typed(const uint8_t* p, uint64_t count) {
     if (count == 0) return;
     if constexpr (std::is_floating_point_v<T>) {
+      T mn = std::numeric_limits<T>::infinity(), mx = -mn;
       for (uint64_t i = 0; i < count; ++i) {
         T v;
         std::memcpy(&v, p + i * sizeof(T), sizeof(T));
-        if (!std::isfinite(v)) continue;
-        lo = std::min(lo, double(v));
-        hi = std::max(hi, double(v));
+        if (v - v == T(0)) {  // finite (NaN and Inf give NaN)
+          mn = v < mn ? v : mn;
+          mx = v > mx ? v : mx;
+        }
       }
+      if (mn > mx) return;  // nothing finite
+      lo = std::min(lo, double(mn));
+      hi = std::max(hi, double(mx));
     } else {
       T mn = std::numeric_limits<T>::max(), mx = std::numeric_limits<T>::lowest();
       for (uint64_t i = 0; i < count; ++i) {
@@ -115,7 +123,6 @@ struct RangeAcc {
     return {lo, hi};
   }
 };
-
 
 // ---- file descriptions --------------------------------------------------------------
 

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tvray/opencl.hpp"
+#include "tvray/raw_series_writer.hpp"  // what write_generated_series writes with
 #include "tvray/volume.hpp"
 
 namespace tvray {
@@ -128,24 +129,6 @@ class Generator {
   // seed, step, steps, dims[, droplet_step]}; `step` is the first step the
   // file holds.
   nlohmann::json sidecar_extra(int step) const;
-
- private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
-};
-
-// Writes the steps of a multi-step raw file one at a time, so a series larger
-// than memory can be written: RAW.tmp and NAME.json.tmp, renamed by finish().
-// The sidecar has the same keys as write_raw_with_sidecar's plus `extra`.
-// Destroying an unfinished writer removes the temporary files.
-class RawSeriesWriter {
- public:
-  RawSeriesWriter(const std::string& raw_path, int steps, const nlohmann::json& extra = nlohmann::json::object());
-  ~RawSeriesWriter();
-  RawSeriesWriter(const RawSeriesWriter&) = delete;
-  RawSeriesWriter& operator=(const RawSeriesWriter&) = delete;
-  void append(const Volume& step);  // same dims and type as the first
-  void finish();                    // after exactly `steps` appends
 
  private:
   struct Impl;

@@ -108,7 +108,8 @@ std::string suggested_transfer_function(const VolumeSeries& series);
 
 // Writes the steps (same dims and type) back to back as one raw file plus a
 // NAME.json sidecar beside it (dims, dtype, spacing, time_steps). The files
-// are written under temporary names and renamed. Used by the generator and tests.
+// are written under temporary names and renamed, through RawSeriesWriter
+// (tvray/raw_series_writer.hpp). Used by the generator and tests.
 void write_raw_with_sidecar(const std::vector<Volume>& steps, const std::string& raw_path);
 // Same, adding the keys of the JSON object `extra` (e.g. "transfer_function",
 // "generator") to the sidecar; a key the writer sets itself is an error.
