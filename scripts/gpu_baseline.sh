@@ -22,7 +22,7 @@ for v in 256 512; do
 done
 for l in $([ "${LEAN:-0}" = 1 ] || echo 8x8 16x8 16x16 32x4 32x8 64x2); do
   echo "local size $l"
-  TVRAY_LOCAL_SIZE=$l $T bench "$data/blobs_512.raw" --tf blobs --sizes 1024x1024 --samplers buffer,image --layouts linear,bricked --repeat 5 --orbit 2
+  $T bench "$data/blobs_512.raw" --tf blobs --sizes 1024x1024 --samplers buffer,image --layouts linear,bricked --repeat 5 --orbit 2 --work-group $l
 done > "$OUT/local_size_sweep.txt"
 # Generation time per step at the thesis's sizes (first and last step of each series).
 gen=$(mktemp -d)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One GPU call for issue 22 (exact classification, PoCL speed work), same
-# setup as scripts/gpu_ess.sh (BUILD made elsewhere with -DTVRAY_WITH_OIIO=OFF,
+# setup as scripts/gpu_baseline.sh (BUILD made elsewhere with -DTVRAY_WITH_OIIO=OFF,
 # the ICD loader in .gpu/lib; results in OUT/results.tgz):
 #   1. the structures against naive on blobs 256^3 under a ramp from 0 and
 #      on the flower 512^3 at 1024^2, kernels/ loaded from disk
