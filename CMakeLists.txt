@@ -35,7 +35,8 @@ add_custom_command(
 
 # Core library: volumes, OpenCL, rendering. Depends only on OpenCL, zlib and
 # header-only libraries; image files sit at the edge (image_io_*.cpp).
-file(GLOB TVRAY_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/core/*.cpp)
+file(GLOB TVRAY_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/core/*.cpp
+  ${CMAKE_SOURCE_DIR}/host/core/structures/*.cpp)
 add_library(tvray_core STATIC ${TVRAY_CORE_SOURCES} ${TVRAY_EMBEDDED})
 target_include_directories(tvray_core PUBLIC ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR})
 target_compile_definitions(tvray_core PUBLIC

@@ -3,11 +3,9 @@
 #include <map>
 #include <set>
 
-#include "kernels/tvray_skip_method.h"
-#include "tvray/distance_map.hpp"
+#include "kernels/kdtree.h"
 #include "tvray/error.hpp"
-#include "tvray/kdtree.hpp"
-#include "tvray/octree.hpp"
+#include "tvray/skip_structure.hpp"
 
 namespace tvray {
 
@@ -19,11 +17,6 @@ struct NameTable {
   const char* name;
 };
 
-const NameTable<Structure> kStructures[] = {{Structure::Naive, "naive"},
-                                            {Structure::Octree, "octree"},
-                                            {Structure::KdTree, "kdtree"},
-                                            {Structure::Macrocell, "macrocell"},
-                                            {Structure::DistMap, "distmap"}};
 const NameTable<Traversal> kTraversals[] = {{Traversal::None, "none"},     {Traversal::Restart, "restart"},
                                             {Traversal::Backtrack, "backtrack"}, {Traversal::Stack, "stack"},
                                             {Traversal::Dda, "dda"},       {Traversal::Leap, "leap"}};
@@ -51,38 +44,33 @@ const char* name_of(const NameTable<E> (&table)[N], E value) {
   return "?";
 }
 
-struct SkipMethod {
-  Structure structure;
-  Traversal traversal;
-  int method;
-};
-const SkipMethod kSkipMethods[] = {{Structure::Naive, Traversal::None, TVRAY_SKIP_NONE},
-                                   {Structure::Octree, Traversal::Restart, TVRAY_SKIP_OCTREE_RESTART},
-                                   {Structure::Octree, Traversal::Stack, TVRAY_SKIP_OCTREE_STACK},
-                                   {Structure::KdTree, Traversal::Restart, TVRAY_SKIP_KD_RESTART},
-                                   {Structure::KdTree, Traversal::Backtrack, TVRAY_SKIP_KD_BACKTRACK},
-                                   {Structure::KdTree, Traversal::Stack, TVRAY_SKIP_KD_STACK},
-                                   {Structure::Macrocell, Traversal::Dda, TVRAY_SKIP_MACROCELL_DDA},
-                                   {Structure::DistMap, Traversal::Leap, TVRAY_SKIP_DISTMAP_LEAP}};
-
-KdSlabSearch kd_search(SlabSearch s) { return s == SlabSearch::Scan ? KdSlabSearch::Scan : KdSlabSearch::Summed; }
-
 }  // namespace
 
-Structure parse_structure(const std::string& n) { return parse_name(kStructures, n, "--structure"); }
+Structure parse_structure(const std::string& n) {
+  std::string all;
+  for (const StructureInfo* info : registered_structures()) {
+    if (n == info->name) return info->structure;
+    all += (all.empty() ? "" : ", ") + std::string(info->name);
+  }
+  throw Error("--structure: unknown name '" + n + "' (" + all + ")");
+}
 Traversal parse_traversal(const std::string& n) { return parse_name(kTraversals, n, "--traversal"); }
 NodeLayout parse_node_layout(const std::string& n) { return parse_name(kLayouts, n, "--node-layout"); }
 SlabSearch parse_slab_search(const std::string& n) { return parse_name(kSearches, n, "--slab-search"); }
 MixedLeaves parse_mixed_leaves(const std::string& n) { return parse_name(kMixed, n, "--mixed-leaves"); }
-const char* structure_name(Structure s) { return name_of(kStructures, s); }
+const char* structure_name(Structure s) {
+  for (const StructureInfo* info : registered_structures())
+    if (info->structure == s) return info->name;
+  return "?";
+}
 const char* traversal_name(Traversal t) { return name_of(kTraversals, t); }
 const char* node_layout_name(NodeLayout l) { return name_of(kLayouts, l); }
 const char* slab_search_name(SlabSearch s) { return name_of(kSearches, s); }
 const char* mixed_leaves_name(MixedLeaves m) { return name_of(kMixed, m); }
 
 int skip_method(Structure s, Traversal t) {
-  for (const SkipMethod& m : kSkipMethods)
-    if (m.structure == s && m.traversal == t) return m.method;
+  for (const auto& [traversal, method] : structure_info(s).methods)
+    if (traversal == t) return method;
   throw Error(std::string("no skipping method for ") + structure_name(s) + "/" + traversal_name(t));
 }
 
@@ -123,19 +111,9 @@ EssConfig auto_config(bool cpu, const Dims& cells) {
 }
 
 std::vector<Traversal> traversals_of(Structure s) {
-  switch (s) {
-    case Structure::Naive:
-      return {Traversal::None};
-    case Structure::Octree:
-      return {Traversal::Stack, Traversal::Restart};
-    case Structure::KdTree:
-      return {Traversal::Stack, Traversal::Restart, Traversal::Backtrack};
-    case Structure::Macrocell:
-      return {Traversal::Dda};
-    case Structure::DistMap:
-      return {Traversal::Leap};
-  }
-  return {};
+  std::vector<Traversal> out;
+  for (const auto& m : structure_info(s).methods) out.push_back(m.first);
+  return out;
 }
 
 EssConfig normalized(EssConfig c) {
@@ -167,12 +145,12 @@ EssConfig normalized(EssConfig c) {
 
 std::vector<EssConfig> all_configs(const std::vector<int>& kd_depths) {
   std::vector<EssConfig> out;
-  for (const auto& s : kStructures) {
-    for (Traversal t : traversals_of(s.value)) {
+  for (const StructureInfo* info : registered_structures()) {
+    for (Traversal t : traversals_of(info->structure)) {
       EssConfig c;
-      c.structure = s.value;
+      c.structure = info->structure;
       c.traversal = t;
-      if (s.value != Structure::KdTree) {
+      if (info->structure != Structure::KdTree) {
         out.push_back(normalized(c));
         continue;
       }
@@ -196,28 +174,26 @@ struct EmptySpaceSkipping::Impl {
   EmptinessGrid grid;
   bool built = false, classified = false;
   double minmax_ms = 0;
-  Octree octree;
-  bool have_octree = false;
-  DistanceMap distmap;
-  bool have_distmap = false;
-  // kd-trees by (max depth, slab search): the tree is the same for both
-  // searches, the build time is not.
-  // They outlive a step (drop_structures) as octree and distmap do, so the
-  // next step's build reuses their node arrays.
-  std::map<std::pair<int, int>, std::unique_ptr<KdTree>> kdtrees;
-  std::set<std::pair<int, int>> kd_current;  // built for the current step and TF
+  // One instance per StructureInfo::instance_key (a kd-tree per depth and
+  // search). They outlive a step: the next step updates them in their
+  // arrays (SkipStructure::update; by default a rebuild).
+  std::map<std::string, std::unique_ptr<SkipStructure>> structures;
+  std::set<std::string> current;  // built or updated for the current step and TF
 
-  Impl(ClContext& c, int cell_size) : cl(c), grid(c, cell_size), octree(c), distmap(c) {}
+  Impl(ClContext& c, int cell_size) : cl(c), grid(c, cell_size) {}
 
-  void drop_structures() {
-    have_octree = have_distmap = false;
-    kd_current.clear();
-  }
+  void drop_structures() { current.clear(); }
   void grid_built() {
     minmax_ms = grid.times().minmax_ms;
     built = true;
     classified = false;
     drop_structures();
+  }
+  // The instance serving `c`, or nullptr if it is not built for this step.
+  const SkipStructure* prepared(const EssConfig& c) const {
+    const std::string key = structure_info(c.structure).instance_key(c);
+    auto it = structures.find(key);
+    return it != structures.end() && current.count(key) ? it->second.get() : nullptr;
   }
 };
 
@@ -253,110 +229,36 @@ BuildReport EmptySpaceSkipping::prepare(const EssConfig& config, bool rebuild) {
   if (!m.classified) throw Error("EmptySpaceSkipping::prepare called before classify");
   r.phases.push_back({"minmax", m.minmax_ms});
   r.phases.push_back({"classify", m.grid.times().classify_ms});
-  switch (c.structure) {
-    case Structure::Octree:
-      if (!m.have_octree || rebuild) {
-        m.octree.build(m.grid);
-        m.have_octree = true;
-      }
-      r.phases.push_back({"octree", m.octree.times().total_ms()});
-      break;
-    case Structure::KdTree: {
-      r.phases.push_back({"summed", m.grid.times().summed_ms});
-      const std::pair<int, int> key{c.max_depth, int(c.slab_search)};
-      auto& tree = m.kdtrees[key];
-      if (!tree) tree = std::make_unique<KdTree>(m.cl);
-      if (!m.kd_current.count(key) || rebuild) {
-        tree->build(m.grid, c.max_depth, kd_search(c.slab_search));
-        m.kd_current.insert(key);
-      }
-      r.phases.push_back({std::string("kdtree_") + slab_search_name(c.slab_search), tree->times().total_ms()});
-      r.kd_depth_ms = tree->times().depth_ms;
-      r.kd_live = tree->times().live;
-      break;
-    }
-    case Structure::Macrocell:
-      break;  // walks the grid's occupancy itself
-    case Structure::DistMap:
-      if (!m.have_distmap || rebuild) {
-        m.distmap.build(m.grid);
-        m.have_distmap = true;
-      }
-      r.phases.push_back({"distmap", m.distmap.times().total_ms()});
-      break;
-    default:
-      break;
+  const StructureInfo& info = structure_info(c.structure);
+  const std::string key = info.instance_key(c);
+  std::unique_ptr<SkipStructure>& s = m.structures[key];
+  if (!s) {
+    s = info.make(m.cl);
+    s->build(m.grid, c);
+  } else if (rebuild) {
+    s->build(m.grid, c);
+  } else if (!m.current.count(key)) {
+    s->update(m.grid, c);  // the instance holds an earlier step's structure
   }
+  m.current.insert(key);
+  s->report(m.grid, r);
   return r;
 }
 
 bool EmptySpaceSkipping::view(const EssConfig& config, SkipView& v) const {
-  const Impl& m = *impl_;
   const EssConfig c = normalized(config);
   if (c.structure == Structure::Naive) return false;
-  const Dims& cells = m.grid.cells();
-  v = SkipView{};
-  v.cells[0] = int(cells.x);
-  v.cells[1] = int(cells.y);
-  v.cells[2] = int(cells.z);
-  v.cell_size = m.grid.cell_size();
-  v.method = skip_method(c.structure, c.traversal);
-  switch (c.structure) {
-    case Structure::Octree:
-      if (!m.have_octree) throw Error("EmptySpaceSkipping::view: octree not prepared");
-      if (m.octree.depth() > 10)
-        throw Error("octree of depth " + std::to_string(m.octree.depth()) +
-                    ": the traversals support at most 1024 cells per axis (use a larger --cell-size)");
-      v.bytes = &m.octree.nodes();
-      v.depth = m.octree.depth();
-      // Only the stack traversal has a stack: __local memory it does not use
-      // would still cut the work-groups a GPU core can hold.
-      if (c.traversal == Traversal::Stack) v.stack_capacity = 3 * v.depth + 1;
-      break;
-    case Structure::KdTree: {
-      auto it = m.kdtrees.find({c.max_depth, int(c.slab_search)});
-      if (it == m.kdtrees.end() || !m.kd_current.count(it->first))
-        throw Error("EmptySpaceSkipping::view: kd-tree not prepared");
-      const bool box8 = c.node_layout == NodeLayout::Box8;
-      v.bytes = box8 ? &it->second->box8_buffer() : &it->second->compact2_buffer();
-      v.node_stride = box8 ? 8 : 2;
-      v.depth = c.max_depth;
-      if (c.traversal == Traversal::Stack) v.stack_capacity = c.max_depth + 1;
-      if (c.mixed_leaves == MixedLeaves::Dda) v.mixed_cells = &m.grid.occupied_buffer();
-      break;
-    }
-    case Structure::Macrocell:
-      v.bytes = &m.grid.occupied_buffer();
-      break;
-    case Structure::DistMap:
-      if (!m.have_distmap) throw Error("EmptySpaceSkipping::view: distance map not prepared");
-      v.bytes = &m.distmap.distances();
-      break;
-    default:
-      return false;
-  }
+  const SkipStructure* s = impl_->prepared(c);
+  if (!s) throw Error(std::string("EmptySpaceSkipping::view: ") + structure_name(c.structure) + " not prepared");
+  v = s->bind(impl_->grid, c);
   return true;
 }
 
 uint64_t EmptySpaceSkipping::structure_bytes(const EssConfig& config) const {
-  const Impl& m = *impl_;
   const EssConfig c = normalized(config);
-  switch (c.structure) {
-    case Structure::Octree:
-      return m.octree.size_bytes();
-    case Structure::KdTree: {
-      auto it = m.kdtrees.find({c.max_depth, int(c.slab_search)});
-      if (it == m.kdtrees.end() || !m.kd_current.count(it->first)) return 0;
-      const uint64_t nodes = uint64_t(it->second->slot_count()) * (c.node_layout == NodeLayout::Box8 ? 8u : 2u);
-      return nodes + (c.mixed_leaves == MixedLeaves::Dda ? m.grid.cells().count() : 0u);
-    }
-    case Structure::Macrocell:
-      return m.grid.cells().count();
-    case Structure::DistMap:
-      return m.grid.cells().count();
-    default:
-      return 0;
-  }
+  if (c.structure == Structure::Naive) return 0;
+  const SkipStructure* s = impl_->prepared(c);
+  return s ? s->bytes(impl_->grid, c) : 0;
 }
 
 }  // namespace tvray
