@@ -68,14 +68,16 @@ struct EssBenchOptions {
   int repeat = 5, build_repeat = 3, orbit = 4, cell_size = 8, cells_per_axis = 0;
 };
 
-// Every requested structure configuration on one volume and camera set, in
-// one process: build phases, render medians, samples against the ideal
-// count, visits, bytes, and bitwise equality with the naive image.
 // Writes PATH.tmp and renames it; removes the temporary and throws naming
 // the file on failure, so no half-written JSON is left.
 void write_json_atomically(const nlohmann::json& doc, const std::string& path);
 
-int run_ess_bench(const EssBenchOptions& o, const VolumeSeries& series, const TransferFunction& tf,
-                  RenderSettings base, double fit_distance);
+// Every requested structure configuration on one volume and camera set, in
+// one process: build phases, render medians, samples against the ideal
+// count, visits, bytes, and bitwise equality with the naive image. Prints the
+// table and returns the JSON document (the caller writes it; o.json_path
+// only gets its folder made up front, so a bad path fails before the work).
+nlohmann::json run_ess_bench(const EssBenchOptions& o, const VolumeSeries& series, const TransferFunction& tf,
+                             RenderSettings base, double fit_distance);
 
 }  // namespace tvray

@@ -233,8 +233,8 @@ float max_abs_diff(const Image& a, const Image& b) {
 
 }  // namespace
 
-int run_ess_bench(const EssBenchOptions& o, const VolumeSeries& series, const TransferFunction& tf,
-                  RenderSettings base, double fit_distance) {
+json run_ess_bench(const EssBenchOptions& o, const VolumeSeries& series, const TransferFunction& tf,
+                   RenderSettings base, double fit_distance) {
   if (o.repeat < 1 || o.orbit < 1 || o.build_repeat < 1)
     throw Error("bench: --repeat, --build-repeat and --orbit must be >= 1");
   const std::vector<EssConfig> configs = requested_configs(o);
@@ -471,8 +471,7 @@ int run_ess_bench(const EssBenchOptions& o, const VolumeSeries& series, const Tr
               {"cameras", cams.size()},
               {"transfer_function", tf.name},
               {"results", results}};
-  if (!o.json_path.empty()) write_json_atomically(doc, o.json_path);
-  return 0;
+  return doc;
 }
 
 void write_json_atomically(const nlohmann::json& doc, const std::string& path) {

@@ -36,14 +36,16 @@ struct SeriesOptions {
   std::string input, dims, type, spacing, time;
   bool strict = false;
 
-  void add(CLI::App* cmd) {
-    cmd->add_option("input", input, "Volume file (.raw, .nrrd, .nhdr, .nii, .nii.gz) or printf pattern such as step_%03d.raw")
-        ->required();
+  CLI::Option* add(CLI::App* cmd, bool input_required = true) {
+    CLI::Option* in =
+        cmd->add_option("input", input, "Volume file (.raw, .nrrd, .nhdr, .nii, .nii.gz) or printf pattern such as step_%03d.raw");
+    if (input_required) in->required();
     cmd->add_option("--dims", dims, "Raw dims X,Y,Z (else from NAME_XxYxZ_TYPE.raw or the JSON sidecar)");
     cmd->add_option("--type", type, "Raw voxel type: uint8|uint16|int16|float32");
     cmd->add_option("--spacing", spacing, "Voxel spacing SX,SY,SZ (default from header/sidecar, else 1,1,1)");
     cmd->add_option("--time", time, "Steps FIRST:LAST[:STRIDE] (pattern numbers, or indices into a 4-D file)");
     cmd->add_flag("--strict", strict, "Reject NaN/Inf voxels instead of rendering them transparent");
+    return in;
   }
 
   SeriesSpec spec() const {
@@ -391,7 +393,9 @@ struct BenchOptions {
 // Naive-renderer baseline: median render ms (profiling events) over
 // `repeat` runs after a warm-up, per sampler and image size, on the same
 // data and cameras in one process, so ratios between rows are meaningful.
-int run_bench(BenchOptions& o, bool baseline) {
+// Without `baseline`, the structure benchmark (run_ess_bench). Prints the
+// table and returns the JSON document --json writes.
+json run_bench(BenchOptions& o, bool baseline) {
   if (o.repeat < 1 || o.orbit < 1) throw Error("bench: --repeat and --orbit must be >= 1");
   VolumeSeries series = VolumeSeries::open(o.series.spec());
   Volume vol = series.load(0);
@@ -465,8 +469,61 @@ int run_bench(BenchOptions& o, bool baseline) {
               {"repeat", o.repeat},
               {"cameras", o.orbit},
               {"results", results}};
-  if (!o.json_path.empty()) write_json_atomically(doc, o.json_path);
-  return 0;
+  return doc;
+}
+
+// The options of one bench run, on `tvray bench` itself and on the fresh
+// parser each run of a suite gets (one definition, so a suite's "args" are
+// exactly the command line's).
+void add_bench_options(CLI::App* cmd, BenchOptions& o, bool input_required) {
+  o.series.add(cmd, input_required);
+  cmd->add_option("--tf", o.tf, "Transfer function (default: the sidecar's suggestion, else grayscale)");
+  cmd->add_option("--range", o.range, "Value range: auto or LO:HI")->capture_default_str();
+  cmd->add_option("--sizes", o.sizes, "Image sizes, comma separated")->capture_default_str();
+  cmd->add_option("--samplers", o.samplers, "Samplers, comma separated (image skipped without image support)")
+      ->capture_default_str();
+  cmd->add_option("--layouts", o.layouts, "Buffer layouts, comma separated: linear,bricked")->capture_default_str();
+  add_sampling_options(cmd, o.settings);
+  cmd->add_option("--max-samples", o.settings.max_samples,
+                  "Per-ray sample bound (default: the box diagonal's samples; rays it stops are counted)")
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
+  cmd->add_option("--repeat", o.repeat, "Timed renders per camera after one warm-up")->capture_default_str();
+  cmd->add_option("--orbit", o.orbit, "Number of cameras around the volume")->capture_default_str();
+  o.ess.device.add(cmd);
+  cmd->add_option("--json", o.json_path, "Write the results as JSON");
+  const size_t first_structure_option = cmd->get_options().size();
+  cmd->add_option("--structures", o.ess.structures,
+                  "Structures, comma separated: naive,octree,kdtree,macrocell,distmap (default: all)");
+  cmd->add_option("--traversals", o.ess.traversals,
+                  "Traversals, comma separated: restart,backtrack,stack,dda,leap (default: all)");
+  cmd->add_option("--node-layouts", o.ess.node_layouts, "kd-tree node layouts: box8,compact2 (default: both)");
+  cmd->add_option("--slab-searches", o.ess.slab_searches, "kd-tree slab searches: scan,summed (default: both)");
+  cmd->add_option("--mixed-leaves", o.ess.mixed_leaves,
+                  "kd-tree MIXED leaves (max depth, empty cells inside): composite,dda (default: both)");
+  cmd->add_option("--max-depths", o.ess.max_depths, "kd-tree max depths")->capture_default_str();
+  cmd->add_option("--cell-size", o.ess.cell_size, "Emptiness cell size in voxels")->capture_default_str()
+      ->check(CLI::Range(1, 256));
+  cmd->add_option("--cells-per-axis", o.ess.cells_per_axis,
+                  "Cells along the longest axis instead of --cell-size (thesis: 64)");
+  cmd->add_option("--cameras", o.ess.cameras_file, "JSON list of cameras (the forms --camera takes)");
+  cmd->add_option("--sampler", o.ess.sampler, "Sampler of the structure benchmark: auto|image|buffer")
+      ->capture_default_str();
+  cmd->add_option("--build-repeat", o.ess.build_repeat, "Timed builds per structure after one warm-up")
+      ->capture_default_str();
+  std::vector<CLI::Option*> structure_options = cmd->get_options();  // a copy: every option so far
+  structure_options.erase(structure_options.begin(), structure_options.begin() + long(first_structure_option));
+  cmd->add_flag("--baseline", "Naive renderer only, per sampler and layout (the foundation's baseline; implied by "
+                              "--samplers or --layouts)");
+  // The baseline runs no structure, so a structure option next to it would
+  // be ignored silently: refuse the pair instead.
+  for (CLI::Option* structure_option : structure_options)
+    for (const char* baseline_option : {"--baseline", "--samplers", "--layouts"})
+      cmd->get_option(baseline_option)->excludes(structure_option);
+}
+
+// --baseline, or an option only the baseline takes.
+bool wants_baseline(const CLI::App* cmd) {
+  return cmd->count("--baseline") + cmd->count("--samplers") + cmd->count("--layouts") > 0;
 }
 
 }  // namespace
@@ -544,49 +601,7 @@ int main(int argc, char** argv) {
 
   BenchOptions bo;
   CLI::App* bench = app.add_subcommand("bench", "Benchmark the renderer on one volume (medians of repeated runs)");
-  bo.series.add(bench);
-  bench->add_option("--tf", bo.tf, "Transfer function (default: the sidecar's suggestion, else grayscale)");
-  bench->add_option("--range", bo.range, "Value range: auto or LO:HI")->capture_default_str();
-  bench->add_option("--sizes", bo.sizes, "Image sizes, comma separated")->capture_default_str();
-  bench->add_option("--samplers", bo.samplers, "Samplers, comma separated (image skipped without image support)")
-      ->capture_default_str();
-  bench->add_option("--layouts", bo.layouts, "Buffer layouts, comma separated: linear,bricked")->capture_default_str();
-  add_sampling_options(bench, bo.settings);
-  bench->add_option("--max-samples", bo.settings.max_samples,
-                    "Per-ray sample bound (default: the box diagonal's samples; rays it stops are counted)")
-      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
-  bench->add_option("--repeat", bo.repeat, "Timed renders per camera after one warm-up")->capture_default_str();
-  bench->add_option("--orbit", bo.orbit, "Number of cameras around the volume")->capture_default_str();
-  bo.ess.device.add(bench);
-  bench->add_option("--json", bo.json_path, "Write the results as JSON");
-  const size_t first_structure_option = bench->get_options().size();
-  bench->add_option("--structures", bo.ess.structures,
-                    "Structures, comma separated: naive,octree,kdtree,macrocell,distmap (default: all)");
-  bench->add_option("--traversals", bo.ess.traversals,
-                    "Traversals, comma separated: restart,backtrack,stack,dda,leap (default: all)");
-  bench->add_option("--node-layouts", bo.ess.node_layouts, "kd-tree node layouts: box8,compact2 (default: both)");
-  bench->add_option("--slab-searches", bo.ess.slab_searches, "kd-tree slab searches: scan,summed (default: both)");
-  bench->add_option("--mixed-leaves", bo.ess.mixed_leaves,
-                    "kd-tree MIXED leaves (max depth, empty cells inside): composite,dda (default: both)");
-  bench->add_option("--max-depths", bo.ess.max_depths, "kd-tree max depths")->capture_default_str();
-  bench->add_option("--cell-size", bo.ess.cell_size, "Emptiness cell size in voxels")->capture_default_str()
-      ->check(CLI::Range(1, 256));
-  bench->add_option("--cells-per-axis", bo.ess.cells_per_axis,
-                    "Cells along the longest axis instead of --cell-size (thesis: 64)");
-  bench->add_option("--cameras", bo.ess.cameras_file, "JSON list of cameras (the forms --camera takes)");
-  bench->add_option("--sampler", bo.ess.sampler, "Sampler of the structure benchmark: auto|image|buffer")
-      ->capture_default_str();
-  bench->add_option("--build-repeat", bo.ess.build_repeat, "Timed builds per structure after one warm-up")
-      ->capture_default_str();
-  std::vector<CLI::Option*> structure_options = bench->get_options();  // a copy: every option so far
-  structure_options.erase(structure_options.begin(), structure_options.begin() + long(first_structure_option));
-  bench->add_flag("--baseline", "Naive renderer only, per sampler and layout (the foundation's baseline; implied by "
-                                "--samplers or --layouts)");
-  // The baseline runs no structure, so a structure option next to it would
-  // be ignored silently: refuse the pair instead.
-  for (CLI::Option* structure_option : structure_options)
-    for (const char* baseline_option : {"--baseline", "--samplers", "--layouts"})
-      bench->get_option(baseline_option)->excludes(structure_option);
+  add_bench_options(bench, bo, true);
   bench->footer("Examples:\n"
                 "  tvray bench data/generated/flower_1024x1024x1024x1_uint8.raw --sizes 1024x1024 \\\n"
                 "      --structures naive,octree,kdtree,macrocell,distmap --max-depths 18,24 --json out/bench.json\n"
@@ -607,8 +622,11 @@ int main(int argc, char** argv) {
     if (devices->parsed()) return run_devices();
     if (tf_cmd->parsed()) return run_tf(tf_name);
     if (info->parsed()) return run_info(io, info_device, info_tf, info_cell, info_json);
-    if (bench->parsed())
-      return run_bench(bo, bench->count("--baseline") + bench->count("--samplers") + bench->count("--layouts") > 0);
+    if (bench->parsed()) {
+      const json doc = run_bench(bo, wants_baseline(bench));
+      if (!bo.json_path.empty()) write_json_atomically(doc, bo.json_path);
+      return 0;
+    }
     if (generate_cmd.parsed()) return generate_cmd.run();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tvray: error: %s\n", e.what());
