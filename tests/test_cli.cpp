@@ -797,3 +797,180 @@ TEST_CASE("bench --baseline still measures the naive renderer per sampler and la
     }
   }
 }
+
+namespace {
+
+// kBenchSmall as a suite's "args" list.
+nlohmann::json bench_small_args() {
+  nlohmann::json args = nlohmann::json::array();
+  std::stringstream ss(kBenchSmall);
+  std::string word;
+  while (ss >> word) args.push_back(word);
+  return args;
+}
+
+// The field names of an object, sorted.
+std::set<std::string> keys(const nlohmann::json& object) {
+  std::set<std::string> out;
+  for (const auto& item : object.items()) out.insert(item.key());
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("bench --suite runs a list of benches, records each run and keeps what finished", "[cli][bench][suite]") {
+  const std::string vol = blobs_volume();
+  const std::string dir = tmp("bench_suite");
+  fs::remove_all(dir);
+  fs::create_directories(dir + "/suites");
+  const std::string suite_path = dir + "/suites/suite.json", out = dir + "/out/suite.json";
+  nlohmann::json structures = bench_small_args();
+  for (const char* a : {"--structures", "naive,kdtree,distmap", "--traversals", "none,stack,leap", "--node-layouts",
+                        "box8", "--slab-searches", "summed", "--mixed-leaves", "dda"})
+    structures.push_back(a);
+  const nlohmann::json baseline = {"--baseline", "--sizes", "24x24", "--orbit", "2", "--repeat", "1"};
+  const auto write_suite = [&](const nlohmann::json& suite) { std::ofstream(suite_path) << suite.dump(2); };
+  // The input of a run is relative to the suite file's folder.
+  const std::string relative_vol = "../../" + fs::path(vol).filename().string();
+  const nlohmann::json two = {{"name", "two"},
+                              {"runs",
+                               {{{"name", "structures"}, {"input", vol}, {"args", structures}},
+                                {{"name", "baseline"}, {"input", relative_vol}, {"args", baseline}}}}};
+
+  SECTION("two runs: each result is the document the single bench writes") {
+    write_suite(two);
+    Run r = tvray("bench --suite " + suite_path + " --json " + out);
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    const auto doc = read_json(out);
+    CHECK_FALSE(fs::exists(out + ".tmp"));
+    CHECK(doc["suite"] == "two");
+    CHECK(doc["complete"] == true);
+    CHECK(doc["device"].is_string());
+    REQUIRE(doc["runs"].size() == 2);
+    std::vector<std::string> single_args;
+    for (const nlohmann::json& args : {structures, baseline}) {
+      std::string line;
+      for (const auto& a : args) line += " " + a.get<std::string>();
+      single_args.push_back(line);
+    }
+    for (size_t i = 0; i < 2; ++i) {
+      const auto& run = doc["runs"][i];
+      INFO(run.dump());
+      CHECK(run["name"] == two["runs"][i]["name"]);
+      CHECK(run["args"] == two["runs"][i]["args"]);
+      CHECK(run["status"] == "ok");
+      CHECK_FALSE(run.contains("error"));
+      CHECK(run["seconds"].get<double>() >= 0);
+      CHECK(fs::equivalent(run["input"].get<std::string>(), vol));
+      CHECK(run["result"]["device"] == doc["device"]);
+      // The same run alone: the same fields and the same work, row by row.
+      const std::string single = dir + "/single_" + std::to_string(i) + ".json";
+      Run s = tvray("bench " + vol + single_args[i] + " --json " + single);
+      INFO(s.err);
+      REQUIRE(s.status == 0);
+      const auto alone = read_json(single);
+      const auto& result = run["result"];
+      CHECK(keys(result) == keys(alone));
+      CHECK(result["input"] == run["input"]);
+      REQUIRE(result["results"].size() == alone["results"].size());
+      for (size_t k = 0; k < alone["results"].size(); ++k) {
+        const auto &a = alone["results"][k], &b = result["results"][k];
+        CHECK(keys(a) == keys(b));
+        for (const char* field : {"structure", "traversal", "sampler", "width", "height", "samples"})
+          CHECK(a[field] == b[field]);
+        if (i == 0) CHECK(b["bitwise_equal_naive"] == true);
+      }
+    }
+    CHECK(doc["runs"][0]["result"]["results"].size() == 3);
+    CHECK(doc["runs"][1]["result"]["results"][0]["structure"] == "naive");
+    // Each run's table, headed by its name.
+    CHECK_THAT(r.out, Catch::Contains("== structures (1/2)") && Catch::Contains("== baseline (2/2)"));
+  }
+  SECTION("a run that fails is recorded with its error; the others still run; the exit is non-zero") {
+    write_suite({{"name", "broken"},
+                 {"runs",
+                  {{{"name", "missing"}, {"input", "no_such_volume.raw"}, {"args", baseline}},
+                   {{"name", "bad_option"}, {"input", vol}, {"args", {"--frobnicate", "3"}}},
+                   {{"name", "fine"}, {"input", vol}, {"args", baseline}}}}});
+    Run r = tvray("bench --suite " + suite_path + " --json " + out);
+    INFO(r.err);
+    CHECK(r.status == 1);
+    const auto doc = read_json(out);
+    const auto& runs = doc["runs"];
+    REQUIRE(runs.size() == 3);
+    CHECK(runs[0]["status"] == "failed");
+    CHECK_THAT(runs[0]["error"].get<std::string>(), Catch::Contains("no_such_volume.raw"));
+    CHECK_FALSE(runs[0].contains("result"));
+    CHECK(runs[1]["status"] == "failed");
+    CHECK_THAT(runs[1]["error"].get<std::string>(), Catch::Contains("frobnicate"));
+    CHECK(runs[2]["status"] == "ok");
+    CHECK(runs[2]["result"]["results"].size() >= 2);
+    CHECK(doc["complete"] == true);
+    CHECK_THAT(r.err, Catch::Contains("no_such_volume.raw") && Catch::Contains("1 ok, 2 failed"));
+  }
+  SECTION("a time limit of 0 starts nothing and still writes the suite's JSON") {
+    write_suite(two);
+    Run r = tvray("bench --suite " + suite_path + " --time-limit 0 --json " + out);
+    INFO(r.err);
+    CHECK(r.status == 0);
+    const auto doc = read_json(out);
+    CHECK(doc["time_limit_s"] == 0);
+    REQUIRE(doc["runs"].size() == 2);
+    for (const auto& run : doc["runs"]) {
+      INFO(run.dump());
+      CHECK(run["status"] == "skipped (time limit)");
+      CHECK_FALSE(run.contains("result"));
+    }
+    CHECK(r.out.find("==") == std::string::npos);
+  }
+  SECTION("the file's time limit: the first run starts, a later one only if it can end in time") {
+    nlohmann::json suite = two;
+    suite["time_limit_s"] = 0.001;  // any run takes longer: the second may not start
+    write_suite(suite);
+    Run r = tvray("bench --suite " + suite_path + " --json " + out);
+    INFO(r.err);
+    CHECK(r.status == 0);
+    const auto doc = read_json(out);
+    REQUIRE(doc["runs"].size() == 2);
+    CHECK(doc["runs"][0]["status"] == "ok");
+    CHECK(doc["runs"][0]["result"]["results"].size() == 3);
+    CHECK(doc["runs"][1]["status"] == "skipped (time limit)");
+    // --time-limit overrides the file's.
+    Run all = tvray("bench --suite " + suite_path + " --time-limit 600 --json " + out);
+    INFO(all.err);
+    CHECK(all.status == 0);
+    CHECK(read_json(out)["runs"][1]["status"] == "ok");
+  }
+  SECTION("generate makes a missing input with tvray generate's options") {
+    const std::string made = dir + "/suites/gen/blobs_16.raw";
+    write_suite({{"name", "generated"},
+                 {"runs",
+                  {{{"name", "blobs16"},
+                    {"input", "gen/blobs_16.raw"},
+                    {"generate", {"blobs", "--dims", "16,16,16", "--steps", "1"}},
+                    {"args", baseline}}}}});
+    Run r = tvray("bench --suite " + suite_path + " --json " + out);
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    CHECK(fs::file_size(made) == 16 * 16 * 16);
+    const auto doc = read_json(out);
+    CHECK(doc["runs"][0]["status"] == "ok");
+    CHECK(doc["runs"][0]["result"]["dims"] == nlohmann::json({16, 16, 16}));
+  }
+  SECTION("--suite takes no run options; --time-limit needs --suite; a bad suite file is one line") {
+    write_suite(two);
+    Run r = tvray("bench --suite " + suite_path + " --structures naive --json " + out);
+    require_one_line_error(r, "excludes");
+    CHECK_THAT(r.err, Catch::Contains("--structures"));
+    require_one_line_error(tvray("bench " + vol + " --suite " + suite_path + " --json " + out), "excludes");
+    require_one_line_error(tvray("bench " + vol + " --time-limit 5" + kBenchSmall), "--suite");
+    require_one_line_error(tvray("bench" + kBenchSmall), "--suite");
+    std::ofstream(suite_path) << "{\"name\": \"x\", \"runs\": [{\"name\": \"a\", \"input\": }]}";
+    require_one_line_error(tvray("bench --suite " + suite_path + " --json " + out), "suite.json");
+    write_suite({{"name", "x"}, {"runs", {{{"name", "a"}, {"input", vol}, {"arg", baseline}}}}});
+    require_one_line_error(tvray("bench --suite " + suite_path + " --json " + out), "arg");
+    require_one_line_error(tvray("bench --suite " + dir + "/no_suite.json --json " + out), "no_suite.json");
+    CHECK_FALSE(fs::exists(out));
+  }
+}

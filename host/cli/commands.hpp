@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdint>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -79,5 +80,21 @@ void write_json_atomically(const nlohmann::json& doc, const std::string& path);
 // only gets its folder made up front, so a bad path fails before the work).
 nlohmann::json run_ess_bench(const EssBenchOptions& o, const VolumeSeries& series, const TransferFunction& tf,
                              RenderSettings base, double fit_distance);
+
+// `tvray bench --suite FILE` (host/cli/bench_suite.cpp): a named list of
+// bench runs from a JSON file, in one process. OUT (json_path) is rewritten
+// after every run, so a suite that is killed still leaves what finished.
+struct SuiteOptions {
+  std::string path, json_path, device;
+  double time_limit_s = -1;  // < 0: the suite file's time_limit_s, else none
+};
+
+// One bench run: ARGS are `tvray bench`'s own command line (input first),
+// parsed by the same option definitions; returns the run's JSON document.
+using BenchRunner = std::function<nlohmann::json(const std::vector<std::string>& args)>;
+
+// Returns 0 when every run that started finished, 1 when one failed.
+// Throws tvray::Error for a suite file it cannot read or that is malformed.
+int run_bench_suite(const SuiteOptions& o, const BenchRunner& run_one);
 
 }  // namespace tvray

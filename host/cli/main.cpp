@@ -526,6 +526,23 @@ bool wants_baseline(const CLI::App* cmd) {
   return cmd->count("--baseline") + cmd->count("--samplers") + cmd->count("--layouts") > 0;
 }
 
+// One run of a suite: ARGS parsed by a fresh bench parser, then the same
+// run_bench as `tvray bench ARGS`, writing the run's own --json if it has one.
+json run_suite_entry(const std::vector<std::string>& args) {
+  BenchOptions o;
+  CLI::App cmd{"tvray bench"};
+  add_bench_options(&cmd, o, true);
+  std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes the arguments last first
+  try {
+    cmd.parse(reversed);
+  } catch (const CLI::ParseError& e) {
+    throw Error(std::string("bench options: ") + (e.get_exit_code() == 0 ? "--help is not a run" : e.what()));
+  }
+  json doc = run_bench(o, wants_baseline(&cmd));
+  if (!o.json_path.empty()) write_json_atomically(doc, o.json_path);
+  return doc;
+}
+
 }  // namespace
 }  // namespace tvray
 
@@ -601,13 +618,32 @@ int main(int argc, char** argv) {
 
   BenchOptions bo;
   CLI::App* bench = app.add_subcommand("bench", "Benchmark the renderer on one volume (medians of repeated runs)");
-  add_bench_options(bench, bo, true);
+  add_bench_options(bench, bo, false);
+  SuiteOptions suite;
+  CLI::Option* suite_option = bench->add_option(
+      "--suite", suite.path,
+      "Run the bench runs of a JSON suite file in order, in one process (the other options go into its runs)");
+  // Options of the suite itself; every other one belongs to a run.
+  for (CLI::Option* option : bench->get_options())
+    if (option != suite_option && option->get_name() != "--help" && option->get_name() != "--json" &&
+        option->get_name() != "--device")
+      suite_option->excludes(option);
+  bench->add_option("--time-limit", suite.time_limit_s,
+                    "Suite: seconds after which no further run starts (default: the file's time_limit_s, else none)")
+      ->check(CLI::NonNegativeNumber)
+      ->needs(suite_option);
   bench->footer("Examples:\n"
                 "  tvray bench data/generated/flower_1024x1024x1024x1_uint8.raw --sizes 1024x1024 \\\n"
                 "      --structures naive,octree,kdtree,macrocell,distmap --max-depths 18,24 --json out/bench.json\n"
                 "  python3 scripts/plot_bench.py out/bench.json --out out/plots\n"
                 "  tvray bench data/generated/blobs_256x256x256x1_uint8.raw --baseline --sizes 512x512,1024x1024 \\\n"
-                "      --samplers buffer,image --repeat 5 --json out/baseline.json");
+                "      --samplers buffer,image --repeat 5 --json out/baseline.json\n"
+                "  tvray bench --suite scripts/suites/pocl_smoke.json --json out/suite.json --time-limit 60\n"
+                "Suite file: {\"name\": \"...\", \"time_limit_s\": 420, \"runs\": [{\"name\": \"...\", \"input\": \"x.raw\",\n"
+                "  \"args\": [\"--sizes\", \"512x512\", ...], \"generate\": [\"blobs\", \"--dims\", \"32,32,32\"]}, ...]}: each run's\n"
+                "  args are this command's options; input (and generate's --out, default the input) is relative to\n"
+                "  the suite file's folder; generate makes a missing input as `tvray generate` would. OUT holds every\n"
+                "  run's status (ok, failed, skipped (time limit)) and result, rewritten after each run.");
 
   try {
     app.parse(argc, argv);
@@ -623,6 +659,12 @@ int main(int argc, char** argv) {
     if (tf_cmd->parsed()) return run_tf(tf_name);
     if (info->parsed()) return run_info(io, info_device, info_tf, info_cell, info_json);
     if (bench->parsed()) {
+      if (!suite.path.empty()) {
+        suite.json_path = bo.json_path;
+        suite.device = bo.ess.device.device;
+        return run_bench_suite(suite, run_suite_entry);
+      }
+      if (bo.series.input.empty()) throw Error("bench: give an INPUT volume, or --suite FILE");
       const json doc = run_bench(bo, wants_baseline(bench));
       if (!bo.json_path.empty()) write_json_atomically(doc, bo.json_path);
       return 0;
