@@ -2,29 +2,33 @@
 # One GPU call for issue 22 (exact classification, PoCL speed work), same
 # setup as scripts/gpu_ess.sh (BUILD made elsewhere with -DTVRAY_WITH_OIIO=OFF,
 # the ICD loader in .gpu/lib; results in OUT/results.tgz):
-#   1. the structures against naive on blobs 256^3 under a ramp from 0 and
-#      on the flower 512^3 at 1024^2, kernels/ loaded from disk
-#      (TVRAY_KERNEL_DIR); where the folder BEFORE exists (default
-#      .gpu/kernels_before, e.g. `git archive REV kernels | tar -x`), its
-#      kernels too, interleaved in two rounds: a before/after in one call;
+#   1. the bench suite scripts/suites/gpu_check.json: the structures against
+#      naive on blobs 256^3 under a ramp from 0 and on the flower 512^3 at
+#      1024^2 (the suite generates both into data/generated/gpu_check/ the
+#      first time), kernels/ loaded from disk (TVRAY_KERNEL_DIR); where the
+#      folder BEFORE exists (default .gpu/kernels_before, e.g.
+#      `git archive REV kernels | tar -x`), its kernels too, interleaved in two
+#      rounds: a before/after in one call. Each suite call gets BENCH_LIMIT
+#      (default 300) seconds shared out and writes suite_ROUND_KIND.json,
+#      which keeps the finished runs if the call is cut short (SUITE=FILE
+#      runs another suite, e.g. a dry run on a CPU: NVIDIA_OPENCL=libpocl.so.2
+#      BUILD=build SUITE=scripts/suites/pocl_smoke.json OUT=/tmp/dry);
 #   2. the exactness tests on the GPU: test_classify, test_emptiness_grid and
 #      test_ess (every structure bitwise naive, both samplers).
 source "$(dirname "$0")/gpu_env.sh"
 R=$OUT/log.txt
 BEFORE=${BEFORE:-.gpu/kernels_before}
-data=$(mktemp -d)
+SUITE=${SUITE:-$(dirname "$0")/suites/gpu_check.json}
 timeout 60 $T devices > "$OUT/devices.txt" 2>&1
-timeout 60 $T generate blobs --dims 256,256,256 --steps 8 --seed 5 --time 7:7 --out "$data/blobs_%d.raw" >> "$R" 2>&1
-timeout 60 $T generate flower --dims 512,512,512 --out "$data/flower.raw" >> "$R" 2>&1
-BENCH="--sizes 1024x1024 --orbit 2 --repeat 5 --build-repeat 1 --structures naive,kdtree,macrocell,distmap
-       --traversals stack,dda,leap --max-depths 24 --node-layouts compact2 --slab-searches summed --mixed-leaves dda"
 kinds="after"; [ -d "$BEFORE" ] && kinds="before after"
+limit=$(( ${BENCH_LIMIT:-300} / (2 * $(echo $kinds | wc -w)) ))
 for round in 1 2; do
   for k in $kinds; do
     dir=$BEFORE; [ $k = after ] && dir=kernels
     echo "== round $round $k ($dir)" >> "$OUT/bench.txt"
-    TVRAY_KERNEL_DIR=$dir timeout 90 $T bench "$data/blobs_7.raw" --tf grayscale $BENCH >> "$OUT/bench.txt" 2>&1
-    TVRAY_KERNEL_DIR=$dir timeout 90 $T bench "$data/flower.raw" $BENCH >> "$OUT/bench.txt" 2>&1
+    TVRAY_KERNEL_DIR=$dir timeout $((limit + 120)) $T bench --suite "$SUITE" --json "$OUT/suite_${round}_$k.json" \
+      --time-limit $limit >> "$OUT/bench.txt" 2>&1
+    echo "suite round $round $k rc=$?" >> "$R"
   done
 done
 for t in test_classify test_emptiness_grid test_ess; do
