@@ -23,6 +23,7 @@
 #include "tvray/error.hpp"
 #include "host/cli/commands.hpp"
 #include "tvray/image_io.hpp"
+#include "tvray/bench.hpp"
 #include "tvray/pipeline.hpp"
 #include "tvray/renderer.hpp"
 
@@ -410,66 +411,31 @@ json run_bench(BenchOptions& o, bool baseline) {
     o.ess.orbit = o.orbit;
     return run_ess_bench(o.ess, series, tf, base, fit_distance(vol, 30.0));
   }
-  ClContext cl = o.ess.device.context();
-  json results = json::array();
+  BaselineBench spec;
+  spec.input = o.series.input;
+  for (const std::string& name : split_list(o.samplers)) spec.samplers.push_back(parse_sampler(name));
+  for (const std::string& name : split_list(o.layouts)) spec.layouts.push_back(parse_layout(name));
+  for (const std::string& size : split_list(o.sizes)) {
+    int w = 0, h = 0;
+    char tail = 0;
+    if (std::sscanf(size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w <= 0 || h <= 0)
+      throw Error("--sizes: expected WxH entries, got '" + size + "'");
+    spec.sizes.push_back({w, h});
+  }
+  for (int c = 0; c < o.orbit; ++c)
+    spec.cameras.push_back(Camera::orbit(30.0 + 360.0 * c / o.orbit, 20, fit_distance(vol, 30.0), 30.0));
+  spec.repeat = o.repeat;
   std::printf("%-10s %-7s %-8s %-10s %12s %12s %14s\n", "structure", "sampler", "layout", "size", "render_ms",
               "samples", "samples/s");
-  for (const std::string& sname : split_list(o.samplers)) {
-    const SamplerKind kind = parse_sampler(sname);
-    if (kind == SamplerKind::Image && !cl.info().image_support) continue;
-    // Layouts apply to buffers only; images are laid out by the driver.
-    const std::vector<std::string> layouts =
-        kind == SamplerKind::Image ? std::vector<std::string>{"linear"} : split_list(o.layouts);
-    for (const std::string& lname : layouts) {
-    Renderer r(cl, kind, parse_layout(lname));
-    const double upload_ms = r.upload(vol);
-    r.set_transfer_function(tf);
-    for (const std::string& size : split_list(o.sizes)) {
-      RenderSettings st = base;
-      char tail = 0;
-      if (std::sscanf(size.c_str(), "%dx%d%c", &st.width, &st.height, &tail) != 2 || st.width <= 0 || st.height <= 0)
-        throw Error("--sizes: expected WxH entries, got '" + size + "'");
-      std::vector<double> frame_ms;
-      uint64_t samples = 0;
-      for (int c = 0; c < o.orbit; ++c) {
-        const Camera cam = Camera::orbit(30.0 + 360.0 * c / o.orbit, 20, fit_distance(vol, 30.0), 30.0);
-        FrameStats fs;
-        r.render(cam, st, &fs);  // warm-up: program build, caches
-        for (int k = 0; k < o.repeat; ++k) {
-          r.render(cam, st, &fs);
-          frame_ms.push_back(fs.render_ms);
-        }
-        samples += fs.samples;
-      }
-      std::sort(frame_ms.begin(), frame_ms.end());
-      const double median = frame_ms[frame_ms.size() / 2];
-      const double per_frame = double(samples) / o.orbit;
-      const double rate = per_frame / (median * 1e-3);
-      std::printf("%-10s %-7s %-8s %-10s %12.2f %12.0f %14.4g\n", "naive", sampler_name(r.sampler()),
-                  layout_name(r.layout()), size.c_str(), median, per_frame, rate);
-      results.push_back({{"structure", "naive"},
-                         {"traversal", "none"},
-                         {"sampler", sampler_name(r.sampler())},
-                         {"layout", layout_name(r.layout())},
-                         {"width", st.width},
-                         {"height", st.height},
-                         {"render_ms", median},
-                         {"render_ms_all", frame_ms},
-                         {"samples", per_frame},
-                         {"samples_per_s", rate},
-                         {"upload_ms", upload_ms}});
-    }
-    }
-  }
-  json doc = {{"input", o.series.input},
-              {"dims", {vol.dims.x, vol.dims.y, vol.dims.z}},
-              {"type", voxel_type_name(vol.type)},
-              {"device", cl.info().name},
-              {"platform", cl.info().platform},
-              {"repeat", o.repeat},
-              {"cameras", o.orbit},
-              {"results", results}};
-  return doc;
+  BenchListener print;
+  print.result = [](const json& r) {
+    const std::string size = std::to_string(r["width"].get<int>()) + "x" + std::to_string(r["height"].get<int>());
+    std::printf("%-10s %-7s %-8s %-10s %12.2f %12.0f %14.4g\n", "naive", r["sampler"].get<std::string>().c_str(),
+                r["layout"].get<std::string>().c_str(), size.c_str(), r["render_ms"].get<double>(),
+                r["samples"].get<double>(), r["samples_per_s"].get<double>());
+  };
+  ClContext cl = o.ess.device.context();
+  return bench_baseline(cl, vol, tf, base, spec, print);
 }
 
 // The options of one bench run, on `tvray bench` itself and on the fresh

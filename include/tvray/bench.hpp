@@ -1,0 +1,66 @@
+#pragma once
+// The structure benchmark (thesis 5.1's table, plus the macrocell DDA and the
+// distance map): every requested configuration on step 0 of a series and one
+// camera set, in one process: build phases (median of repeated builds),
+// render medians, samples against the ideal count (the cell-exact DDA's),
+// SIMD-lane counts, visits, bytes, and bitwise equality with the naive
+// image. The library measures; the caller prints (BenchListener).
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "tvray/camera.hpp"
+#include "tvray/ess.hpp"
+#include "tvray/opencl.hpp"
+#include "tvray/renderer.hpp"
+#include "tvray/transfer_function.hpp"
+#include "tvray/volume.hpp"
+
+namespace tvray {
+
+struct StructureBench {
+  std::string input;  // named in the JSON
+  std::vector<EssConfig> configs;
+  std::vector<Camera> cameras;
+  std::vector<std::pair<int, int>> sizes;  // width, height
+  SamplerKind sampler = SamplerKind::Auto;
+  int cell_size = 8;
+  int cells_per_axis = 0;  // > 0: the cell size that gives this many cells on the longest axis
+  int repeat = 5, build_repeat = 3;
+};
+
+// Progress, each a JSON object the caller may print: started (input,
+// configurations, cameras, cells, cell_size, device), size_started (size,
+// group_w/h, naive/ideal SIMD samples, longest rays) before a size's rows,
+// result (one configuration's row, as the document's results hold it).
+struct BenchListener {
+  std::function<void(const nlohmann::json&)> started, size_started, result;
+};
+
+// The document `tvray bench --json` writes: input, dims, type, cells,
+// device, sampler, upload_ms, repeat, cameras, transfer_function, results.
+nlohmann::json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferFunction& tf,
+                                RenderSettings base, const StructureBench& spec, const BenchListener& listener = {});
+
+// The naive renderer's baseline: median render ms (profiling events) over
+// `repeat` renders per camera after a warm-up, per sampler, buffer layout
+// and image size, on the same step and cameras in one process, so ratios
+// between rows are meaningful.
+struct BaselineBench {
+  std::string input;
+  std::vector<SamplerKind> samplers;  // image skipped where the device has none
+  std::vector<VolumeLayout> layouts;  // buffer sampler only
+  std::vector<std::pair<int, int>> sizes;
+  std::vector<Camera> cameras;
+  int repeat = 5;
+};
+nlohmann::json bench_baseline(ClContext& cl, const Volume& volume, const TransferFunction& tf,
+                              const RenderSettings& base, const BaselineBench& spec, const BenchListener& listener = {});
+
+// Samples as a SIMD machine executes them (32-lane warps of the render's
+// work-group shape; each warp costs its busiest ray): see bench.cpp.
+double simd_count(const FrameStats& fs, const std::vector<uint32_t>& per_pixel, int width, int height);
+
+}  // namespace tvray
