@@ -60,35 +60,51 @@ inline int tvray_ess_visit(TVRAY_ESS_VISITOR_PARAMS, float t0, float t1, int fil
 #define TVRAY_ESS_STACK_STRIDE ((int)(get_local_size(0) * get_local_size(1)))
 #include "tvray_ess.h"
 
-/* One traversal of the structure from T_FROM to t1, per TVRAY_SKIP_METHOD. */
+/* The structure's interval iterator: where its traversal stands on the ray
+ * (for the stack traversals, the stack and the depth a stopped walk resumes
+ * from) and tvray_skip_next, which walks on from t_from and leaves the next
+ * run of non-empty intervals in the visitor (have_run, run_t0..run_t1), or
+ * none. One iterator per TVRAY_SKIP_METHOD over the traversals of
+ * tvray_ess.h; the one compositing loop of render_ess consumes its runs. */
+typedef struct tvray_skip_iter {
+  __global const uchar* structure;
+  __global const uchar* mixed_occ; /* kd methods: cell occupancy to walk MIXED leaves, or 0 */
+  __local tvray_ess_stack_entry* stack;
+  int node_stride, depth, stack_capacity;
+  int cells[3];
+  tvray_cell_ray r;
+  float t1;      /* the ray's exit from the box */
+  int sp;        /* stack traversals: the depth a stopped walk resumes from */
+  uint visited;  /* nodes or cells visited */
+  int status;    /* TVRAY_ESS_DONE, _STOPPED (at the empty box after a run) or _BOUND_HIT */
+} tvray_skip_iter;
+
+inline void tvray_skip_next(__private tvray_skip_iter* it, float t_from, TVRAY_ESS_VISITOR_PARAMS) {
 #if TVRAY_SKIP_METHOD == TVRAY_SKIP_OCTREE_RESTART
-#define TVRAY_ESS_TRAVERSE(T_FROM) \
-  traversal = tvray_octree_restart(structure, depth, cells, &r, (T_FROM), t1, &visited, TVRAY_ESS_VISITOR_ARGS);
+  it->status = tvray_octree_restart(it->structure, it->depth, it->cells, &it->r, t_from, it->t1, &it->visited,
+                                    TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_SKIP_METHOD == TVRAY_SKIP_OCTREE_STACK
-#define TVRAY_ESS_TRAVERSE(T_FROM) \
-  traversal = tvray_octree_stack(structure, depth, cells, &r, (T_FROM), t1, stack, stack_capacity, &sp, &visited, \
-      TVRAY_ESS_VISITOR_ARGS);
+  it->status = tvray_octree_stack(it->structure, it->depth, it->cells, &it->r, t_from, it->t1, it->stack,
+                                  it->stack_capacity, &it->sp, &it->visited, TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_SKIP_METHOD == TVRAY_SKIP_KD_RESTART
-#define TVRAY_ESS_TRAVERSE(T_FROM) \
-  traversal = tvray_kd_restart(structure, node_stride, depth, mixed_occ, cells, &r, (T_FROM), t1, &visited, \
-      TVRAY_ESS_VISITOR_ARGS);
+  it->status = tvray_kd_restart(it->structure, it->node_stride, it->depth, it->mixed_occ, it->cells, &it->r, t_from,
+                                it->t1, &it->visited, TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_SKIP_METHOD == TVRAY_SKIP_KD_BACKTRACK
-#define TVRAY_ESS_TRAVERSE(T_FROM) \
-  traversal = tvray_kd_backtrack(structure, node_stride, depth, mixed_occ, cells, &r, (T_FROM), t1, &visited, \
-      TVRAY_ESS_VISITOR_ARGS);
+  it->status = tvray_kd_backtrack(it->structure, it->node_stride, it->depth, it->mixed_occ, it->cells, &it->r,
+                                  t_from, it->t1, &it->visited, TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_SKIP_METHOD == TVRAY_SKIP_KD_STACK
-#define TVRAY_ESS_TRAVERSE(T_FROM) \
-  traversal = tvray_kd_stack(structure, node_stride, depth, mixed_occ, cells, &r, (T_FROM), t1, stack, \
-      stack_capacity, &sp, &visited, TVRAY_ESS_VISITOR_ARGS);
+  it->status = tvray_kd_stack(it->structure, it->node_stride, it->depth, it->mixed_occ, it->cells, &it->r, t_from,
+                              it->t1, it->stack, it->stack_capacity, &it->sp, &it->visited, TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_SKIP_METHOD == TVRAY_SKIP_MACROCELL_DDA
-#define TVRAY_ESS_TRAVERSE(T_FROM) \
-  traversal = tvray_macrocell_dda(structure, cells, &r, (T_FROM), t1, &visited, TVRAY_ESS_VISITOR_ARGS);
+  it->status = tvray_macrocell_dda(it->structure, it->cells, &it->r, t_from, it->t1, &it->visited,
+                                   TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_SKIP_METHOD == TVRAY_SKIP_DISTMAP_LEAP
-#define TVRAY_ESS_TRAVERSE(T_FROM) \
-  traversal = tvray_distmap_leap(structure, cells, &r, (T_FROM), t1, &visited, TVRAY_ESS_VISITOR_ARGS);
+  it->status = tvray_distmap_leap(it->structure, it->cells, &it->r, t_from, it->t1, &it->visited,
+                                  TVRAY_ESS_VISITOR_ARGS);
 #else
 #error "unknown TVRAY_SKIP_METHOD"
 #endif
+}
 
 /* restrict on the read-only inputs lets NVIDIA's compiler load them through
  * the read-only data cache (ld.global.nc); structure and cells_occ may be one
@@ -101,7 +117,6 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_
                          int stack_capacity, __global const uchar* restrict cells_occ, int mixed_dda) {
   const int px = (int)get_global_id(0), py = (int)get_global_id(1);
   const int lid = (int)(get_local_id(1) * get_local_size(0) + get_local_id(0));
-  __local tvray_ess_stack_entry* stack = stacks + lid;
   if (px >= p.width || py >= p.height) return;
 
   tvray_ess_visitor visitor;
@@ -119,9 +134,6 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_
   v->status = TVRAY_RAY_OPEN;
   v->empty_boxes = v->filled_boxes = 0;
   v->have_run = 0;
-  uint visited = 0;
-  int traversal = TVRAY_ESS_DONE;
-  int sp = 0; /* stack traversals: the depth a stopped walk resumes from */
 
   float t0 = 0.0f, t1 = 0.0f;
   const int hit = tvray_intersect_box(v->o, v->d, v->s.box_min,
@@ -130,32 +142,44 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_
   const float o[3] = {v->o.x, v->o.y, v->o.z}, d[3] = {v->d.x, v->d.y, v->d.z};
   const float cells_per_unit[3] = {p.voxels_per_unit[0] / (float)cell_size, p.voxels_per_unit[1] / (float)cell_size,
                                    p.voxels_per_unit[2] / (float)cell_size};
-  const tvray_cell_ray r = tvray_make_cell_ray(o, d, p.box_min, cells_per_unit);
-  const int cells[3] = {cells_x, cells_y, cells_z};
-  __global const uchar* mixed_occ = mixed_dda ? cells_occ : 0;
+  tvray_skip_iter it;
+  it.structure = structure;
+  it.mixed_occ = mixed_dda ? cells_occ : 0;
+  it.stack = stacks + lid;
+  it.node_stride = node_stride;
+  it.depth = depth;
+  it.stack_capacity = stack_capacity;
+  it.cells[0] = cells_x;
+  it.cells[1] = cells_y;
+  it.cells[2] = cells_z;
+  it.r = tvray_make_cell_ray(o, d, p.box_min, cells_per_unit);
+  it.t1 = t1;
+  it.sp = 0;
+  it.visited = 0;
+  it.status = TVRAY_ESS_DONE;
   float t_from = v->t_entry;
-  int runs = tvray_ess_box_bound(cells); /* traversal calls left */
+  int runs = tvray_ess_box_bound(it.cells); /* iterator calls left */
   if (hit) {
     for (;; --runs) {
       if (runs <= 0) {
-        traversal = TVRAY_ESS_BOUND_HIT;
+        it.status = TVRAY_ESS_BOUND_HIT;
         break;
       }
-      TVRAY_ESS_TRAVERSE(t_from);
+      tvray_skip_next(&it, t_from, TVRAY_ESS_VISITOR_ARGS);
       if (!v->have_run) break;
       v->have_run = 0;
       const int before = v->samples;
       v->status = tvray_composite_interval(TVRAY_VOLUME_ARG, tf, &v->s, v->o, v->d, v->t_entry, v->run_t0, v->run_t1,
                                            &v->k_next, &v->acc, &v->samples);
       v->reads += tvray_interval_reads(v->samples - before);
-      if (v->status != TVRAY_RAY_OPEN || traversal != TVRAY_ESS_STOPPED) break;
+      if (v->status != TVRAY_RAY_OPEN || it.status != TVRAY_ESS_STOPPED) break;
       t_from = v->run_t1;
     }
-    if (traversal == TVRAY_ESS_STOPPED) traversal = TVRAY_ESS_DONE;
+    if (it.status == TVRAY_ESS_STOPPED) it.status = TVRAY_ESS_DONE;
   }
-  if (hit && (traversal == TVRAY_ESS_BOUND_HIT || v->status == TVRAY_RAY_BOUND_HIT)) atomic_inc(bound_hits);
+  if (hit && (it.status == TVRAY_ESS_BOUND_HIT || v->status == TVRAY_RAY_BOUND_HIT)) atomic_inc(bound_hits);
   const size_t pixel = (size_t)py * (size_t)p.width + (size_t)px;
   image[pixel] = (float4)(v->acc.r, v->acc.g, v->acc.b, v->acc.a);
   samples_per_pixel[pixel] = (uint)v->samples;
-  counts_per_pixel[pixel] = (uint4)(visited, v->empty_boxes, v->filled_boxes, (uint)v->reads);
+  counts_per_pixel[pixel] = (uint4)(it.visited, v->empty_boxes, v->filled_boxes, (uint)v->reads);
 }
