@@ -745,17 +745,23 @@ TEST_CASE("every structure and traversal renders bitwise the naive image (image 
 // The compositing loop reads samples in batches (DeveloperOptions::
 // sample_batch_*; the defaults differ between CPUs and GPUs, and between the
 // naive and the skipping kernels): any batch must give the same image and
-// sample count. Sets the device's batches for a scope and restores them on
-// every exit.
-struct ScopedBatches {
+// sample count. Sets the device's developer knobs for a scope and restores
+// them on every exit.
+struct ScopedDeveloper {
   DeveloperOptions saved = device().developer();
-  ScopedBatches(int naive, int skipping) {
+  explicit ScopedDeveloper(const std::function<void(DeveloperOptions&)>& change) {
     DeveloperOptions d = saved;
-    d.sample_batch_naive = naive;
-    d.sample_batch_skipping = skipping;
+    change(d);
     device().set_developer(d);
   }
-  ~ScopedBatches() { device().set_developer(saved); }
+  ~ScopedDeveloper() { device().set_developer(saved); }
+};
+struct ScopedBatches : ScopedDeveloper {
+  ScopedBatches(int naive, int skipping)
+      : ScopedDeveloper([=](DeveloperOptions& d) {
+          d.sample_batch_naive = naive;
+          d.sample_batch_skipping = skipping;
+        }) {}
 };
 
 TEST_CASE("the compositing loop's sample batch changes no image", "[ess][bitwise]") {
@@ -802,18 +808,11 @@ TEST_CASE("the compositing loop's sample batch changes no image", "[ess][bitwise
 // Work-groups that are no power of two and overhang the image (the stacks
 // interleave by the group's size) render the same image.
 TEST_CASE("an odd work-group shape renders bitwise the naive image", "[ess][bitwise]") {
-  const DeveloperOptions saved = device().developer();
-  DeveloperOptions odd = saved;
-  odd.group_w = 5;
-  odd.group_h = 3;
-  device().set_developer(odd);
-  try {
-    check_bitwise(SamplerKind::Buffer, 8);
-  } catch (...) {
-    device().set_developer(saved);
-    throw;
-  }
-  device().set_developer(saved);
+  ScopedDeveloper odd([](DeveloperOptions& d) {
+    d.group_w = 5;
+    d.group_h = 3;
+  });
+  check_bitwise(SamplerKind::Buffer, 8);
 }
 
 // A time series: the structures of one EmptySpaceSkipping are rebuilt step

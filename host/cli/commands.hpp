@@ -6,6 +6,7 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "tvray/ess.hpp"
@@ -42,6 +43,8 @@ class GenerateCommand {
 
 // "a,b,,c" -> {"a", "b", "c"}: the comma lists of the command line.
 std::vector<std::string> split_list(const std::string& text);
+// --sizes "512x512,1024x768": each 1..16384 a side, at least one; throws tvray::Error.
+std::vector<std::pair<int, int>> parse_sizes(const std::string& list);
 
 // The options that pick an empty-space skipping configuration (render, bench).
 struct EssOptions {

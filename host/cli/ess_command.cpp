@@ -104,6 +104,19 @@ Image debug_view(const FrameStats& st, int width, int height, const std::string&
   return img;
 }
 
+std::vector<std::pair<int, int>> parse_sizes(const std::string& list) {
+  std::vector<std::pair<int, int>> sizes;
+  for (const std::string& size : split_list(list)) {
+    int w = 0, h = 0;
+    char tail = 0;
+    if (std::sscanf(size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w <= 0 || h <= 0 || w > 16384 || h > 16384)
+      throw Error("--sizes: expected WxH entries with 1..16384, got '" + size + "'");
+    sizes.push_back({w, h});
+  }
+  if (sizes.empty()) throw Error("--sizes: no image size given");
+  return sizes;
+}
+
 std::vector<std::string> split_list(const std::string& text) {
   std::vector<std::string> out;
   std::stringstream ss(text);
@@ -197,15 +210,7 @@ json run_ess_bench(const EssBenchOptions& o, const VolumeSeries& series, const T
     throw Error("bench: --repeat, --build-repeat and --orbit must be >= 1");
   const std::vector<EssConfig> configs = requested_configs(o);
   const std::vector<Camera> cams = bench_cameras(o, fit_distance);
-  std::vector<std::pair<int, int>> sizes;
-  for (const std::string& size : split(o.sizes)) {
-    int w = 0, h = 0;
-    char tail = 0;
-    if (std::sscanf(size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w <= 0 || h <= 0 || w > 16384 || h > 16384)
-      throw Error("--sizes: expected WxH entries with 1..16384, got '" + size + "'");
-    sizes.push_back({w, h});
-  }
-  if (sizes.empty()) throw Error("--sizes: no image size given");
+  const std::vector<std::pair<int, int>> sizes = parse_sizes(o.sizes);
   if (!o.json_path.empty()) ensure_output_folder(o.json_path);
   StructureBench spec;
   spec.input = o.input;

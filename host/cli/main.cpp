@@ -415,13 +415,7 @@ json run_bench(BenchOptions& o, bool baseline) {
   spec.input = o.series.input;
   for (const std::string& name : split_list(o.samplers)) spec.samplers.push_back(parse_sampler(name));
   for (const std::string& name : split_list(o.layouts)) spec.layouts.push_back(parse_layout(name));
-  for (const std::string& size : split_list(o.sizes)) {
-    int w = 0, h = 0;
-    char tail = 0;
-    if (std::sscanf(size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w <= 0 || h <= 0)
-      throw Error("--sizes: expected WxH entries, got '" + size + "'");
-    spec.sizes.push_back({w, h});
-  }
+  spec.sizes = parse_sizes(o.sizes);
   for (int c = 0; c < o.orbit; ++c)
     spec.cameras.push_back(Camera::orbit(30.0 + 360.0 * c / o.orbit, 20, fit_distance(vol, 30.0), 30.0));
   spec.repeat = o.repeat;
