@@ -55,6 +55,12 @@ __kernel void classify_cells(__global const float* cell_min, __global const floa
                                            spread_guard, value_guard, value_floor, density);
 }
 
+/* The per-cell union of two occupancies (--update window:K). */
+__kernel void unite_occupancy(__global uchar* occupied, __global const uchar* other, int cell_count) {
+  const int i = (int)get_global_id(0);
+  if (i < cell_count && other[i] != 0) occupied[i] = 1;
+}
+
 /* Inclusive 3-D prefix sums of occupancy, one separable pass per axis with
  * one work-item per line: x reads the occupancy, y and z work in place. */
 __kernel void summed_table_x(__global const uchar* occupied, __global uint* table, int ncx, int ncy, int ncz) {

@@ -74,13 +74,20 @@ TVRAY_INLINE int tvray_kd_depth_of(tvray_u32 i) {
 #define TVRAY_KD_LAYOUT_COMPACT2 2
 
 /* An undecided node of one depth, as construct_depth's live list holds it
- * (12 bytes, explicit padding: host and device layouts agree). */
+ * (12 bytes, explicit padding: host and device layouts agree). `mode` is
+ * adapt_depth's: TVRAY_KD_MODE_ADAPT (decided from the old node at the same
+ * slot) or TVRAY_KD_MODE_REBUILD (the initial construction: a local rebuild's
+ * subtree, thesis 4.4.1); construct_depth ignores it. */
 typedef struct tvray_kd_live {
   tvray_u32 slot;
   tvray_u8 box_min[3];
   tvray_u8 box_max_incl[3];
-  tvray_u8 pad[2];
+  tvray_u8 mode;
+  tvray_u8 pad;
 } tvray_kd_live;
+
+#define TVRAY_KD_MODE_ADAPT 0
+#define TVRAY_KD_MODE_REBUILD 1
 
 /* The decision for one node: an inner node (split_dim 0..2 at split_plane,
  * and whether a child is already known to be EMPTY) or a leaf code with
@@ -88,6 +95,7 @@ typedef struct tvray_kd_live {
 typedef struct tvray_kd_split {
   int split_dim, split_plane;
   int left_empty, right_empty;
+  tvray_u32 occupied; /* occupied cells of the node's box */
 } tvray_kd_split;
 
 TVRAY_INLINE int tvray_kd_get(tvray_cell3 c, int k) { return k == 0 ? c.x : k == 1 ? c.y : c.z; }
@@ -137,8 +145,8 @@ TVRAY_INLINE tvray_kd_live tvray_kd_make_live(tvray_u32 slot, tvray_cell3 a, tvr
   tvray_kd_live n;
   n.slot = slot;
   tvray_kd_pack_box(a, b, n.box_min, n.box_max_incl);
-  n.pad[0] = 0;
-  n.pad[1] = 0;
+  n.mode = TVRAY_KD_MODE_ADAPT;
+  n.pad = 0;
   return n;
 }
 /* [*a, *b) of a box8 node or a live entry. */
@@ -363,6 +371,7 @@ TVRAY_INLINE tvray_kd_split tvray_kd_choose_split_plane(tvray_cell3 a, tvray_cel
   s.split_plane = 0;
   s.left_empty = 0;
   s.right_empty = 0;
+  s.occupied = occupied;
   const tvray_u32 volume = tvray_kd_box_volume(a, b);
   if (occupied == 0u) {
     s.split_dim = TVRAY_KD_EMPTY;

@@ -504,6 +504,16 @@ TEST_CASE("render rejects unknown structure names and combinations", "[cli][ess]
     require_one_line_error(r, "--max-depth");
     CHECK_THAT(r.err, Catch::Contains("40"));
   }
+  SECTION("unknown update policy, bad window") {
+    require_one_line_error(tvray("render " + vol + " --structure kdtree --update refit" + out), "refit");
+    require_one_line_error(tvray("render " + vol + " --structure kdtree --update window:0" + out), "window");
+    require_one_line_error(tvray("render " + vol + " --structure kdtree --update window:x" + out), "window");
+  }
+  SECTION("adaptation of a structure that only rebuilds") {
+    Run r = tvray("render " + vol + " --structure macrocell --update adapt" + out);
+    require_one_line_error(r, "--update adapt");
+    CHECK_THAT(r.err, Catch::Contains("macrocell"));
+  }
   // No image, sidecar or stats file may be left behind by any failed run.
   require_no_output(tmp("ess_bad"));
 }
@@ -748,6 +758,51 @@ TEST_CASE("bench lists select configurations; cameras come from a file", "[cli][
         " --structures kdtree --max-depths 6,deep --sizes 24x24 --orbit 1 --repeat 1 --build-repeat 1", "--max-depths");
     CHECK_THAT(r.err, Catch::Contains("deep"));
   }
+}
+
+TEST_CASE("bench --updates runs every update policy over a series, step by step", "[cli][bench][adapt]") {
+  const std::string pattern = tmp("series_rt/rt_%02d.raw");
+  fs::remove_all(tmp("series_rt"));
+  fs::create_directories(tmp("series_rt"));
+  Run g = tvray("generate rayleigh-taylor --dims 32,32,64 --steps 6 --out " + pattern);
+  INFO(g.err);
+  REQUIRE(g.status == 0);
+  const std::string json_path = tmp("series_rt/series.json"), views = tmp("series_rt/views");
+  Run r = tvray("bench " + pattern + " --time 1:4 --updates rebuild,adapt,local,safe,auto,window:2 --sizes 24x24 "
+                "--orbit 1 --repeat 1 --cell-size 4 --max-depth 10 --json " + json_path + " --box-views " + views);
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const nlohmann::json doc = read_json(json_path);
+  CHECK(doc["steps"] == 4);
+  CHECK(doc["updates"].size() == 6);
+  // One row per step for naive, every policy, the macrocell DDA and the distance map.
+  REQUIRE(doc["series"].size() == 4 * (1 + 6 + 2));
+  std::map<std::string, int> rows;
+  for (const auto& row : doc["series"]) {
+    for (const char* key : {"update", "structure", "step", "upload_ms", "grid_ms", "update_ms", "render_ms", "samples",
+                            "ideal_samples", "empty_leaf_violations", "bitwise_equal_naive", "nodes"})
+      CHECK(row.contains(key));
+    const std::string update = row["update"];
+    ++rows[update];
+    CHECK(row["step"].get<int>() >= 1);
+    CHECK(row["step"].get<int>() <= 4);
+    if (update == "safe" || update == "auto" || update.rfind("window", 0) == 0 ||
+        row["structure"] != doc["kd"]) {  // the never-skip policies and everything rebuilt
+      CHECK(row["empty_leaf_violations"] == 0);
+      CHECK(row["bitwise_equal_naive"] == true);
+    }
+    if (row["structure"] == doc["kd"] && row["empty_leaf_violations"].get<uint64_t>() == 0)
+      CHECK(row["samples"].get<double>() >= row["ideal_samples"].get<double>());
+  }
+  CHECK(rows["rebuild"] == 4 * 4);  // naive, the kd-tree rebuilt, macrocell, distmap
+  CHECK(rows["window:2"] == 4);
+  // A box view per non-naive row.
+  int pngs = 0;
+  for (const auto& e : fs::directory_iterator(views))  // .png, or .raw + .json sidecar without OpenImageIO
+    pngs += e.path().filename().string().rfind("boxes_", 0) == 0 && e.path().extension() != ".json";
+  CHECK(pngs == 4 * (6 + 2));
+  // --updates' settings need --updates.
+  require_one_line_error(tvray("bench " + pattern + " --time 1:4 --max-depth 10 --sizes 24x24"), "--max-depth");
 }
 
 TEST_CASE("bench --baseline still measures the naive renderer per sampler and layout", "[cli][bench]") {

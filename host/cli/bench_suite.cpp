@@ -104,6 +104,17 @@ bool has_option(const std::vector<std::string>& args, const std::string& name) {
   return false;
 }
 
+// The file that shows a run's input exists: the input itself, or for a
+// per-step pattern (step_%02d.raw) the step that the run's --time starts at
+// (else step 0).
+std::string first_input_file(const SuiteRun& run) {
+  if (run.input.find('%') == std::string::npos && run.input.find('#') == std::string::npos) return run.input;
+  int first = 0;
+  for (size_t i = 0; i + 1 < run.args.size(); ++i)
+    if (run.args[i] == "--time") first = parse_time_range(run.args[i + 1])[0];
+  return expand_output_pattern(run.input, first, false);
+}
+
 // Creates the run's missing input with `tvray generate`'s own command:
 // GENERATE are its arguments; --out (default: the input) is resolved like
 // the input.
@@ -133,7 +144,8 @@ void generate_input(const SuiteRun& run, const fs::path& dir, const std::string&
     throw Error("generate options: " + std::string(e.what()));
   }
   generate.run();
-  if (!fs::exists(run.input)) throw Error(run.input + ": the run's generate wrote other files than its input");
+  if (!fs::exists(first_input_file(run)))
+    throw Error(run.input + ": the run's generate wrote other files than its input");
 }
 
 std::string one_line(std::string text) {
@@ -195,7 +207,7 @@ int run_bench_suite(const SuiteOptions& o, const BenchRunner& run_one) {
     save(false);
     const auto start = std::chrono::steady_clock::now();
     try {
-      if (run.has_generate && !fs::exists(run.input)) {
+      if (run.has_generate && !fs::exists(first_input_file(run))) {
         generate_input(run, dir, o.device);
         runs[i]["generate_s"] = seconds_since(start);
       }

@@ -51,7 +51,13 @@ struct EssOptions {
   std::string structure = "auto", traversal, node_layout = "box8", slab_search = "summed", view = "image";
   std::string mixed_leaves = "composite";
   int max_depth = 24, cell_size = 8;
+  std::string update = "auto";
+  UpdatePolicy policy;  // --adapt-range, --local-rebuild-cells, --auto-bound
   void add(CLI::App* cmd, bool with_view);
+  // --adapt-range, --local-rebuild-cells, --auto-bound into `policy` (render and bench).
+  static void add_policy_options(CLI::App* cmd, UpdatePolicy& policy, CLI::Option* needs = nullptr);
+  // --update and its settings, validated.
+  UpdatePolicy update_policy() const;
   // Validated; throws tvray::Error on bad names or combinations. For auto
   // (resolved per device by StepPipeline) the structure is Naive.
   EssConfig config() const;
@@ -70,6 +76,12 @@ struct EssBenchOptions {
   std::string input, sampler = "auto", sizes = "512x512", json_path, cameras_file;
   std::string structures, traversals, node_layouts, slab_searches, mixed_leaves, max_depths = "14,18,24";
   int repeat = 5, build_repeat = 3, orbit = 4, cell_size = 8, cells_per_axis = 0;
+  // The series benchmark (--updates): its policies, the kd-tree's depth
+  // (0: the device's auto choice), where the box views go (empty: nowhere).
+  std::string updates, box_views;
+  UpdatePolicy policy;  // --adapt-range, --local-rebuild-cells, --auto-bound for every policy
+  int kd_depth = 0;
+  bool baselines = true;
 };
 
 // Writes PATH.tmp and renames it; removes the temporary and throws naming
@@ -83,6 +95,14 @@ void write_json_atomically(const nlohmann::json& doc, const std::string& path);
 // only gets its folder made up front, so a bad path fails before the work).
 nlohmann::json run_ess_bench(const EssBenchOptions& o, const VolumeSeries& series, const TransferFunction& tf,
                              RenderSettings base, double fit_distance);
+
+// `tvray bench SERIES --updates LIST` (host/cli/series_bench_command.cpp):
+// every kd-tree update policy over the series' steps (--time), with naive,
+// the macrocell DDA and the distance map rebuilt per step; prints a row per
+// policy and step and returns the document (bench_series).
+nlohmann::json run_series_bench(const EssBenchOptions& o, const VolumeSeries& series, const TransferFunction& tf,
+                                RenderSettings base, double fit_distance);
+std::vector<Camera> bench_cameras(const EssBenchOptions& o, double fit_distance);
 
 // `tvray bench --suite FILE` (host/cli/bench_suite.cpp): a named list of
 // bench runs from a JSON file, in one process. OUT (json_path) is rewritten

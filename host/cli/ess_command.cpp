@@ -38,11 +38,44 @@ void EssOptions::add(CLI::App* cmd, bool with_view) {
   cmd->add_option("--cell-size", cell_size, "Emptiness cell size in voxels (thesis 4.6: 8)")
       ->capture_default_str()
       ->check(CLI::Range(1, 256));
+  cmd->add_option("--update", update,
+                  "kd-tree from step to step: auto (safe adaptation while the tree stays good, else rebuild)|"
+                  "rebuild|adapt (thesis 4.4; may skip new data)|local (+ local rebuild, 4.4.1; may skip new "
+                  "data)|safe (never skips data)|window:K (one tree over K steps' occupancy)")
+      ->capture_default_str();
+  add_policy_options(cmd, policy);
   if (with_view)
     cmd->add_option("--view", view,
                     "image | boxes (red: empty boxes crossed, blue-green: filled boxes) | heat (samples + boxes "
                     "visited per pixel)")
         ->capture_default_str();
+}
+
+void EssOptions::add_policy_options(CLI::App* cmd, UpdatePolicy& policy, CLI::Option* needs) {
+  std::vector<CLI::Option*> added;
+  added.push_back(
+      cmd->add_option("--adapt-range", policy.adapt_range, "kd adaptation: slabs scanned each side of the old plane")
+          ->capture_default_str()
+          ->check(CLI::Range(1, 256)));
+  added.push_back(cmd->add_option("--local-rebuild-cells", policy.local_min_cells,
+                                  "kd local rebuild: a not-really-full node of at least this many cells is rebuilt")
+                      ->capture_default_str()
+                      ->check(CLI::Range(1u, 1u << 24)));
+  added.push_back(cmd->add_option("--auto-bound", policy.auto_bound,
+                                  "--update auto rebuilds when the tree samples this many times the cells per "
+                                  "occupied cell of its last build")
+                      ->capture_default_str()
+                      ->check(CLI::Range(1.0, 100.0)));
+  if (needs)
+    for (CLI::Option* o : added) o->needs(needs);
+}
+
+UpdatePolicy EssOptions::update_policy() const {
+  UpdatePolicy p = parse_update(update);
+  p.adapt_range = policy.adapt_range;
+  p.local_min_cells = policy.local_min_cells;
+  p.auto_bound = policy.auto_bound;
+  return p;
 }
 
 EssConfig EssOptions::config() const {
@@ -59,6 +92,13 @@ EssConfig EssOptions::config() const {
     throw Error("--max-depth " + std::to_string(max_depth) + ": a kd-tree's depth must be 1 .. 27");
   if (view != "image" && view != "boxes" && view != "heat")
     throw Error("--view: unknown view '" + view + "' (image, boxes, heat)");
+  // auto: the pipeline normalizes the update policy with the structure it picks.
+  if (is_auto()) {
+    c = normalized(c);
+    c.update = update_policy();
+    return c;
+  }
+  c.update = update_policy();
   return normalized(c);
 }
 
@@ -179,6 +219,8 @@ std::vector<EssConfig> requested_configs(const EssBenchOptions& o) {
   return out;
 }
 
+}  // namespace
+
 std::vector<Camera> bench_cameras(const EssBenchOptions& o, double fit_distance) {
   std::vector<Camera> cams;
   if (!o.cameras_file.empty()) {
@@ -198,11 +240,6 @@ std::vector<Camera> bench_cameras(const EssBenchOptions& o, double fit_distance)
   for (int c = 0; c < o.orbit; ++c) cams.push_back(Camera::orbit(30.0 + 360.0 * c / o.orbit, 20, fit_distance, 30.0));
   return cams;
 }
-
-
-
-
-}  // namespace
 
 json run_ess_bench(const EssBenchOptions& o, const VolumeSeries& series, const TransferFunction& tf,
                    RenderSettings base, double fit_distance) {

@@ -269,6 +269,15 @@ int run_render(RenderOptions& o) {
                 {"samples", st.samples},
                 {"bound_hits", st.bound_hits},
                 {"visited", st.visited}};
+    const BuildReport& br = pipeline.build_report();
+    if (br.has_kd_stats) {
+      rec["update"] = ess_config.update.name();
+      rec["update_action"] = br.update_action;
+      if (!br.update_reason.empty()) rec["update_reason"] = br.update_reason;
+      rec["empty_leaf_violations"] = br.kd_stats.violations;
+      rec["filled_per_occupied"] = br.kd_stats.filled_per_occupied();
+      rec["local_rebuilds"] = br.kd_stats.local_rebuilds;
+    }
     stats_out << rec.dump() << "\n" << std::flush;
     if (st.bound_hits > 0)
       std::fprintf(stderr, "tvray: warning: step %d: %llu rays hit the per-ray sample bound\n", t.step,
@@ -409,6 +418,7 @@ json run_bench(BenchOptions& o, bool baseline) {
     o.ess.json_path = o.json_path;
     o.ess.repeat = o.repeat;
     o.ess.orbit = o.orbit;
+    if (!o.ess.updates.empty()) return run_series_bench(o.ess, series, tf, base, fit_distance(vol, 30.0));
     return run_ess_bench(o.ess, series, tf, base, fit_distance(vol, 30.0));
   }
   BaselineBench spec;
@@ -470,6 +480,20 @@ void add_bench_options(CLI::App* cmd, BenchOptions& o, bool input_required) {
       ->capture_default_str();
   cmd->add_option("--build-repeat", o.ess.build_repeat, "Timed builds per structure after one warm-up")
       ->capture_default_str();
+  CLI::Option* updates = cmd->add_option(
+      "--updates", o.ess.updates,
+      "Series benchmark: kd-tree update policies over every step of --time, comma separated: "
+      "rebuild,adapt,local,safe,auto,window:K (with naive, the macrocell DDA and the distance map rebuilt per step)");
+  EssOptions::add_policy_options(cmd, o.ess.policy, updates);
+  cmd->add_option("--max-depth", o.ess.kd_depth, "Series benchmark: kd-tree max depth (default: the device's auto)")
+      ->needs(updates)
+      ->check(CLI::Range(1, 27));
+  cmd->add_option("--box-views", o.ess.box_views,
+                  "Series benchmark: write each row's box view of the first camera (figs 5.5/5.7) into this folder")
+      ->needs(updates);
+  cmd->add_flag("!--no-baselines", o.ess.baselines,
+                "Series benchmark: leave out the macrocell DDA and the distance map")
+      ->needs(updates);
   std::vector<CLI::Option*> structure_options = cmd->get_options();  // a copy: every option so far
   structure_options.erase(structure_options.begin(), structure_options.begin() + long(first_structure_option));
   cmd->add_flag("--baseline", "Naive renderer only, per sampler and layout (the foundation's baseline; implied by "

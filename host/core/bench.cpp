@@ -1,5 +1,7 @@
 #include "tvray/bench.hpp"
 
+#include "host/core/bench_util.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -12,28 +14,6 @@ namespace tvray {
 
 using nlohmann::json;
 
-namespace {
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
-
-
-// The most of a per-pixel count over the frame (keep_pixel_counts renders):
-// of samples, the longest ray; of sample reads, the longest chain of them.
-uint32_t frame_max(const std::vector<uint32_t>& per_pixel) {
-  return per_pixel.empty() ? 0 : *std::max_element(per_pixel.begin(), per_pixel.end());
-}
-
-float max_abs_diff(const Image& a, const Image& b) {
-  float m = 0;
-  for (size_t i = 0; i < a.rgba.size(); ++i) m = std::max(m, std::fabs(a.rgba[i] - b.rgba[i]));
-  return m;
-}
-
-}  // namespace
 
 // Samples as a SIMD machine executes them: a group of rays advances together,
 // so each group costs its busiest ray's samples times its lanes. Groups are
@@ -218,8 +198,7 @@ json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferF
         ray_reads_max = std::max(ray_reads_max, frame_max(fs.pixel_reads));
         sample_batch = fs.sample_batch;
         fs.keep_pixel_counts = false;
-        equal = equal && img.rgba.size() == naive[c].rgba.size() &&
-                std::memcmp(img.rgba.data(), naive[c].rgba.data(), img.rgba.size() * sizeof(float)) == 0;
+        equal = equal && bitwise_equal(img, naive[c]);
         worst_diff = std::max(worst_diff, double(max_abs_diff(img, naive[c])));
         std::vector<double> ms;
         for (int k = 0; k < spec.repeat; ++k) {

@@ -100,7 +100,24 @@ void EmptinessGrid::classify(const TransferFunction& tf, const EmptinessMapping&
   set_kernel_arg(k, a++, cl_float(mapping.density), "density");
   set_kernel_arg(k, a++, occupied_, "occupied");
   times_.classify_ms = launch(cl_, k, cl::NDRange(size_t(count)), "classify_cells");
+  compute_summed();
+  classified_ = true;
+}
 
+void EmptinessGrid::unite(const EmptinessGrid& other) {
+  if (!classified_ || !other.classified_) throw Error("emptiness grid: unite() needs two classified grids");
+  if (other.cells_.x != cells_.x || other.cells_.y != cells_.y || other.cells_.z != cells_.z)
+    throw Error("emptiness grid: cannot unite cell grid " + to_string(cells_) + " with " + to_string(other.cells_));
+  const cl_int count = cl_int(cells_.count());
+  cl::Kernel k = make_kernel(cl_, type_, "unite_occupancy");
+  set_kernel_arg(k, 0, occupied_, "occupied");
+  set_kernel_arg(k, 1, other.occupied_, "other");
+  set_kernel_arg(k, 2, count, "cell_count");
+  times_.classify_ms += launch(cl_, k, cl::NDRange(size_t(count)), "unite_occupancy");
+  compute_summed();
+}
+
+void EmptinessGrid::compute_summed() {
   const cl_int cx = cl_int(cells_.x), cy = cl_int(cells_.y), cz = cl_int(cells_.z);
   cl::Kernel sx = make_kernel(cl_, type_, "summed_table_x");
   set_kernel_arg(sx, 0, occupied_, "occupied");
@@ -119,7 +136,6 @@ void EmptinessGrid::classify(const TransferFunction& tf, const EmptinessMapping&
   }
   times_.summed_ms += launch(cl_, sy, cl::NDRange(cells_.x, cells_.z), "summed_table_y");
   times_.summed_ms += launch(cl_, sz, cl::NDRange(cells_.x, cells_.y), "summed_table_z");
-  classified_ = true;
 }
 
 EmptinessGrid::HostCopy EmptinessGrid::read_back() const {

@@ -139,6 +139,10 @@ EssConfig normalized(EssConfig c) {
     c.slab_search = SlabSearch::None;
     c.max_depth = 0;
     c.mixed_leaves = MixedLeaves::None;
+    if (c.update.mode == UpdateMode::Auto) c.update.mode = UpdateMode::Rebuild;
+    if (c.update.mode != UpdateMode::Rebuild)
+      throw Error("--update " + c.update.name() + ": only the kd-tree follows a series (thesis 4.4); " +
+                  structure_name(c.structure) + " is rebuilt every step (--update rebuild)");
   }
   return c;
 }
@@ -179,6 +183,7 @@ struct EmptySpaceSkipping::Impl {
   // arrays (SkipStructure::update; by default a rebuild).
   std::map<std::string, std::unique_ptr<SkipStructure>> structures;
   std::set<std::string> current;  // built or updated for the current step and TF
+  const OccupancyWindow* window = nullptr;
 
   Impl(ClContext& c, int cell_size) : cl(c), grid(c, cell_size) {}
 
@@ -232,18 +237,29 @@ BuildReport EmptySpaceSkipping::prepare(const EssConfig& config, bool rebuild) {
   const StructureInfo& info = structure_info(c.structure);
   const std::string key = info.instance_key(c);
   std::unique_ptr<SkipStructure>& s = m.structures[key];
+  const bool windowed = c.update.mode == UpdateMode::Window;
   if (!s) {
     s = info.make(m.cl);
+    s->update(m.grid, c, m.window);  // nothing to update from: builds (a window's tree over the window)
+  } else if (rebuild && !windowed) {
     s->build(m.grid, c);
-  } else if (rebuild) {
-    s->build(m.grid, c);
-  } else if (!m.current.count(key)) {
-    s->update(m.grid, c);  // the instance holds an earlier step's structure
+  } else if (rebuild || !m.current.count(key)) {
+    s->update(m.grid, c, m.window);  // the instance holds an earlier step's structure
   }
   m.current.insert(key);
   s->report(m.grid, r);
   return r;
 }
+
+void EmptySpaceSkipping::record_render(const EssConfig& config, double ms) {
+  const EssConfig c = normalized(config);
+  if (c.structure == Structure::Naive) return;
+  const std::string key = structure_info(c.structure).instance_key(c);
+  auto it = impl_->structures.find(key);
+  if (it != impl_->structures.end()) it->second->rendered(ms);
+}
+
+void EmptySpaceSkipping::set_window(const OccupancyWindow* window) { impl_->window = window; }
 
 bool EmptySpaceSkipping::view(const EssConfig& config, SkipView& v) const {
   const EssConfig c = normalized(config);

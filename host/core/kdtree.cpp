@@ -74,6 +74,21 @@ void KdTree::build(const EmptinessGrid& grid, int max_depth, KdSlabSearch search
   build(grid.occupied_buffer(), grid.summed_buffer(), grid.cells(), max_depth, search, layouts);
 }
 
+void KdTree::ensure_nodes(int set, uint32_t slots, int bits) {
+  // Node arrays, kept across builds of the same size. Only the slots
+  // reachable from the root are written (and read by the traversals); slots
+  // below leaves keep whatever an earlier build left there. (Marking them all
+  // UNUSED first cost 160 ms at depth 24 on PoCL, 16x the tree itself.)
+  const bool box8 = bits & TVRAY_KD_LAYOUT_BOX8, compact2 = bits & TVRAY_KD_LAYOUT_COMPACT2;
+  auto bytes = [&](const cl::Buffer& b) { return b() ? b.getInfo<CL_MEM_SIZE>() : size_t(0); };
+  if (box8 && bytes(box8_[set]) != slots * sizeof(tvray_kd_node_box8))
+    box8_[set] = cl_.buffer(CL_MEM_READ_WRITE, slots * sizeof(tvray_kd_node_box8), "kd-tree box8 nodes");
+  if (compact2 && bytes(compact2_[set]) != slots * sizeof(tvray_kd_node_compact2))
+    compact2_[set] = cl_.buffer(CL_MEM_READ_WRITE, slots * sizeof(tvray_kd_node_compact2), "kd-tree compact2 nodes");
+  if (!box8) box8_[set] = cl::Buffer();
+  if (!compact2) compact2_[set] = cl::Buffer();
+}
+
 void KdTree::build(const cl::Buffer& occupied, const cl::Buffer& summed, const Dims& cells, int max_depth,
                    KdSlabSearch search, KdLayouts layouts) {
   check_build(cells, max_depth);
@@ -92,29 +107,75 @@ void KdTree::build(const cl::Buffer& occupied, const cl::Buffer& summed, const D
                   std::to_string(max_depth) + " exceed the device's largest buffer (" +
                   std::to_string(cl_.info().max_alloc) + " bytes)");
   }
-
-  cl::CommandQueue& q = cl_.queue();
-  // Node arrays, kept across builds of the same size. Only the slots
-  // reachable from the root are written (and read by the traversals); slots
-  // below leaves keep whatever an earlier build left there. (Marking them all
-  // UNUSED first cost 160 ms at depth 24 on PoCL, 16x the tree itself.)
-  if (slots != slot_count_ || (bits & ~layouts_) != 0) {
-    box8_ = (bits & TVRAY_KD_LAYOUT_BOX8) ? cl_.buffer(CL_MEM_READ_WRITE, slots * sizeof(tvray_kd_node_box8),
-                                                       "kd-tree box8 nodes")
-                                          : cl::Buffer();
-    compact2_ = (bits & TVRAY_KD_LAYOUT_COMPACT2)
-                    ? cl_.buffer(CL_MEM_READ_WRITE, slots * sizeof(tvray_kd_node_compact2), "kd-tree compact2 nodes")
-                    : cl::Buffer();
-  }
+  ensure_nodes(current_, slots, bits);
   built_ = false;
   cells_ = cells;
   max_depth_ = max_depth;
   slot_count_ = slots;
   search_ = search;
   layouts_ = bits;
-  times_ = KdTreeTimes{};
-  if (counter_() == nullptr) counter_ = cl_.buffer(CL_MEM_READ_WRITE, sizeof(cl_uint), "kd-tree live counter");
+
+  std::string options = "-cl-std=CL1.2";
+  if (scan) options += " -DTVRAY_KD_SLAB_SCAN";
+  // construct_depth and construct_depth_group take the same arguments.
+  auto set_fixed_args = [&](cl::Kernel& kernel) {
+    set_kernel_arg(kernel, 0, scan ? occupied : dummy_, "occupied");
+    set_kernel_arg(kernel, 1, scan ? dummy_ : summed, "summed");
+    set_kernel_arg(kernel, 2, cl_int(cells.x), "ncx");
+    set_kernel_arg(kernel, 3, cl_int(cells.y), "ncy");
+    set_kernel_arg(kernel, 4, cl_int(cells.z), "ncz");
+  };
   if (dummy_() == nullptr) dummy_ = cl_.buffer(CL_MEM_READ_WRITE, 16, "kd-tree unused argument");
+  cl::Kernel item = cl_.kernel("kdtree.cl", options, "construct_depth"), group;
+  set_fixed_args(item);
+  if (!scan && group_nodes_max_ > 0) {
+    group = cl_.kernel("kdtree.cl", options, "construct_depth_group");
+    set_fixed_args(group);
+  }
+  run_depths(item, group() ? &group : nullptr, 0, "construct_depth", root_live(cells));
+  built_ = true;
+}
+
+void KdTree::adapt(const EmptinessGrid& grid, const KdAdaptParams& params) {
+  adapt(grid.summed_buffer(), grid.cells(), params);
+}
+
+void KdTree::adapt(const cl::Buffer& summed, const Dims& cells, const KdAdaptParams& params) {
+  if (!built_) throw Error("kd-tree: adapt() needs a tree built before");
+  if (cells.x != cells_.x || cells.y != cells_.y || cells.z != cells_.z)
+    throw Error("kd-tree: adapt() to cell grid " + to_string(cells) + " from a tree over " + to_string(cells_));
+  if (!(layouts_ & TVRAY_KD_LAYOUT_COMPACT2)) throw Error("kd-tree: adapt() reads the old tree's compact2 nodes");
+  if (params.range < 1) throw Error("kd-tree: adaptation scan range " + std::to_string(params.range) + " < 1");
+  if (summed() == nullptr) throw Error("kd-tree: adapt() needs the summed table");
+  const int old_set = current_;
+  current_ ^= 1;
+  ensure_nodes(current_, slot_count_, layouts_);
+  built_ = false;
+  cl::Kernel k = cl_.kernel("kdtree.cl", "-cl-std=CL1.2", "adapt_depth");
+  set_kernel_arg(k, 0, summed, "summed");
+  set_kernel_arg(k, 1, cl_int(cells.x), "ncx");
+  set_kernel_arg(k, 2, cl_int(cells.y), "ncy");
+  set_kernel_arg(k, 3, cl_int(cells.z), "ncz");
+  set_kernel_arg(k, 14, compact2_[old_set], "old");
+  set_kernel_arg(k, 15, cl_int(params.rules), "update");
+  set_kernel_arg(k, 16, cl_int(params.range), "range");
+  set_kernel_arg(k, 17, cl_uint(params.local_min_cells), "local_min_cells");
+  run_depths(k, nullptr, 1, "adapt_depth", root_live(cells));
+  built_ = true;
+}
+
+void KdTree::run_depths(cl::Kernel& item, cl::Kernel* group, int o, const char* kernel_name,
+                        const tvray_kd_live& root) {
+  cl::CommandQueue& q = cl_.queue();
+  times_ = KdTreeTimes{};
+  stats_ = KdTreeStats{};
+  if (counter_() == nullptr) counter_ = cl_.buffer(CL_MEM_READ_WRITE, sizeof(cl_uint), "kd-tree live counter");
+  if (stats_buffer_() == nullptr)
+    stats_buffer_ = cl_.buffer(CL_MEM_READ_WRITE, TVRAY_KD_STAT_COUNT * sizeof(cl_uint), "kd-tree counters");
+  if (dummy_() == nullptr) dummy_ = cl_.buffer(CL_MEM_READ_WRITE, 16, "kd-tree unused argument");
+  const cl_uint zero = 0;
+  cl_check(q.enqueueFillBuffer(stats_buffer_, zero, 0, TVRAY_KD_STAT_COUNT * sizeof(cl_uint)), "clEnqueueFillBuffer",
+           "kd-tree counters");
 
   // The live lists, ping-pong: depth d reads live_[d % 2] and appends to the
   // other one, which must hold twice the live nodes of depth d.
@@ -126,46 +187,35 @@ void KdTree::build(const cl::Buffer& occupied, const cl::Buffer& summed, const D
     live_capacity_[which] = cap;
   };
   ensure(0, 1);
-  const tvray_kd_live root = root_live(cells);
   cl_check(q.enqueueWriteBuffer(live_[0], CL_TRUE, 0, sizeof(root), &root), "clEnqueueWriteBuffer",
            "kd-tree root");
-
-  std::string options = "-cl-std=CL1.2";
-  if (scan) options += " -DTVRAY_KD_SLAB_SCAN";
-  // construct_depth and construct_depth_group take the same arguments.
-  auto set_fixed_args = [&](cl::Kernel& kernel) {
-    set_kernel_arg(kernel, 0, scan ? occupied : dummy_, "occupied");
-    set_kernel_arg(kernel, 1, scan ? dummy_ : summed, "summed");
-    set_kernel_arg(kernel, 2, cl_int(cells.x), "ncx");
-    set_kernel_arg(kernel, 3, cl_int(cells.y), "ncy");
-    set_kernel_arg(kernel, 4, cl_int(cells.z), "ncz");
-    set_kernel_arg(kernel, 8, counter_, "next_count");
-    set_kernel_arg(kernel, 10, cl_int(max_depth), "max_depth");
-    set_kernel_arg(kernel, 11, cl_int(bits), "layouts");
-    set_kernel_arg(kernel, 12, (bits & TVRAY_KD_LAYOUT_BOX8) ? box8_ : dummy_, "box8");
-    set_kernel_arg(kernel, 13, (bits & TVRAY_KD_LAYOUT_COMPACT2) ? compact2_ : dummy_, "compact2");
+  // Arguments 5..14 in construct_depth's numbering: live, live_count, next,
+  // next_count, depth, max_depth, layouts, box8, compact2, stats. adapt_depth
+  // has no `occupied` first: its numbers are `o` = 1 lower.
+  auto set_common = [&](cl::Kernel& k) {
+    set_kernel_arg(k, 8 - o, counter_, "next_count");
+    set_kernel_arg(k, 10 - o, cl_int(max_depth_), "max_depth");
+    set_kernel_arg(k, 11 - o, cl_int(layouts_), "layouts");
+    set_kernel_arg(k, 12 - o, (layouts_ & TVRAY_KD_LAYOUT_BOX8) ? box8_[current_] : dummy_, "box8");
+    set_kernel_arg(k, 13 - o, (layouts_ & TVRAY_KD_LAYOUT_COMPACT2) ? compact2_[current_] : dummy_, "compact2");
+    set_kernel_arg(k, 14 - o, stats_buffer_, "stats");
   };
-  cl::Kernel item = cl_.kernel("kdtree.cl", options, "construct_depth"), group;
-  set_fixed_args(item);
-  if (!scan && group_nodes_max_ > 0) {
-    group = cl_.kernel("kdtree.cl", options, "construct_depth_group");
-    set_fixed_args(group);
-  }
+  set_common(item);
+  if (group) set_common(*group);
 
   cl_uint live = 1;
-  for (int d = 0; d <= max_depth && live > 0; ++d) {
+  for (int d = 0; d <= max_depth_ && live > 0; ++d) {
     const int cur = d & 1, nxt = cur ^ 1;
-    ensure(nxt, d < max_depth ? 2 * size_t(live) : 1);  // max depth: leaves only
-    const cl_uint zero = 0;
+    ensure(nxt, d < max_depth_ ? 2 * size_t(live) : 1);  // max depth: leaves only
     cl_check(q.enqueueFillBuffer(counter_, zero, 0, sizeof(cl_uint)), "clEnqueueFillBuffer", "kd-tree live counter");
-    const std::string name = "construct_depth[" + std::to_string(d) + "]";
+    const bool by_group = group != nullptr && live <= group_nodes_max_;
+    cl::Kernel& k = by_group ? *group : item;
+    const std::string name = std::string(kernel_name) + "[" + std::to_string(d) + "]";
     cl::Event ev;
-    const bool by_group = group() != nullptr && live <= group_nodes_max_;
-    cl::Kernel& k = by_group ? group : item;
-    set_kernel_arg(k, 5, live_[cur], "live");
-    set_kernel_arg(k, 6, live, "live_count");
-    set_kernel_arg(k, 7, live_[nxt], "next");
-    set_kernel_arg(k, 9, cl_int(d), "depth");
+    set_kernel_arg(k, 5 - o, live_[cur], "live");
+    set_kernel_arg(k, 6 - o, live, "live_count");
+    set_kernel_arg(k, 7 - o, live_[nxt], "next");
+    set_kernel_arg(k, 9 - o, cl_int(d), "depth");
     // A work-group per node, or a work-item per node rounded up to whole groups.
     const size_t global = by_group ? size_t(live) * kGroupMultiple
                                    : (size_t(live) + kGroupMultiple - 1) / kGroupMultiple * kGroupMultiple;
@@ -183,9 +233,15 @@ void KdTree::build(const cl::Buffer& occupied, const cl::Buffer& summed, const D
                                      std::to_string(live) + " nodes");
     live = next;
   }
-  if (live != 0) throw Error("kd-tree: nodes left undecided below max depth " + std::to_string(max_depth));
-  cl_check(q.finish(), "clFinish", "kd-tree build");
-  built_ = true;
+  if (live != 0) throw Error("kd-tree: nodes left undecided below max depth " + std::to_string(max_depth_));
+  cl_uint counts[TVRAY_KD_STAT_COUNT];
+  cl_check(q.enqueueReadBuffer(stats_buffer_, CL_TRUE, 0, sizeof(counts), counts), "clEnqueueReadBuffer",
+           "kd-tree counters");
+  stats_.violations = counts[TVRAY_KD_STAT_VIOLATIONS];
+  stats_.filled_cells = counts[TVRAY_KD_STAT_FILLED_CELLS];
+  stats_.filled_occupied = counts[TVRAY_KD_STAT_FILLED_OCCUPIED];
+  stats_.local_rebuilds = counts[TVRAY_KD_STAT_LOCAL_REBUILDS];
+  stats_.nodes = counts[TVRAY_KD_STAT_NODES];
 }
 
 namespace {
@@ -210,7 +266,7 @@ void mark_unreachable(std::vector<Node>& nodes, const Node& unused) {
 std::vector<tvray_kd_node_box8> KdTree::read_back_box8() const {
   if (!has(KdLayout::Box8)) throw Error("KdTree::read_back_box8 called without a box8 build");
   std::vector<tvray_kd_node_box8> h(slot_count_);
-  cl_check(cl_.queue().enqueueReadBuffer(box8_, CL_TRUE, 0, h.size() * sizeof(h[0]), h.data()),
+  cl_check(cl_.queue().enqueueReadBuffer(box8_[current_], CL_TRUE, 0, h.size() * sizeof(h[0]), h.data()),
            "clEnqueueReadBuffer", "kd-tree box8 nodes");
   mark_unreachable(h, unused_box8());
   return h;
@@ -219,7 +275,7 @@ std::vector<tvray_kd_node_box8> KdTree::read_back_box8() const {
 std::vector<tvray_kd_node_compact2> KdTree::read_back_compact2() const {
   if (!has(KdLayout::Compact2)) throw Error("KdTree::read_back_compact2 called without a compact2 build");
   std::vector<tvray_kd_node_compact2> h(slot_count_);
-  cl_check(cl_.queue().enqueueReadBuffer(compact2_, CL_TRUE, 0, h.size() * sizeof(h[0]), h.data()),
+  cl_check(cl_.queue().enqueueReadBuffer(compact2_[current_], CL_TRUE, 0, h.size() * sizeof(h[0]), h.data()),
            "clEnqueueReadBuffer", "kd-tree compact2 nodes");
   mark_unreachable(h, unused_compact2());
   return h;
@@ -244,8 +300,9 @@ std::vector<uint32_t> kd_summed_table(const std::vector<uint8_t>& occupied, cons
 }
 
 std::vector<tvray_kd_node_box8> build_kdtree_host(const std::vector<uint8_t>& occupied, const Dims& cells,
-                                                  int max_depth, KdSlabSearch search) {
+                                                  int max_depth, KdSlabSearch search, KdTreeStats* stats) {
   KdTree::check_build(cells, max_depth);
+  if (stats) *stats = KdTreeStats{};
   if (occupied.size() != cells.count())
     throw Error("kd-tree: " + std::to_string(occupied.size()) + " occupancy values for cell grid " +
                 to_string(cells));
@@ -262,6 +319,10 @@ std::vector<tvray_kd_node_box8> build_kdtree_host(const std::vector<uint8_t>& oc
       const tvray_kd_split s = search == KdSlabSearch::Scan
                                    ? tvray_kd_decide_scan(occupied.data(), d, a, b, depth, max_depth)
                                    : tvray_kd_decide_summed(summed.data(), d, a, b, depth, max_depth);
+      if (stats)
+        stats->add(s, a, b,
+                   search == KdSlabSearch::Summed ? tvray_kd_empty_children_occupied(summed.data(), d, a, b, s) : 0u,
+                   0);
       tvray_kd_live children[2];
       const int n = tvray_kd_write_node(node, s, TVRAY_KD_LAYOUT_BOX8, tree.data(), nullptr, children);
       next.insert(next.end(), children, children + n);

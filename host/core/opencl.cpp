@@ -1,6 +1,7 @@
 #include "tvray/opencl.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -264,10 +265,53 @@ cl::Kernel ClContext::kernel(const std::string& file, const std::string& options
   return k;
 }
 
+struct ClContext::LiveCounters {
+  std::atomic<int64_t> objects{0}, bytes{0};
+};
+
+namespace {
+struct ReleaseNote {
+  std::shared_ptr<void> counters;  // keeps the ClContext's counters alive until the release
+  int64_t bytes;
+};
+}  // namespace
+
+void ClContext::track(const cl::Memory& memory, size_t bytes) {
+  if (!live_) live_ = std::make_shared<LiveCounters>();
+  live_->objects += 1;
+  live_->bytes += int64_t(bytes);
+  auto* note = new ReleaseNote{live_, int64_t(bytes)};
+  const cl_int err = clSetMemObjectDestructorCallback(
+      memory(),
+      [](cl_mem, void* user) {
+        auto* n = static_cast<ReleaseNote*>(user);
+        auto* c = static_cast<LiveCounters*>(n->counters.get());
+        c->objects -= 1;
+        c->bytes -= n->bytes;
+        delete n;
+      },
+      note);
+  if (err != CL_SUCCESS) {  // not tracked: undo the count
+    live_->objects -= 1;
+    live_->bytes -= int64_t(bytes);
+    delete note;
+  }
+}
+
+ClContext::Allocations ClContext::live_allocations() const {
+  Allocations a;
+  if (live_) {
+    a.objects = live_->objects.load();
+    a.bytes = live_->bytes.load();
+  }
+  return a;
+}
+
 cl::Buffer ClContext::buffer(cl_mem_flags flags, size_t bytes, const char* what) {
   cl_int err = CL_SUCCESS;
   cl::Buffer b(context_, flags, bytes, nullptr, &err);
   cl_check(err, "clCreateBuffer", what);
+  track(b, bytes);
   return b;
 }
 

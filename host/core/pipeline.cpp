@@ -6,6 +6,7 @@
 #include <future>
 
 #include "tvray/error.hpp"
+#include "tvray/occupancy_window.hpp"
 
 namespace tvray {
 
@@ -52,6 +53,7 @@ struct StepPipeline::Impl {
   BuildReport build;
   Renderer renderer;
   std::unique_ptr<EmptySpaceSkipping> skipping;
+  std::unique_ptr<OccupancyWindow> window;  // --update window:K
   SkipView view;
   bool has_view = false;
 
@@ -62,7 +64,9 @@ struct StepPipeline::Impl {
     if (options.auto_structure) {
       const Dims& d = series.dims();
       const uint32_t cs = uint32_t(std::max(options.cell_size, 1));
-      structure = auto_config(cl.is_cpu(), Dims{(d.x + cs - 1) / cs, (d.y + cs - 1) / cs, (d.z + cs - 1) / cs});
+      EssConfig chosen = auto_config(cl.is_cpu(), Dims{(d.x + cs - 1) / cs, (d.y + cs - 1) / cs, (d.z + cs - 1) / cs});
+      chosen.update = options.structure.update;
+      structure = normalized(chosen);
     }
     for (int i : steps)
       if (i < 0 || i >= series.step_count())
@@ -91,6 +95,10 @@ struct StepPipeline::Impl {
     }
     if (options.grid || structure.structure != Structure::Naive)
       skipping = std::make_unique<EmptySpaceSkipping>(cl, options.cell_size);
+    if (skipping && structure.update.mode == UpdateMode::Window) {
+      window = std::make_unique<OccupancyWindow>(cl, options.cell_size);
+      skipping->set_window(window.get());
+    }
   }
 
   ~Impl() {
@@ -175,7 +183,16 @@ struct StepPipeline::Impl {
       times.grid_ms = g.minmax_ms + g.classify_ms + g.summed_ms;
       build.phases = {{"minmax", g.minmax_ms}, {"classify", g.classify_ms}, {"summed", g.summed_ms}};
       if (structure.structure != Structure::Naive) {
-        const BuildReport structure_build = skipping->prepare(structure);
+        // A window's first step reads the window's steps and unites their
+        // occupancy (its cost is this step's build).
+        double window_ms = 0;
+        if (window && (p % size_t(structure.update.window)) == 0)
+          window_ms = window->fill(series, steps, p, structure.update.window, tf, settings, renderer.sampler());
+        if (window) {
+          build.phases.push_back({"window", window_ms});
+          times.build_ms += window_ms;
+        }
+        BuildReport structure_build = skipping->prepare(structure);
         for (const auto& phase : structure_build.phases)
           if (!is_grid_phase(phase.first)) {
             build.phases.push_back(phase);
@@ -183,6 +200,10 @@ struct StepPipeline::Impl {
           }
         build.kd_depth_ms = structure_build.kd_depth_ms;
         build.kd_live = structure_build.kd_live;
+        build.update_action = structure_build.update_action;
+        build.update_reason = structure_build.update_reason;
+        build.kd_stats = structure_build.kd_stats;
+        build.has_kd_stats = structure_build.has_kd_stats;
         has_view = skipping->view(structure, view);
       }
     }
@@ -216,6 +237,7 @@ Image StepPipeline::render(const Camera& camera, const RenderSettings& settings,
   FrameStats local;
   FrameStats& st = stats ? *stats : local;
   Image img = m.renderer.render(camera, settings, &st, m.has_view ? &m.view : nullptr);
+  if (m.has_view) m.skipping->record_render(m.structure, st.render_ms);
   m.times.render_ms += st.render_ms;
   m.times.readback_ms += st.readback_ms;
   return img;

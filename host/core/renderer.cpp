@@ -205,6 +205,7 @@ double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
       m.volume_image = cl::Image3D(m.cl.context(), CL_MEM_READ_ONLY, format, volume.dims.x, volume.dims.y,
                                    volume.dims.z, 0, 0, nullptr, &err);
       cl_check(err, "clCreateImage", volume.source + " (" + human_bytes(voxel_bytes) + ")");
+      m.cl.track(m.volume_image, voxel_bytes);
     }
     if (on_device) {  // a device-side copy: the step crossed the bus once
       err = m.cl.queue().enqueueCopyBufferToImage(*on_device, m.volume_image, 0, {0, 0, 0},

@@ -59,6 +59,39 @@ struct BaselineBench {
 nlohmann::json bench_baseline(ClContext& cl, const Volume& volume, const TransferFunction& tf,
                               const RenderSettings& base, const BaselineBench& spec, const BenchListener& listener = {});
 
+// The series benchmark (thesis 5.2, 5.3; figs 5.4-5.10): every kd-tree update
+// policy over the same steps and cameras in one process, beside the naive
+// renderer and the macrocell DDA and distance map rebuilt per step. Per
+// step: one upload and one grid shared by all, then for each policy its own
+// tree (carried from the step before), updated, rendered and compared
+// bitwise with the naive image.
+struct SeriesBench {
+  std::string input;
+  std::vector<UpdatePolicy> updates;  // kd-tree policies (rebuild, adapt, local, safe, auto, window:K)
+  EssConfig kd;                       // the kd-tree every policy updates (traversal, layout, depth)
+  bool baselines = true;              // the macrocell DDA and the distance map, rebuilt per step
+  std::vector<Camera> cameras;
+  int width = 512, height = 512;
+  SamplerKind sampler = SamplerKind::Auto;
+  int cell_size = 8;
+  int repeat = 3;  // timed renders per camera after the warm-up (median)
+};
+
+// Progress: started (input, steps, policies, cells, device), row (one entry
+// of `series`), and `view` with the warm-up render of camera 0 of each row
+// (per-pixel counts kept: the box view of figs 5.5/5.7).
+struct SeriesListener {
+  std::function<void(const nlohmann::json&)> started, row;
+  std::function<void(const nlohmann::json& row, const FrameStats& stats)> view;
+};
+
+// The document: input, dims, type, cells, device, sampler, width, height,
+// cameras, kd (the tree's label), updates, steps, series: [{update,
+// structure, step, upload_ms, grid_ms, update_ms, render_ms, samples,
+// ideal_samples, empty_leaf_violations, bitwise_equal_naive, nodes, ...}].
+nlohmann::json bench_series(ClContext& cl, const VolumeSeries& series, const TransferFunction& tf,
+                            const RenderSettings& base, const SeriesBench& spec, const SeriesListener& listener = {});
+
 // Samples as a SIMD machine executes them (32-lane warps of the render's
 // work-group shape; each warp costs its busiest ray): see bench.cpp.
 double simd_count(const FrameStats& fs, const std::vector<uint32_t>& per_pixel, int width, int height);

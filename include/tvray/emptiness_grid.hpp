@@ -40,6 +40,11 @@ class EmptinessGrid {
     classify(tf, EmptinessMapping::from_settings(settings, type_));
   }
 
+  // This grid's occupancy ORed with another classified grid's of the same
+  // cells, and the summed table again: the union of several steps'
+  // occupancy (--update window:K). The min/max are this grid's own.
+  void unite(const EmptinessGrid& other);
+
   int cell_size() const { return cell_size_; }
   VoxelType type() const { return type_; }
   const Dims& cells() const { return cells_; }
@@ -65,6 +70,8 @@ class EmptinessGrid {
   size_t allocated_cells_ = 0;
   cl::Buffer uploaded_, min_, max_, occupied_, summed_, next_visible_;
   EmptinessTimes times_;
+
+  void compute_summed();
 };
 
 }  // namespace tvray

@@ -9,12 +9,16 @@
 #include <vector>
 
 #include "tvray/emptiness_grid.hpp"
+#include "tvray/kdtree.hpp"
 #include "tvray/opencl.hpp"
 #include "tvray/renderer.hpp"
 #include "tvray/transfer_function.hpp"
+#include "tvray/update_policy.hpp"
 #include "tvray/volume.hpp"
 
 namespace tvray {
+
+class OccupancyWindow;
 
 enum class Structure { Naive, Octree, KdTree, Macrocell, DistMap };
 enum class Traversal { None, Restart, Backtrack, Stack, Dda, Leap };
@@ -42,6 +46,9 @@ struct EssConfig {
   SlabSearch slab_search = SlabSearch::None;  // kd-tree only
   int max_depth = 0;                          // kd-tree only (thesis: 14, 18, 24)
   MixedLeaves mixed_leaves = MixedLeaves::None;  // kd-tree only
+  // From one step to the next (kd-tree only: other structures rebuild, and
+  // normalized() turns their auto into rebuild).
+  UpdatePolicy update;
   // "kdtree/stack/box8/summed/24" (+dda when MIXED leaves are walked by DDA),
   // "octree/restart", "naive"
   std::string label() const;
@@ -82,6 +89,12 @@ struct BuildReport {
   // kd-tree: the construct_depth launches of its phase, and their live nodes.
   std::vector<double> kd_depth_ms;
   std::vector<uint32_t> kd_live;
+  // kd-tree: what this step did to the tree ("build", "adapt", "local",
+  // "safe", "keep": a window's tree reused), why (`--update auto`: "first",
+  // "quality", "cheaper", "adapt"), and the tree's counts after it.
+  std::string update_action, update_reason;
+  KdTreeStats kd_stats;
+  bool has_kd_stats = false;
   double total_ms() const {
     double t = 0;
     for (const auto& p : phases) t += p.second;
@@ -107,8 +120,15 @@ class EmptySpaceSkipping {
   // that config depends on (grid scan, classification, summed table,
   // structure), each measured when it was last built.
   BuildReport prepare(const EssConfig& config, bool rebuild = false);
+  // The window that configurations with `--update window:K` build over
+  // (non-owning; nullptr: none). Set it to the window covering the current
+  // step before prepare().
+  void set_window(const OccupancyWindow* window);
   // prepare() first. nullptr for naive.
   bool view(const EssConfig& config, SkipView& out) const;
+  // A render with `config`'s structure took `ms` (device time): the cost
+  // `--update auto` weighs adapting against rebuilding with.
+  void record_render(const EssConfig& config, double ms);
   uint64_t structure_bytes(const EssConfig& config) const;
   const EmptinessGrid& grid() const;
   int cell_size() const;

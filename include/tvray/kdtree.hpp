@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "kernels/kdtree.h"
+#include "kernels/kdtree_adapt.h"
 #include "tvray/opencl.hpp"
 #include "tvray/volume.hpp"
 
@@ -32,15 +32,52 @@ const char* kd_layout_name(KdLayout layout);  // "box8", "compact2"
 constexpr int kKdDefaultMaxDepth = 24;  // the thesis uses 14, 18 and 24
 constexpr int kKdMaxBuildDepth = 27;    // 2^28 - 1 slots: 2 GiB of box8 nodes
 
-// Milliseconds of the last build(), from profiling events.
+// Milliseconds of the last build() or adapt(), from profiling events.
 struct KdTreeTimes {
-  std::vector<double> depth_ms;    // construct_depth[d] at index d, for every depth launched
+  std::vector<double> depth_ms;    // construct_depth[d] / adapt_depth[d] at index d, for every depth launched
   std::vector<uint32_t> live;      // live nodes (work-items) of each depth launched
   double total_ms() const {        // all construct_depth launches
     double t = 0;
     for (double m : depth_ms) t += m;
     return t;
   }
+};
+
+// What a build or an update accumulated over its leaves (TVRAY_KD_STAT_*).
+struct KdTreeStats {
+  // Occupied cells inside EMPTY leaves, every leaf checked in O(1) against
+  // the summed table as it is written (not checked by scan-search builds).
+  uint32_t violations = 0;
+  uint32_t filled_cells = 0;     // cells inside FULL, CELL and MIXED leaves
+  uint32_t filled_occupied = 0;  // occupied cells among them
+  uint32_t local_rebuilds = 0;   // nodes where a local rebuild started
+  uint32_t nodes = 0;            // nodes of the tree (inner and leaves)
+  // The quality measure of `--update auto`: cells a ray may sample per
+  // occupied cell (1 is a perfect tree; MIXED and not-really-FULL leaves
+  // raise it). The occupied cells of EMPTY leaves count too, so a tree that
+  // skips data does not look better for it.
+  // One decided node's counts (tvray_kd_node_stats), as the kernels add them.
+  void add(const tvray_kd_split& s, tvray_cell3 a, tvray_cell3 b, uint32_t violations_of_node, int local_rebuild) {
+    uint32_t c[TVRAY_KD_STAT_COUNT];
+    tvray_kd_node_stats(s, a, b, violations_of_node, local_rebuild, c);
+    violations += c[TVRAY_KD_STAT_VIOLATIONS];
+    filled_cells += c[TVRAY_KD_STAT_FILLED_CELLS];
+    filled_occupied += c[TVRAY_KD_STAT_FILLED_OCCUPIED];
+    local_rebuilds += c[TVRAY_KD_STAT_LOCAL_REBUILDS];
+    nodes += c[TVRAY_KD_STAT_NODES];
+  }
+  double filled_per_occupied() const {
+    const double occ = double(filled_occupied) + double(violations);
+    return occ > 0 ? double(filled_cells) / occ : 1.0;
+  }
+};
+
+// Thesis 4.4 / 4.4.1 (kernels/kdtree_adapt.h): which rules an update applies.
+enum class KdAdaptRules { Adapt = TVRAY_KD_UPDATE_ADAPT, Local = TVRAY_KD_UPDATE_LOCAL, Safe = TVRAY_KD_UPDATE_SAFE };
+struct KdAdaptParams {
+  KdAdaptRules rules = KdAdaptRules::Safe;
+  int range = 4;                   // compute_newSplit scans this many slabs each side of the old plane
+  uint32_t local_min_cells = 64;   // a not-really-FULL node this big (cells) is rebuilt locally
 };
 
 class KdTree {
@@ -58,13 +95,22 @@ class KdTree {
   void build(const cl::Buffer& occupied, const cl::Buffer& summed, const Dims& cells, int max_depth,
              KdSlabSearch search, KdLayouts layouts = KdLayouts::Both);
 
+  // The next step's tree from the tree of the last build() or adapt() and
+  // the new summed table (same cells and depth; otherwise throws): one
+  // adapt_depth launch per depth. The old nodes stay in the other of two
+  // node arrays, allocated once (they ping-pong). Times as build()'s.
+  void adapt(const EmptinessGrid& grid, const KdAdaptParams& params);
+  void adapt(const cl::Buffer& summed, const Dims& cells, const KdAdaptParams& params);
+  // Of the last build() or adapt().
+  const KdTreeStats& stats() const { return stats_; }
+
   int max_depth() const { return max_depth_; }
   const Dims& cells() const { return cells_; }
   uint32_t slot_count() const { return slot_count_; }  // 2^(max_depth+1) - 1
   KdSlabSearch search() const { return search_; }
   bool has(KdLayout layout) const;                      // written by the last build
-  const cl::Buffer& box8_buffer() const { return box8_; }          // tvray_kd_node_box8 per slot
-  const cl::Buffer& compact2_buffer() const { return compact2_; }  // tvray_kd_node_compact2 per slot
+  const cl::Buffer& box8_buffer() const { return box8_[current_]; }          // tvray_kd_node_box8 per slot
+  const cl::Buffer& compact2_buffer() const { return compact2_[current_]; }  // tvray_kd_node_compact2 per slot
   uint64_t size_bytes(KdLayout layout) const;           // slot_count * 8 or * 2
   const KdTreeTimes& times() const { return times_; }
   // Every slot, in array order; those below leaves (never written) as TVRAY_KD_UNUSED.
@@ -90,16 +136,37 @@ class KdTree {
   KdSlabSearch search_ = KdSlabSearch::Summed;
   int layouts_ = 0;  // TVRAY_KD_LAYOUT_* bits of the last build
   bool built_ = false;
-  cl::Buffer box8_, compact2_, live_[2], counter_, dummy_;
+  cl::Buffer box8_[2], compact2_[2], live_[2], counter_, stats_buffer_, dummy_;
+  int current_ = 0;  // the node arrays of the last build or adapt
   size_t live_capacity_[2] = {0, 0};
   uint32_t group_nodes_max_ = 0;
   KdTreeTimes times_;
+  KdTreeStats stats_;
+
+  void ensure_nodes(int set, uint32_t slots, int bits);
+  // The depth loop of build() and adapt(): `item` (and `group` for the
+  // first depths when given) with their own arguments set; the shared ones
+  // are numbered as construct_depth's less `arg_offset`. Launches are
+  // recorded as kernel_name[d].
+  void run_depths(cl::Kernel& item, cl::Kernel* group, int arg_offset, const char* kernel_name,
+                  const tvray_kd_live& root);
 };
 
 // The same construction on the CPU, breadth first with the shared functions
 // of kernels/kdtree.h: the reference the device tree must equal byte for byte.
+// `stats` (optional) receives what the device build's counters hold.
 std::vector<tvray_kd_node_box8> build_kdtree_host(const std::vector<uint8_t>& occupied, const Dims& cells,
-                                                  int max_depth, KdSlabSearch search = KdSlabSearch::Summed);
+                                                  int max_depth, KdSlabSearch search = KdSlabSearch::Summed,
+                                                  KdTreeStats* stats = nullptr);
+// KdTree::adapt on the CPU with the functions of kernels/kdtree_adapt.h,
+// from an old tree as build_kdtree_host or read_back_box8 gives it.
+std::vector<tvray_kd_node_box8> adapt_kdtree_host(const std::vector<tvray_kd_node_box8>& old,
+                                                  const std::vector<uint8_t>& occupied, const Dims& cells,
+                                                  int max_depth, const KdAdaptParams& params,
+                                                  KdTreeStats* stats = nullptr);
+// Occupied cells inside the EMPTY leaves reachable from the root of `tree`.
+uint64_t kd_empty_leaf_violations(const std::vector<tvray_kd_node_box8>& tree, const std::vector<uint8_t>& occupied,
+                                  const Dims& cells);
 // The inclusive 3-D summed table of uchar occupancy (what EmptinessGrid's
 // summed_table_x/y/z compute), x fastest.
 std::vector<uint32_t> kd_summed_table(const std::vector<uint8_t>& occupied, const Dims& cells);

@@ -3,6 +3,7 @@
 // kernels/ from disk), and profiled launches. Every failure becomes a
 // tvray::Error naming the OpenCL call and the error's name.
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -69,6 +70,13 @@ class ClContext {
   // A kernel of program(file, options), and a buffer; failures name `what`.
   cl::Kernel kernel(const std::string& file, const std::string& options, const char* name);
   cl::Buffer buffer(cl_mem_flags flags, size_t bytes, const char* what);
+  // Memory objects made by buffer() or handed to track() that the driver has
+  // not released yet, and their bytes: what a long series must keep flat.
+  struct Allocations {
+    int64_t objects = 0, bytes = 0;
+  };
+  Allocations live_allocations() const;
+  void track(const cl::Memory& memory, size_t bytes);
 
   // Milliseconds between an event's start and end (profiling queue).
   static double event_ms(const cl::Event& ev);
@@ -86,6 +94,8 @@ class ClContext {
   DeveloperOptions developer_;
   std::map<std::string, cl::Program> programs_;
   std::map<std::string, std::pair<double, int>> launches_;
+  struct LiveCounters;
+  std::shared_ptr<LiveCounters> live_;  // shared with the release callbacks
 };
 
 }  // namespace tvray

@@ -19,10 +19,17 @@ class SkipStructure {
   virtual ~SkipStructure() = default;
   // From the grid's current classification.
   virtual void build(const EmptinessGrid& grid, const EssConfig& config) = 0;
-  // From the structure of the previous step to the grid's new
-  // classification. The default rebuilds; time-dependent structures
-  // (thesis 4.4: kd-tree adaptation) override it.
-  virtual void update(const EmptinessGrid& grid, const EssConfig& config) { build(grid, config); }
+  // From the structure of the previous step (if any) to the grid's new
+  // classification under config.update; `window` is the occupancy window of
+  // `--update window:K` (nullptr if none is set). The default rebuilds;
+  // the kd-tree adapts (thesis 4.4).
+  virtual void update(const EmptinessGrid& grid, const EssConfig& config, const OccupancyWindow* window) {
+    (void)window;
+    build(grid, config);
+  }
+  // A render of the current step with this structure took `ms`: what
+  // `--update auto` weighs a degraded tree's cost with.
+  virtual void rendered(double ms) { (void)ms; }
   // What the render kernel reads (after build or update).
   virtual SkipView bind(const EmptinessGrid& grid, const EssConfig& config) const = 0;
   virtual uint64_t bytes(const EmptinessGrid& grid, const EssConfig& config) const = 0;
