@@ -10,6 +10,21 @@
  * a handful of work-items each looping over hundreds of slabs. */
 #include "kdtree_adapt.h"
 
+/* Writes the decided node and its known-EMPTY children, and appends the
+ * others to `next` (in `mode`) through the atomic counter. */
+inline void tvray_kd_emit(tvray_kd_live node, tvray_kd_split s, int mode, int layouts,
+                          __global tvray_kd_node_box8* box8, __global tvray_kd_node_compact2* compact2,
+                          __global tvray_kd_live* next, __global uint* next_count) {
+  tvray_kd_live children[2];
+  const int n = tvray_kd_write_node(node, s, layouts, box8, compact2, children);
+  if (n == 0) return;
+  const uint at = atomic_add(next_count, (uint)n);
+  for (int c = 0; c < n; ++c) {
+    children[c].mode = (uchar)mode;
+    next[at + (uint)c] = children[c];
+  }
+}
+
 /* Adds a decided node's TVRAY_KD_STAT_* counts (stats: TVRAY_KD_STAT_COUNT uints). */
 inline void tvray_kd_add_stats(__global uint* stats, tvray_kd_split s, tvray_kd_live node, uint violations,
                                int local_rebuild) {
@@ -44,11 +59,7 @@ __kernel void construct_depth(__global const uchar* occupied, __global const uin
   const uint violations = tvray_kd_empty_children_occupied(summed, d, a, b, s);
 #endif
   tvray_kd_add_stats(stats, s, node, violations, 0);
-  tvray_kd_live children[2];
-  const int n = tvray_kd_write_node(node, s, layouts, box8, compact2, children);
-  if (n == 0) return;
-  const uint at = atomic_add(next_count, (uint)n);
-  for (int c = 0; c < n; ++c) next[at + (uint)c] = children[c];
+  tvray_kd_emit(node, s, TVRAY_KD_MODE_ADAPT, layouts, box8, compact2, next, next_count);
 }
 
 #ifndef TVRAY_KD_SLAB_SCAN
@@ -93,11 +104,7 @@ __kernel void construct_depth_group(__global const uchar* occupied, __global con
   if (slabs > 0) tvray_kd_thickest_run(empty, a, b, &axis, &run_min, &run_max);
   const tvray_kd_split s = tvray_kd_choose_split_plane(a, b, n, axis, run_min, run_max, depth, max_depth);
   tvray_kd_add_stats(stats, s, node, tvray_kd_empty_children_occupied(summed, d, a, b, s), 0);
-  tvray_kd_live children[2];
-  const int c = tvray_kd_write_node(node, s, layouts, box8, compact2, children);
-  if (c == 0) return;
-  const uint at = atomic_add(next_count, (uint)c);
-  for (int e = 0; e < c; ++e) next[at + (uint)e] = children[e];
+  tvray_kd_emit(node, s, TVRAY_KD_MODE_ADAPT, layouts, box8, compact2, next, next_count);
 }
 
 /* Thesis 4.4/4.4.1 (kernels/kdtree_adapt.h): one work-item per live node of
@@ -133,13 +140,6 @@ __kernel void adapt_depth(__global const uint* summed, int ncx, int ncy, int ncz
                                                  old_right, update, range, local_min_cells, &mode, &violations,
                                                  &local_rebuild);
   tvray_kd_add_stats(stats, s, node, violations, local_rebuild);
-  tvray_kd_live children[2];
-  const int n = tvray_kd_write_node(node, s, layouts, box8, compact2, children);
-  if (n == 0) return;
-  const uint at = atomic_add(next_count, (uint)n);
-  for (int c = 0; c < n; ++c) {
-    children[c].mode = (uchar)mode;
-    next[at + (uint)c] = children[c];
-  }
+  tvray_kd_emit(node, s, mode, layouts, box8, compact2, next, next_count);
 }
 #endif

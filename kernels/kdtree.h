@@ -325,6 +325,23 @@ TVRAY_INLINE void tvray_kd_thickest_run(const TVRAY_LOCAL tvray_u8* empty, tvray
   }
 }
 
+/* Cases 4-6 of chooseSplitPlane below: the plane of a split at the empty run
+ * [run_min, run_max) of an axis spanning [lo, hi), and which child it makes
+ * EMPTY (shared with compute_newSplit, kernels/kdtree_adapt.h). */
+TVRAY_INLINE void tvray_kd_split_at_run(TVRAY_PRIVATE tvray_kd_split* s, int lo, int hi, int run_min, int run_max) {
+  if (run_min == lo) {
+    s->split_plane = run_max;
+    s->left_empty = 1;
+  } else if (run_max == hi) {
+    s->split_plane = run_min;
+    s->right_empty = 1;
+  } else {
+    /* Twice the distances to the centre (lo + hi) / 2, in integers. */
+    const int dmin = 2 * run_min - (lo + hi), dmax = 2 * run_max - (lo + hi);
+    s->split_plane = (dmax < 0 ? -dmax : dmax) < (dmin < 0 ? -dmin : dmin) ? run_max : run_min;
+  }
+}
+
 /* Thesis chooseSplitPlane (figs 4.2, 4.3) for the node [a, b) at `depth`
  * holding `occupied` occupied cells, with the thickest empty run
  * [run_min, run_max) on `axis` (-1: none) from compute_maxEmptySlabs:
@@ -386,19 +403,8 @@ TVRAY_INLINE tvray_kd_split tvray_kd_choose_split_plane(tvray_cell3 a, tvray_cel
     return s;
   }
   if (axis >= 0 && run_max > run_min) {
-    const int lo = tvray_kd_get(a, axis), hi = tvray_kd_get(b, axis);
     s.split_dim = axis;
-    if (run_min == lo) {
-      s.split_plane = run_max;
-      s.left_empty = 1;
-    } else if (run_max == hi) {
-      s.split_plane = run_min;
-      s.right_empty = 1;
-    } else {
-      /* Twice the distances to the centre (lo + hi) / 2, in integers. */
-      const int dmin = 2 * run_min - (lo + hi), dmax = 2 * run_max - (lo + hi);
-      s.split_plane = (dmax < 0 ? -dmax : dmax) < (dmin < 0 ? -dmin : dmin) ? run_max : run_min;
-    }
+    tvray_kd_split_at_run(&s, tvray_kd_get(a, axis), tvray_kd_get(b, axis), run_min, run_max);
     return s;
   }
   int k = 0;

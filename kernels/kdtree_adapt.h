@@ -18,16 +18,20 @@
  *   old plane outside the   -> FULL (the thesis: the data drifted too far)
  *   new box on its axis
  *   both old children inner -> the old plane copied (both children adapt)
- *   else compute_newSplit   -> a plane on the old axis within `range` of the
- *                              old plane, in the old children's context
- *                              (tvray_kd_new_split), else the old plane kept
+ *   else compute_newSplit   -> a plane on the old axis found by scanning
+ *                              only `range` slabs each side of the old plane,
+ *                              in the old children's context, or FULL
+ *                              (tvray_kd_new_split)
  *
  * The axis never changes: it is kept, or the node becomes a leaf. A FULL node
  * of the adaptation that is not really full (fewer occupied cells than
  * cells) and has at least `local_min_cells` cells is, with
  * TVRAY_KD_UPDATE_LOCAL or _SAFE, decided by the initial construction
  * instead and its children are live in TVRAY_KD_MODE_REBUILD, where the
- * initial construction decides every node. */
+ * initial construction decides every node. TVRAY_KD_UPDATE_SAFE also checks
+ * every EMPTY child that compute_newSplit claims beyond its scanned window,
+ * in O(1), and rebuilds the node locally where the claim fails: it never
+ * skips data. */
 #ifndef TVRAY_KDTREE_ADAPT_H
 #define TVRAY_KDTREE_ADAPT_H
 #include "kdtree.h"
@@ -66,21 +70,27 @@ TVRAY_INLINE void tvray_kd_new_split_run(const TVRAY_GLOBAL tvray_u32* table, tv
   }
 }
 
-/* compute_newSplit (thesis 4.4: "the search for a new split must consider the
- * context of the child nodes") on the old axis k of [a, b) holding
- * `occupied` cells, from the old plane p and the old children's codes. Only
- * planes c within `range` of p and strictly inside the box are candidates,
- * each tested in O(1) with the summed table:
- *   old left child EMPTY   -> the highest c with no occupied cell in [lo, c):
- *                             split at c, left EMPTY
- *   old right child EMPTY  -> the lowest c with no occupied cell in [c, hi):
- *                             split at c, right EMPTY
- *   neither                -> the thickest run of empty slabs within range:
+/* compute_newSplit (thesis 4.4) on the old axis k of [a, b) from the old
+ * plane p and the old children's codes. It scans only the slabs of the
+ * window [ws, we) = [max(lo, p - range), min(hi, p + range)) ("the volume
+ * might have a proper split plane outside of this range, but the algorithm
+ * spares effort of searching beyond the scan range"), and keeps the old
+ * children's context ("the search for a new split must consider the context
+ * of the child nodes"):
+ *   old left child EMPTY   -> split at the window's first non-empty slab f
+ *                             (we if none), left EMPTY: [lo, f) is taken to
+ *                             be empty though only [ws, f) was scanned
+ *   old right child EMPTY  -> split after the window's last non-empty slab
+ *                             (ws if none), right EMPTY, likewise
+ *   neither                -> the thickest run of empty slabs in the window:
  *                             touching the box's lower (upper) end, split at
  *                             its other end with that child EMPTY; interior,
- *                             at its end nearer the box's centre
- * and where no candidate qualifies the old plane is kept (both children
- * adapt from the old ones: an old EMPTY child is where new data is missed). */
+ *                             at its end nearer the box's centre; none, the
+ *                             old plane kept
+ * A plane that would not lie strictly inside the box gives split_dim FULL
+ * (the thesis gives up). The EMPTY claim beyond the window is the thesis's
+ * flaw: data that appears there, away from the old boundary (the
+ * Rayleigh-Taylor droplet, fig 5.11), is skipped. */
 TVRAY_INLINE tvray_kd_split tvray_kd_new_split(const TVRAY_GLOBAL tvray_u32* table, tvray_cell3 d, tvray_cell3 a,
                                                tvray_cell3 b, int k, int p, int range, int old_left, int old_right,
                                                tvray_u32 occupied) {
@@ -91,40 +101,36 @@ TVRAY_INLINE tvray_kd_split tvray_kd_new_split(const TVRAY_GLOBAL tvray_u32* tab
   s.right_empty = 0;
   s.occupied = occupied;
   const int lo = tvray_kd_get(a, k), hi = tvray_kd_get(b, k);
-  const int first = p - range > lo + 1 ? p - range : lo + 1, last = p + range < hi - 1 ? p + range : hi - 1;
-  /* occupied_below counts from 0 on axis k, not from lo. */
-  const tvray_u32 below_lo = tvray_kd_occupied_below(table, d, a, b, k, lo);
-  if (old_left == TVRAY_KD_EMPTY) {
-    for (int c = last; c >= first; --c)
-      if (tvray_kd_occupied_below(table, d, a, b, k, c) == below_lo) {
-        s.split_plane = c;
-        s.left_empty = 1;
-        return s;
-      }
-    return s;
-  }
-  if (old_right == TVRAY_KD_EMPTY) {
-    for (int c = first; c <= last; ++c)
-      if (tvray_kd_occupied_below(table, d, a, b, k, c) == below_lo + occupied) {
-        s.split_plane = c;
-        s.right_empty = 1;
-        return s;
-      }
+  const int ws = p - range > lo ? p - range : lo, we = p + range < hi ? p + range : hi;
+  if (old_left == TVRAY_KD_EMPTY || old_right == TVRAY_KD_EMPTY) {
+    const int left = old_left == TVRAY_KD_EMPTY;
+    int c = left ? we : ws;
+    if (left) {
+      for (int i = ws; i < we; ++i)
+        if (tvray_kd_occupied_below(table, d, a, b, k, i + 1) != tvray_kd_occupied_below(table, d, a, b, k, i)) {
+          c = i;
+          break;
+        }
+    } else {
+      for (int i = we - 1; i >= ws; --i)
+        if (tvray_kd_occupied_below(table, d, a, b, k, i + 1) != tvray_kd_occupied_below(table, d, a, b, k, i)) {
+          c = i + 1;
+          break;
+        }
+    }
+    if (c <= lo || c >= hi) {
+      s.split_dim = TVRAY_KD_FULL;
+      s.split_plane = 0;
+      return s;
+    }
+    s.split_plane = c;
+    s.left_empty = left;
+    s.right_empty = !left;
     return s;
   }
   int run_min, run_max;
   tvray_kd_new_split_run(table, d, a, b, k, p, range, &run_min, &run_max);
-  if (run_max <= run_min) return s;
-  if (run_min == lo) {
-    s.split_plane = run_max;
-    s.left_empty = 1;
-  } else if (run_max == hi) {
-    s.split_plane = run_min;
-    s.right_empty = 1;
-  } else {
-    const int dmin = 2 * run_min - (lo + hi), dmax = 2 * run_max - (lo + hi);
-    s.split_plane = (dmax < 0 ? -dmax : dmax) < (dmin < 0 ? -dmin : dmin) ? run_max : run_min;
-  }
+  if (run_max > run_min) tvray_kd_split_at_run(&s, lo, hi, run_min, run_max);
   return s;
 }
 
@@ -170,15 +176,24 @@ TVRAY_INLINE tvray_kd_split tvray_kd_decide_adapt_node(const TVRAY_GLOBAL tvray_
     return tvray_kd_choose_split_plane(a, b, n, -1, 0, 0, depth, max_depth);
   int full = 1;
   if (!tvray_kd_is_leaf(old_dim) && old_plane > tvray_kd_get(a, old_dim) && old_plane < tvray_kd_get(b, old_dim)) {
-    full = 0;
     if (!tvray_kd_is_leaf(old_left) && !tvray_kd_is_leaf(old_right)) {
       s.split_dim = old_dim;
       s.split_plane = old_plane;
     } else {
       s = tvray_kd_new_split(table, d, a, b, old_dim, old_plane, range, old_left, old_right, n);
     }
+    full = s.split_dim == TVRAY_KD_FULL;
   }
-  if (!full) return s;
+  if (!full) {
+    /* safe: an EMPTY child claimed beyond the scanned window is checked; if
+     * data appeared there, the node is rebuilt locally. */
+    if (update == TVRAY_KD_UPDATE_SAFE && tvray_kd_empty_children_occupied(table, d, a, b, s) != 0u) {
+      *mode = TVRAY_KD_MODE_REBUILD;
+      *local_rebuild = 1;
+      return tvray_kd_decide_summed(table, d, a, b, depth, max_depth);
+    }
+    return s;
+  }
   if (update != TVRAY_KD_UPDATE_ADAPT && volume >= local_min_cells) {
     *mode = TVRAY_KD_MODE_REBUILD;
     *local_rebuild = 1;

@@ -163,33 +163,50 @@ TEST_CASE("adaptation rules on hand-made boxes (thesis 4.4, 4.4.1)", "[kdtree][a
     CHECK(ad.split.left_empty == 0);
     CHECK(ad.split.right_empty == 0);
   }
-  SECTION("compute_newSplit keeps the old children's context within the range") {
+  SECTION("compute_newSplit scans only the range, in the old children's context") {
     for (int x = 10; x < 16; ++x) o.set(x, 0, 0);  // data in x [10, 16)
-    // Old left child EMPTY, old plane 8: the highest plane within 4 of 8 with
-    // nothing below is 10.
+    // Old left child EMPTY, old plane 8, window [4, 12): the first non-empty
+    // slab is 10.
     Decision d = decide(o, a, b, 1, 10, 0, 8, TVRAY_KD_EMPTY, TVRAY_KD_FULL, KdAdaptRules::Adapt);
     CHECK(d.split.split_dim == 0);
     CHECK(d.split.split_plane == 10);
     CHECK(d.split.left_empty == 1);
     CHECK(d.violations == 0);
-    // Range 1: planes 7..9 only; all have nothing below, the highest is 9.
+    // Range 1, window [7, 9): nothing in it, so the split goes to its end.
     d = decide(o, a, b, 1, 10, 0, 8, TVRAY_KD_EMPTY, TVRAY_KD_FULL, KdAdaptRules::Adapt, 1);
     CHECK(d.split.split_plane == 9);
     CHECK(d.split.left_empty == 1);
-    // Old right child EMPTY, old plane 12: the data reaches the box's end, so
-    // no plane has nothing above it: the old plane is kept and the right
-    // child adapts from the old EMPTY leaf (where the thesis misses data).
-    d = decide(o, a, b, 1, 10, 0, 12, TVRAY_KD_FULL, TVRAY_KD_EMPTY, KdAdaptRules::Adapt);
-    CHECK(d.split.split_dim == 0);
-    CHECK(d.split.split_plane == 12);
-    CHECK(d.split.left_empty + d.split.right_empty == 0);
-    // The same plane search never changes the axis, even where another
-    // axis would split better.
+    // Old right child EMPTY, old plane 12: the data reaches the box's end, no
+    // plane is left inside the box: FULL.
+    d = decide(o, a, b, 1, 10, 0, 12, TVRAY_KD_FULL, TVRAY_KD_EMPTY, KdAdaptRules::Adapt, 4, 1024);
+    CHECK(d.split.split_dim == TVRAY_KD_FULL);
+    // The droplet: a cell far below the window is inside the claimed EMPTY
+    // child: adapt and local skip it (counted), safe rebuilds the node.
+    o.set(1, 2, 2);
+    for (KdAdaptRules rules : {KdAdaptRules::Adapt, KdAdaptRules::Local}) {
+      d = decide(o, a, b, 1, 10, 0, 8, TVRAY_KD_EMPTY, TVRAY_KD_FULL, rules);
+      CHECK(d.split.split_plane == 10);
+      CHECK(d.split.left_empty == 1);
+      CHECK(d.violations == 1);
+    }
+    d = decide(o, a, b, 1, 10, 0, 8, TVRAY_KD_EMPTY, TVRAY_KD_FULL, KdAdaptRules::Safe);
+    CHECK(d.mode == TVRAY_KD_MODE_REBUILD);
+    CHECK(d.local_rebuild == 1);
+    CHECK(d.violations == 0);
+    // The axis never changes, even where another axis would split better.
     test::Occupancy y = test::empty_occupancy(cells);
     for (int x = 0; x < 16; ++x) y.set(x, 3, 3);  // only y = 3, z = 3: empty slabs on y and z
     d = decide(y, a, b, 1, 10, 0, 8, TVRAY_KD_FULL, TVRAY_KD_FULL, KdAdaptRules::Adapt);
     CHECK(d.split.split_dim == 0);  // kept (no empty x slab in range)
     CHECK(d.split.split_plane == 8);
+    // An interior run within the window moves the plane to its end nearer
+    // the centre; a run that reaches the box's end makes that child EMPTY.
+    test::Occupancy r = test::empty_occupancy(cells);
+    r.set(0, 0, 0);
+    r.set(15, 0, 0);  // empty x slabs 1..14
+    d = decide(r, a, b, 1, 10, 0, 8, TVRAY_KD_FULL, TVRAY_KD_FULL, KdAdaptRules::Adapt);
+    CHECK(d.split.split_plane == 4);  // window [4, 12) is one run; 4 and 12 are equally near 8: run_min
+    CHECK(d.split.left_empty + d.split.right_empty == 0);
   }
   SECTION("the EMPTY children a split writes are checked into the violation count") {
     o.set(0, 0, 0);

@@ -3,6 +3,7 @@
 // (kd-stack, kd-restart, kd-backtrack) and node layout of that depth reads its
 // nodes. The one structure that follows a series (thesis 4.4): update()
 // adapts the previous step's tree, rebuilds it, or keeps a window's tree.
+#include <algorithm>
 #include <string>
 
 #include "host/core/structures/structures.hpp"
@@ -27,8 +28,9 @@ KdAdaptParams adapt_params(const UpdatePolicy& u, KdAdaptRules rules) {
 }
 
 // `--update auto` builds this many steps after adapting was measured to cost
-// more than it saves before it tries adapting again.
+// more than it saves before it tries adapting again, and at most kAutoRetryMax.
 constexpr int kAutoRetryAfter = 8;
+constexpr int kAutoRetryMax = 64;
 
 class KdTreeStructure final : public SkipStructure {
  public:
@@ -112,9 +114,12 @@ class KdTreeStructure final : public SkipStructure {
   uint64_t window_generation_ = 0;
   // `--update auto`'s measures: the last build's time and quality, the last
   // adaptation's time, whether it degraded the tree past the bound.
-  double last_build_ms_ = -1, last_adapt_ms_ = -1, build_quality_ = 1, last_quality_ = 1;
-  double render_ms_ = 0, last_render_ms_ = -1;  // this step's renders, the last step's
-  int cheaper_streak_ = 0;  // builds in a row because adapting cost more
+  double last_build_ms_ = -1, last_adapt_ms_ = -1;
+  double build_quality_ = 1, current_quality_ = 1;  // of the last build, of the tree now
+  double adapt_penalty_ = -1;                        // q / q0 - 1 after the last adaptation (< 0: none yet)
+  double render_ms_ = 0, last_render_ms_ = -1;       // this step's renders so far, the last step's
+  int cheaper_streak_ = 0;                           // builds in a row because adapting cost more
+  int retry_after_ = kAutoRetryAfter;
 
   bool same_cells(const Dims& c) const {
     return c.x == tree_.cells().x && c.y == tree_.cells().y && c.z == tree_.cells().z;
@@ -127,42 +132,48 @@ class KdTreeStructure final : public SkipStructure {
   }
 
   // `--update auto`, decided before the step's work from the measures of
-  // the steps before. The adapted tree's quality is its cells sampled per
-  // occupied cell (KdTreeStats::filled_per_occupied), q, against the last
-  // build's, q0; a ray's work grows with the cells it samples, so adapting
-  // costs about render_ms * (q / q0 - 1) per step and saves build_ms -
-  // adapt_ms. Safe adaptation while it saves more than it costs and q stays
-  // within auto_bound * q0; a build otherwise ("quality", "cheaper").
+  // the steps before. A tree's quality is its cells sampled per occupied
+  // cell (KdTreeStats::filled_per_occupied); a ray's work grows with the
+  // cells it samples, so an adaptation that left the tree at q against its
+  // build's q0 costs about render_ms * (q / q0 - 1) per step, and saves
+  // build_ms - adapt_ms. Safe adaptation while the last one measured saved
+  // more than it cost and the tree stays within auto_bound * q0; else a
+  // build ("quality", "cheaper"). After `retry` builds for "cheaper" it
+  // adapts once more (the data may have changed), and the wait doubles each
+  // time that adaptation costs more again.
   void update_auto(const EmptinessGrid& grid, const EssConfig& config, bool can_adapt) {
     const UpdatePolicy& u = config.update;
     const char* why = nullptr;
     if (!can_adapt) {
       why = "first";
-    } else if (last_quality_ > build_quality_ * u.auto_bound) {
+    } else if (current_quality_ > build_quality_ * u.auto_bound) {
       why = "quality";
-    } else if (last_adapt_ms_ >= 0 && last_render_ms_ >= 0) {
-      const double cost = last_render_ms_ * (last_quality_ / build_quality_ - 1.0);
-      const double saving = last_build_ms_ - last_adapt_ms_;
+    } else if (adapt_penalty_ >= 0 && last_render_ms_ >= 0) {
+      const double cost = last_render_ms_ * adapt_penalty_, saving = last_build_ms_ - last_adapt_ms_;
       if (cost >= saving) {
-        if (cheaper_streak_ < kAutoRetryAfter) {
+        if (cheaper_streak_ < retry_after_) {
           why = "cheaper";
           ++cheaper_streak_;
         } else {
-          cheaper_streak_ = 0;  // adapt once more: the data may have changed
+          cheaper_streak_ = 0;  // adapt once more
+          retry_after_ = std::min(2 * retry_after_, kAutoRetryMax);
         }
+      } else {
+        retry_after_ = kAutoRetryAfter;
       }
     }
     render_ms_ = 0;
     if (why) {
       if (std::string(why) != "cheaper") cheaper_streak_ = 0;
       build(grid, config);
-      last_quality_ = build_quality_;
+      current_quality_ = build_quality_;
       reason_ = why;
       return;
     }
     adapt(grid, u, KdAdaptRules::Safe);
     last_adapt_ms_ = tree_.times().total_ms();
-    last_quality_ = tree_.stats().filled_per_occupied();
+    current_quality_ = tree_.stats().filled_per_occupied();
+    adapt_penalty_ = std::max(0.0, current_quality_ / build_quality_ - 1.0);
     reason_ = "adapt";
   }
 
