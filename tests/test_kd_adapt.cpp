@@ -299,7 +299,7 @@ TEST_CASE("adapt and local miss the Rayleigh-Taylor droplet at steps/2 (fig 5.11
   for (KdAdaptRules rules : {KdAdaptRules::Adapt, KdAdaptRules::Local, KdAdaptRules::Safe}) {
     KdTree tree(device());
     tree.build(*grids[0], 18);
-    KdAdaptParams p;  // the defaults: range 4, local rebuild from 64 cells
+    KdAdaptParams p;  // the defaults: range 4, every not-really-FULL node rebuilt locally
     p.rules = rules;
     std::vector<uint32_t> violations{0};
     for (int t = 1; t <= droplet; ++t) {

@@ -77,7 +77,7 @@ enum class KdAdaptRules { Adapt = TVRAY_KD_UPDATE_ADAPT, Local = TVRAY_KD_UPDATE
 struct KdAdaptParams {
   KdAdaptRules rules = KdAdaptRules::Safe;
   int range = 4;                   // compute_newSplit scans this many slabs each side of the old plane
-  uint32_t local_min_cells = 64;   // a not-really-FULL node this big (cells) is rebuilt locally
+  uint32_t local_min_cells = 2;    // a not-really-FULL node this big (cells) is rebuilt locally (2: all)
 };
 
 class KdTree {

@@ -21,7 +21,7 @@ struct UpdatePolicy {
   UpdateMode mode = UpdateMode::Rebuild;
   int window = 4;                  // window:K
   int adapt_range = 4;             // compute_newSplit's slabs each side of the old plane
-  uint32_t local_min_cells = 64;   // a not-really-FULL node of this many cells or more is rebuilt locally
+  uint32_t local_min_cells = 2;    // a not-really-FULL node of this many cells or more is rebuilt locally (2: all)
   // auto: rebuild when the adapted tree's cells sampled per occupied cell
   // (KdTreeStats::filled_per_occupied) exceed the last build's by this factor.
   double auto_bound = 1.25;
