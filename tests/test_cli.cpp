@@ -175,7 +175,7 @@ TEST_CASE("devices lists at least one device", "[cli]") {
 }
 
 TEST_CASE("every command's --help shows a worked example", "[cli]") {
-  for (std::string cmd : {"render", "devices", "info", "generate", "bench"}) {
+  for (std::string cmd : {"render", "devices", "info", "generate", "bench", "quality"}) {
     Run r = tvray(cmd + " --help");
     INFO(cmd);
     CHECK(r.status == 0);
@@ -803,6 +803,47 @@ TEST_CASE("bench --updates runs every update policy over a series, step by step"
   CHECK(pngs == 4 * (6 + 2));
   // --updates' settings need --updates.
   require_one_line_error(tvray("bench " + pattern + " --time 1:4 --max-depth 10 --sizes 24x24"), "--max-depth");
+}
+
+TEST_CASE("quality reports each configuration's speed and error against the reference", "[cli][quality]") {
+  const std::string dir = tmp("quality");
+  fs::remove_all(dir);
+  const std::string json_path = dir + "/q.json", images = dir + "/images";
+  Run r = tvray("quality " + blobs_volume() + " --sizes 24x16 --configs default,step=2,structure=naive --repeat 1 "
+                "--json " + json_path + " --images " + images);
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  CHECK_THAT(r.out, Catch::Contains("step=2") && Catch::Contains("psnr"));
+  CHECK_THAT(r.err, Catch::Contains("reference step/"));
+  const nlohmann::json doc = read_json(json_path);
+  REQUIRE(doc["results"].size() == 3);
+  for (const auto& row : doc["results"])
+    for (const char* key : {"config", "render_ms", "samples", "psnr", "ssim", "max_abs", "frac_over_1", "frac_over_4"})
+      CHECK(row.contains(key));
+  CHECK(doc["results"][0]["config"] == "default");
+  CHECK(doc["results"][2]["psnr"] == doc["results"][0]["psnr"]);  // skipping is lossless
+  CHECK(doc["reference"].contains("convergence"));
+  // The images the plot script reads: the reference, each configuration and its error.
+  REQUIRE(doc.contains("images"));
+  for (const char* name : {"reference", "default", "step=2", "step=2.error"}) {
+    INFO(name);
+    REQUIRE(doc["images"].contains(name));
+    CHECK(fs::exists(doc["images"][name].get<std::string>()));
+  }
+  // A configuration list from a file.
+  std::ofstream(dir + "/configs.json") << R"(["ert=0.99"])";
+  Run f = tvray("quality " + blobs_volume() + " --sizes 16x16 --configs " + dir + "/configs.json --repeat 1");
+  INFO(f.err);
+  CHECK(f.status == 0);
+  CHECK_THAT(f.out, Catch::Contains("ert=0.99"));
+  // Bad configurations: one line naming the configuration and the key, nothing written.
+  const std::string bad_json = dir + "/bad.json";
+  require_one_line_error(tvray("quality " + blobs_volume() + " --configs default,shade=on --json " + bad_json),
+                         "shade");
+  require_one_line_error(tvray("quality " + blobs_volume() + " --configs step=zero"), "step=zero");
+  require_one_line_error(tvray("quality " + blobs_volume() + " --configs default --sizes 8x8,16x16"), "--sizes");
+  require_one_line_error(tvray("quality " + blobs_volume() + " --configs " + dir + "/none.json"), "none.json");
+  CHECK_FALSE(fs::exists(bad_json));
 }
 
 TEST_CASE("bench --baseline still measures the naive renderer per sampler and layout", "[cli][bench]") {

@@ -103,6 +103,19 @@ nlohmann::json run_ess_bench(const EssBenchOptions& o, const VolumeSeries& serie
 nlohmann::json run_series_bench(const EssBenchOptions& o, const VolumeSeries& series, const TransferFunction& tf,
                                 RenderSettings base, double fit_distance);
 std::vector<Camera> bench_cameras(const EssBenchOptions& o, double fit_distance);
+// The cameras of `cameras_file` (a JSON list), else `orbit` around the volume.
+std::vector<Camera> bench_cameras(const std::string& cameras_file, int orbit, double fit_distance);
+
+// `tvray quality` (host/cli/quality_command.cpp): the options beyond the
+// series, transfer function and sampling ones, and the run.
+struct QualityOptions {
+  DeviceOptions device;
+  std::string input, configs = "default", sizes = "256x256", cameras_file, sampler = "auto", images_dir, json_path;
+  int orbit = 1, repeat = 3, reference_factor = 4, cell_size = 8;
+  void add(CLI::App* cmd);
+};
+nlohmann::json run_quality(const QualityOptions& o, const VolumeSeries& series, const TransferFunction& tf,
+                           const RenderSettings& base, double fit_distance);
 
 // `tvray bench --suite FILE` (host/cli/bench_suite.cpp): a named list of
 // bench runs from a JSON file, in one process. OUT (json_path) is rewritten

@@ -222,22 +222,26 @@ std::vector<EssConfig> requested_configs(const EssBenchOptions& o) {
 }  // namespace
 
 std::vector<Camera> bench_cameras(const EssBenchOptions& o, double fit_distance) {
+  return bench_cameras(o.cameras_file, o.orbit, fit_distance);
+}
+
+std::vector<Camera> bench_cameras(const std::string& cameras_file, int orbit, double fit_distance) {
   std::vector<Camera> cams;
-  if (!o.cameras_file.empty()) {
-    std::ifstream in(o.cameras_file);
-    if (!in) throw Error(o.cameras_file + ": cannot open the camera list");
+  if (!cameras_file.empty()) {
+    std::ifstream in(cameras_file);
+    if (!in) throw Error(cameras_file + ": cannot open the camera list");
     json list;
     try {
       list = json::parse(in);
     } catch (const std::exception& e) {
-      throw Error(o.cameras_file + ": malformed JSON: " + e.what());
+      throw Error(cameras_file + ": malformed JSON: " + e.what());
     }
-    if (!list.is_array() || list.empty()) throw Error(o.cameras_file + ": expected a non-empty JSON list of cameras");
+    if (!list.is_array() || list.empty()) throw Error(cameras_file + ": expected a non-empty JSON list of cameras");
     for (size_t i = 0; i < list.size(); ++i)
-      cams.push_back(Camera::from_json_text(list[i].dump(), o.cameras_file + " camera " + std::to_string(i)));
+      cams.push_back(Camera::from_json_text(list[i].dump(), cameras_file + " camera " + std::to_string(i)));
     return cams;
   }
-  for (int c = 0; c < o.orbit; ++c) cams.push_back(Camera::orbit(30.0 + 360.0 * c / o.orbit, 20, fit_distance, 30.0));
+  for (int c = 0; c < orbit; ++c) cams.push_back(Camera::orbit(30.0 + 360.0 * c / orbit, 20, fit_distance, 30.0));
   return cams;
 }
 

@@ -505,6 +505,29 @@ void add_bench_options(CLI::App* cmd, BenchOptions& o, bool input_required) {
       cmd->get_option(baseline_option)->excludes(structure_option);
 }
 
+// `tvray quality`: the series, its transfer function and the sampling
+// options as `render` takes them; the rest in host/cli/quality_command.cpp.
+struct QualityCommandOptions {
+  SeriesOptions series;
+  QualityOptions quality;
+  std::string tf, range = "auto";
+  RenderSettings settings;
+};
+
+int run_quality_command(QualityCommandOptions& o) {
+  VolumeSeries series = VolumeSeries::open(o.series.spec());
+  const TransferFunction tf = TransferFunction::load(default_tf(o.tf, series));
+  RenderSettings base = o.settings;
+  base.range = o.range == "auto" ? series.scan_range() : parse_range(o.range);
+  Volume shape;
+  shape.dims = series.dims();
+  shape.spacing = series.spacing();
+  o.quality.input = o.series.input;
+  const json doc = run_quality(o.quality, series, tf, base, fit_distance(shape, 30.0));
+  if (!o.quality.json_path.empty()) write_json_atomically(doc, o.quality.json_path);
+  return 0;
+}
+
 // --baseline, or an option only the baseline takes.
 bool wants_baseline(const CLI::App* cmd) {
   return cmd->count("--baseline") + cmd->count("--samplers") + cmd->count("--layouts") > 0;
@@ -629,6 +652,26 @@ int main(int argc, char** argv) {
                 "  the suite file's folder; generate makes a missing input as `tvray generate` would. OUT holds every\n"
                 "  run's status (ok, failed, skipped (time limit)) and result, rewritten after each run.");
 
+  QualityCommandOptions qo;
+  CLI::App* quality = app.add_subcommand(
+      "quality", "Speed against error: configurations beside the double-precision reference (PSNR, SSIM, max error)");
+  qo.series.add(quality);
+  quality->add_option("--tf", qo.tf, "Transfer function (default: the sidecar's suggestion, else grayscale)");
+  quality->add_option("--range", qo.range, "Value range the TF spans: auto (all steps) or LO:HI")->capture_default_str();
+  add_sampling_options(quality, qo.settings);
+  quality->add_option("--density", qo.settings.density, "Opacity scale (thesis 5.4)")->capture_default_str();
+  quality->add_option("--tf-scale", qo.settings.tf_scale, "Transfer scale (thesis 5.4)")->capture_default_str();
+  quality->add_option("--tf-offset", qo.settings.tf_offset, "Transfer offset")->capture_default_str();
+  qo.quality.add(quality);
+  quality->footer(
+      "Example:\n"
+      "  tvray quality data/generated/supernova_256x256x256x1_float32.raw --sizes 512x512 \\\n"
+      "      --configs default,step=2,step=4,sampler=image,structure=naive,ert=0.99,precision=8 \\\n"
+      "      --json out/quality.json --images out/quality\n"
+      "  python3 scripts/plot_quality.py out/quality.json --out out/quality-plots\n"
+      "A configuration is 'default' or the settings that differ from it, key=value joined by '+'. The reference\n"
+      "is the double-precision host renderer without early termination at a step several times finer.");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -654,6 +697,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (generate_cmd.parsed()) return generate_cmd.run();
+    if (quality->parsed()) return run_quality_command(qo);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tvray: error: %s\n", e.what());
     return 1;

@@ -1,0 +1,88 @@
+#pragma once
+// Speed against error (issue 25): a configuration of the renderer named by
+// the settings in which it differs from the defaults, and the quality report
+// that renders each configuration beside the double-precision reference on
+// the same steps and cameras, with its render time and its error measures
+// (tvray/image_metrics.hpp). The library measures; the caller prints.
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "tvray/camera.hpp"
+#include "tvray/ess.hpp"
+#include "tvray/image_metrics.hpp"
+#include "tvray/opencl.hpp"
+#include "tvray/renderer.hpp"
+#include "tvray/transfer_function.hpp"
+#include "tvray/volume.hpp"
+
+namespace tvray {
+
+// The voxels' precision on the device: as stored, or re-quantised over the
+// series' value range to 16 or 8 bits (lossy where the data has more).
+enum class DataPrecision { Native, Bits16, Bits8 };
+
+// "default", or key=value settings joined by '+', e.g. "step=2",
+// "sampler=image+step=2", "structure=kdtree", "ert=0.99", "precision=8".
+// Keys (each at most once): step (factor of the default step, > 0), sampler
+// (image|buffer), structure (naive|octree|kdtree|macrocell|distmap, with its
+// default traversal), ert (early-termination opacity in (0, 1]), precision
+// (native|16|8). Throws tvray::Error naming the configuration and the bad key
+// or value, listing the known keys.
+struct QualityConfig {
+  std::string name = "default";
+  double step_factor = 1;
+  std::optional<SamplerKind> sampler;   // unset: the run's sampler
+  std::optional<EssConfig> structure;   // unset: --structure auto's choice for the device
+  std::optional<double> ert;            // unset: the run's threshold
+  DataPrecision precision = DataPrecision::Native;
+};
+QualityConfig parse_quality_config(const std::string& name);
+// --configs: a comma-separated list of names, or a JSON file holding a list
+// of names (or {"configs": [...]}); names must be unique.
+std::vector<QualityConfig> parse_quality_configs(const std::string& list_or_file);
+
+// `volume` re-quantised to `precision` over `range` (value lo -> 0, hi -> the
+// largest code, rounded to nearest, clamped; NaN -> 0): a uint8 or uint16
+// volume whose value range for the transfer function is [0, largest code].
+// Native returns a copy.
+Volume quantized(const Volume& volume, DataPrecision precision, const ValueRange& range);
+
+struct QualitySpec {
+  std::string input;
+  std::vector<int> steps;  // indices into the series
+  std::vector<Camera> cameras;
+  std::vector<QualityConfig> configs;
+  int width = 512, height = 512;
+  SamplerKind sampler = SamplerKind::Auto;
+  int cell_size = 8;
+  int repeat = 3;  // timed renders per frame after one warm-up (median)
+  // The reference: the double-precision host renderer, no early
+  // termination, at step = default step / factor. The factor starts here and
+  // doubles until halving the step again moves the default configuration's
+  // PSNR on the first frame by less than `convergence_db`.
+  int reference_factor = 4, max_reference_factor = 64;
+  double convergence_db = 0.5;
+};
+
+// Progress: started (input, device, size, counts), reference (one row of
+// the convergence check), result (a configuration's row); image (the first
+// frame of "reference", of each configuration NAME and its absolute error
+// NAME.error) for the caller to write.
+struct QualityListener {
+  std::function<void(const nlohmann::json&)> started, reference, result;
+  std::function<void(const std::string& name, const Image&)> image;
+};
+
+// The document `tvray quality --json` writes: input, device, size, steps,
+// cameras, reference {step, factor, convergence: [...], converged}, and
+// results: [{config, render_ms, samples, psnr, ssim, max_abs, frac_over_1,
+// frac_over_4, ..., frames: [...]}], each metric the worst over the frames
+// and render_ms the mean over frames of each frame's median.
+nlohmann::json bench_quality(ClContext& cl, const VolumeSeries& series, const TransferFunction& tf,
+                             const RenderSettings& base, const QualitySpec& spec,
+                             const QualityListener& listener = {});
+
+}  // namespace tvray
