@@ -846,6 +846,26 @@ TEST_CASE("quality reports each configuration's speed and error against the refe
   CHECK_FALSE(fs::exists(bad_json));
 }
 
+TEST_CASE("render --quality auto picks the cheapest candidate within the target and says so", "[cli][quality]") {
+  const std::string dir = tmp("quality_auto");
+  fs::remove_all(dir);
+  Run r = tvray("render " + blobs_volume() + " --quality auto --size 24x24 --no-progress --out " + dir + "/f.raw");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  CHECK_THAT(r.err, Catch::Contains("--quality auto picked"));
+  const nlohmann::json rec = first_stats_record(dir + "/stats.jsonl");
+  REQUIRE(rec.contains("quality_config"));
+  CHECK_THAT(r.err, Catch::Contains(rec["quality_config"].get<std::string>()));
+  // An unreachable target takes the most accurate candidate and says that none reached it.
+  Run hard = tvray("render " + blobs_volume() + " --quality auto --quality-target 199 --size 16x16 --no-progress --force "
+                   "--out " + dir + "/g.raw");
+  INFO(hard.err);
+  CHECK(hard.status == 0);
+  CHECK_THAT(hard.err, Catch::Contains("not reached"));
+  require_one_line_error(tvray("render " + blobs_volume() + " --quality best --out " + dir + "/h.raw"), "--quality");
+  CHECK_FALSE(fs::exists(dir + "/h.raw"));
+}
+
 TEST_CASE("bench --baseline still measures the naive renderer per sampler and layout", "[cli][bench]") {
   const std::string vol = blobs_volume();
   const std::string dir = tmp("bench_baseline");

@@ -25,6 +25,7 @@
 #include "tvray/image_io.hpp"
 #include "tvray/bench.hpp"
 #include "tvray/pipeline.hpp"
+#include "tvray/quality.hpp"
 #include "tvray/renderer.hpp"
 
 namespace fs = std::filesystem;
@@ -125,6 +126,8 @@ struct RenderOptions {
   std::string camera_file, eye, target, up, out, stats, background = "0,0,0";
   double azimuth = 30, elevation = 20, distance = 0, fov = 30, orbit_step = 0;
   bool ortho = false, force = false, no_progress = false;
+  std::string quality = "default";
+  double quality_target = 50;
   RenderSettings settings;
   EssOptions ess;
 };
@@ -154,6 +157,8 @@ Camera make_camera(const RenderOptions& o, const Volume& first) {
 }
 
 int run_render(RenderOptions& o) {
+  if (o.quality != "default" && o.quality != "auto")
+    throw Error("--quality: expected default or auto, got '" + o.quality + "'");
   int w = 0, h = 0;
   char tail = 0;
   if (std::sscanf(o.size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w <= 0 || h <= 0 || w > 16384 || h > 16384)
@@ -214,6 +219,21 @@ int run_render(RenderOptions& o) {
       todo.push_back(i);
   }
   ClContext cl = o.device.context();
+  std::string quality_config;
+  if (o.quality == "auto" && !todo.empty()) {
+    // Model only what the scene needs: the cheapest candidate within the target on a probe of the first step.
+    QualityAutoSpec qa;
+    qa.target_psnr_db = o.quality_target;
+    qa.sampler = po.sampler;
+    const QualityChoice choice = choose_quality(cl, series, tf, o.settings, base_camera, qa);
+    o.settings = quality_settings(choice.config, o.settings, series.dims());
+    if (choice.config.sampler) po.sampler = *choice.config.sampler;
+    quality_config = choice.config.name;
+    std::fprintf(stderr, "tvray: --quality auto picked '%s': PSNR %.1f dB against the reference on a %dx%d probe of "
+                         "the first step (target %.1f dB%s), %.2f ms there\n",
+                 quality_config.c_str(), choice.psnr_db, qa.probe_width, qa.probe_height, qa.target_psnr_db,
+                 choice.reached ? "" : ", not reached by any candidate: the most accurate taken", choice.render_ms);
+  }
   StepPipeline pipeline(cl, series, todo, tf, o.settings, po);
   const EssConfig& ess_config = pipeline.structure();
   if (o.ess.view == "boxes" && ess_config.structure == Structure::Naive)
@@ -269,6 +289,7 @@ int run_render(RenderOptions& o) {
                 {"samples", st.samples},
                 {"bound_hits", st.bound_hits},
                 {"visited", st.visited}};
+    if (!quality_config.empty()) rec["quality_config"] = quality_config;
     const BuildReport& br = pipeline.build_report();
     if (br.has_kd_stats) {
       rec["update"] = ess_config.update.name();
@@ -589,6 +610,13 @@ int main(int argc, char** argv) {
   render->add_option("--layout", ro.layout, "Buffer layout: linear|bricked (8^3 bricks)")->capture_default_str();
   ro.device.add(render);
   ro.ess.add(render, true);
+  render->add_option("--quality", ro.quality,
+                     "default (the settings given), or auto: the cheapest step, early termination and sampler whose "
+                     "PSNR against the double reference reaches --quality-target on a probe of the first step")
+      ->capture_default_str();
+  render->add_option("--quality-target", ro.quality_target, "PSNR in dB that --quality auto must reach")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 200.0));
   render->add_option("--stats", ro.stats, "JSON-lines stats file, '-' for stdout (default OUTDIR/stats.jsonl)");
   render->add_flag("--force", ro.force, "Overwrite existing images (default: keep them, so reruns resume)");
   render->add_flag("--no-progress", ro.no_progress, "No progress bar on stderr");

@@ -87,9 +87,7 @@ json bench_quality(ClContext& cl, const VolumeSeries& series, const TransferFunc
   const EssConfig auto_structure = normalized(auto_config(cl.is_cpu(), cells));
 
   auto settings_of = [&](const QualityConfig& c) {
-    RenderSettings s = st;
-    s.step = base_step * c.step_factor;
-    if (c.ert) s.ert_threshold = *c.ert;
+    RenderSettings s = quality_settings(c, st, dims);
     if (c.precision == DataPrecision::Bits16) s.range = {0, 65535};
     if (c.precision == DataPrecision::Bits8) s.range = {0, 255};
     return s;

@@ -86,3 +86,38 @@ nlohmann::json bench_quality(ClContext& cl, const VolumeSeries& series, const Tr
                              const QualityListener& listener = {});
 
 }  // namespace tvray
+
+namespace tvray {
+
+// `--quality auto` (model only what a scene needs): the cheapest
+// configuration whose PSNR against the reference reaches the target on a
+// probe (the first step, the render's camera, a small image), chosen from
+// candidates that change only what the step pipeline can render (step,
+// early termination, sampler; not the data's precision).
+struct QualityAutoSpec {
+  double target_psnr_db = 50;
+  int probe_width = 160, probe_height = 160;
+  int repeat = 2;
+  SamplerKind sampler = SamplerKind::Auto;  // the render's --sampler
+  std::vector<std::string> candidates;      // empty: quality_auto_candidates(...)
+};
+// step x 1, 1.5, 2, 3, 4 and ert 0.95, 0.99, 0.996 (just below 1 - 1/255:
+// what early termination leaves out stays under one 8-bit level); on a
+// device with images and a sampler not forced, both samplers.
+std::vector<std::string> quality_auto_candidates(bool cpu, bool image_support, SamplerKind sampler);
+
+struct QualityChoice {
+  QualityConfig config;
+  double psnr_db = 0, render_ms = 0;  // on the probe
+  bool reached = false;               // false: no candidate reached the target; the best PSNR is taken
+  nlohmann::json report;              // the probe's bench_quality document
+};
+QualityChoice choose_quality(ClContext& cl, const VolumeSeries& series, const TransferFunction& tf,
+                             const RenderSettings& base, const Camera& camera, const QualityAutoSpec& spec);
+
+// The render settings of a configuration over `base` (step factor of the
+// default step for `dims`, early termination); its sampler and structure
+// are the caller's to apply.
+RenderSettings quality_settings(const QualityConfig& config, const RenderSettings& base, const Dims& dims);
+
+}  // namespace tvray

@@ -1,0 +1,83 @@
+// `--quality auto`: the cheapest candidate configuration that reaches the
+// PSNR target on a probe frame (tvray/quality.hpp).
+#include <cmath>
+#include <sstream>
+
+#include "tvray/error.hpp"
+#include "tvray/quality.hpp"
+
+namespace tvray {
+
+std::vector<std::string> quality_auto_candidates(bool cpu, bool image_support, SamplerKind sampler) {
+  std::vector<std::string> samplers = {""};
+  // On GPUs the image sampler's filter is fast but has 8-bit weights: let the probe weigh it against buffers.
+  if (!cpu && image_support && sampler == SamplerKind::Auto) samplers = {"sampler=image", "sampler=buffer"};
+  std::vector<std::string> out;
+  for (const std::string& s : samplers)
+    for (const char* step : {"", "step=1.5", "step=2", "step=3", "step=4"})
+      for (const char* ert : {"", "ert=0.99", "ert=0.996"}) {
+        std::string name;
+        for (const std::string& part : {s, std::string(step), std::string(ert)})
+          if (!part.empty()) name += (name.empty() ? "" : "+") + part;
+        out.push_back(name.empty() ? "default" : name);
+      }
+  return out;
+}
+
+RenderSettings quality_settings(const QualityConfig& config, const RenderSettings& base, const Dims& dims) {
+  RenderSettings s = base;
+  const double step = base.step > 0 ? base.step : default_step(dims);
+  if (s.opacity_unit <= 0) s.opacity_unit = default_step(dims);  // the TF's opacity keeps its meaning
+  s.step = step * config.step_factor;
+  if (config.ert) s.ert_threshold = *config.ert;
+  return s;
+}
+
+QualityChoice choose_quality(ClContext& cl, const VolumeSeries& series, const TransferFunction& tf,
+                             const RenderSettings& base, const Camera& camera, const QualityAutoSpec& spec) {
+  if (!(spec.target_psnr_db > 0)) throw Error("--quality-target must be a PSNR in dB > 0");
+  QualitySpec q;
+  q.input = "probe";
+  q.steps = {0};
+  q.cameras = {camera};
+  q.width = spec.probe_width;
+  q.height = spec.probe_height;
+  q.repeat = spec.repeat;
+  q.sampler = spec.sampler;
+  const std::vector<std::string> names =
+      spec.candidates.empty() ? quality_auto_candidates(cl.is_cpu(), cl.info().image_support, spec.sampler)
+                              : spec.candidates;
+  for (const std::string& n : names) {
+    QualityConfig c = parse_quality_config(n);
+    if (c.precision != DataPrecision::Native || c.structure)
+      throw Error("--quality auto: candidate '" + n + "' changes the data or the structure, which it does not pick");
+    q.configs.push_back(c);
+  }
+  QualityChoice best;
+  best.report = bench_quality(cl, series, tf, base, q);
+  const nlohmann::json& results = best.report["results"];
+  int pick = -1;
+  double best_psnr = -1;
+  for (size_t i = 0; i < results.size(); ++i) {
+    const nlohmann::json& r = results[i];
+    const double psnr = r["psnr"].is_null() ? INFINITY : r["psnr"].get<double>();
+    const double ms = r["render_ms"].get<double>();
+    if (psnr >= spec.target_psnr_db) {
+      if (!best.reached || ms < best.render_ms) {
+        best.reached = true;
+        best.render_ms = ms;
+        best.psnr_db = psnr;
+        pick = int(i);
+      }
+    } else if (!best.reached && psnr > best_psnr) {
+      best_psnr = psnr;
+      best.psnr_db = psnr;
+      best.render_ms = ms;
+      pick = int(i);
+    }
+  }
+  best.config = q.configs.at(size_t(pick));
+  return best;
+}
+
+}  // namespace tvray
