@@ -220,7 +220,8 @@ TEST_CASE("the quality report measures each configuration against the double ref
   spec.input = path;
   spec.steps = {0};
   spec.cameras = {Camera::orbit(30, 20, 3.5), Camera::orbit(150, -10, 3.0)};
-  for (const char* name : {"default", "structure=naive", "precision=8", "step=0.5", "ert=1", "sampler=buffer+step=4"})
+  for (const char* name :
+       {"default", "structure=naive", "precision=8", "step=0.5", "ert=0.95", "ert=1", "sampler=buffer+step=4"})
     spec.configs.push_back(parse_quality_config(name));
   spec.width = 32;
   spec.height = 24;
@@ -256,11 +257,14 @@ TEST_CASE("the quality report measures each configuration against the double ref
     CHECK(r[same]["max_abs"] == r["default"]["max_abs"]);
     CHECK(r[same]["samples"] == r["default"]["samples"]);
   }
-  // Early termination is the default's largest error on an opaque ball; without it
-  // only the step and float remain.
-  CHECK(r["default"]["max_abs_any"].get<double>() > 0.02);
-  CHECK(r["default"]["max_abs_any"].get<double>() <= 0.05 + 1e-3);
-  CHECK(r["ert=1"]["psnr"].get<double>() > r["default"]["psnr"].get<double>() + 10);
+  // Early termination at 0.95 (the thesis's) leaves out up to 5 % of an opaque
+  // ray's colour: the largest error on an opaque ball. The default (0.99) at
+  // most 1 %; without termination only the step and float remain.
+  CHECK(r["ert=0.95"]["max_abs_any"].get<double>() > 0.02);
+  CHECK(r["ert=0.95"]["max_abs_any"].get<double>() <= 0.05 + 1e-3);
+  CHECK(r["default"]["max_abs_any"].get<double>() <= 0.01 + 1e-3);
+  CHECK(r["default"]["psnr"].get<double>() > r["ert=0.95"]["psnr"].get<double>() + 6);
+  CHECK(r["ert=1"]["psnr"].get<double>() > r["ert=0.95"]["psnr"].get<double>() + 10);
   CHECK(r["ert=1"]["max_abs_any"].get<double>() < 0.01);
   // Half the step, twice the samples (within the rays' entry rounding).
   CHECK(r["step=0.5"]["samples"].get<double>() == Approx(2 * r["default"]["samples"].get<double>()).epsilon(0.05));

@@ -15,11 +15,11 @@ std::vector<std::string> quality_auto_candidates(bool cpu, bool image_support, S
   std::vector<std::string> out;
   for (const std::string& s : samplers)
     for (const char* step : {"", "step=1.5", "step=2", "step=3", "step=4"})
-      for (const char* ert : {"", "ert=0.99", "ert=0.996"}) {
+      for (const char* ert : {"ert=0.95", "ert=0.99", "ert=0.996"}) {
         std::string name;
         for (const std::string& part : {s, std::string(step), std::string(ert)})
           if (!part.empty()) name += (name.empty() ? "" : "+") + part;
-        out.push_back(name.empty() ? "default" : name);
+        out.push_back(name);
       }
   return out;
 }

@@ -26,7 +26,7 @@ struct RenderSettings {
   int width = 512, height = 512;
   double step = 0.0;           // 0: data range / (5 * points per axis) = 2 / (5 * max dim)
   double opacity_unit = 0.0;   // distance the TF's alpha refers to; 0: the default step
-  double ert_threshold = 0.95;
+  double ert_threshold = 0.99;  // the thesis used 0.95: up to 5 % of an opaque ray left out (docs/quality.md)
   double density = 1.0;        // opacity scale (thesis 5.4)
   double tf_scale = 1.0, tf_offset = 0.0;  // transfer scale/offset (thesis 5.4)
   ValueRange range;            // the series' value range mapped onto the TF
