@@ -180,11 +180,14 @@ TVRAY_INLINE tvray_rgba tvray_tf_lookup(const TVRAY_TF_SPACE float* table, int n
 }
 
 /* Opacity scaled by the density and corrected for the step size:
- * alpha' = 1 - (1 - alpha)^(step / opacity_unit). */
+ * alpha' = 1 - (1 - alpha)^e with e = step / opacity_unit, evaluated as
+ * -expm1(e * log1p(-alpha)): 1 - alpha rounds a small alpha away (in float
+ * 1 - 1e-6 is off by 1.3 % of alpha, and pow(1 - 1e-6, 1/64) is 1), while log1p and
+ * expm1 keep its relative precision at every exponent. */
 TVRAY_INLINE TVRAY_REAL tvray_correct_opacity(TVRAY_REAL alpha, TVRAY_REAL density, TVRAY_REAL exponent) {
   TVRAY_REAL a = fmin(fmax(alpha * density, (TVRAY_REAL)0), (TVRAY_REAL)1);
   if (exponent == (TVRAY_REAL)1 || a == (TVRAY_REAL)0 || a == (TVRAY_REAL)1) return a;
-  return (TVRAY_REAL)1 - pow((TVRAY_REAL)1 - a, exponent);
+  return -expm1(exponent * log1p(-a));
 }
 
 /* Transfer-function coordinate of a sampler value: u = (sample - origin) *

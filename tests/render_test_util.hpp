@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "tvray/image_io.hpp"
 #include "tvray/renderer.hpp"
@@ -92,6 +93,42 @@ inline void save_failure(const std::string& name, const Image& got, const Image&
   write_image(diff, base + "_diff_x10" + ext, black);
   std::printf("image test '%s' failed: wrote %s_{result,baseline,diff_x10}%s\n", name.c_str(), base.c_str(),
               ext.c_str());
+}
+
+// The device's linear image filter against exact linear interpolation: the
+// largest error of the interpolation weight, probed at 4097 fractions of a
+// voxel on a float image whose values go 0, 1 along x.
+inline double linear_filter_weight_error(ClContext& cl) {
+  const char* source = R"CL(
+    __constant sampler_t s = CLK_NORMALIZED_COORDS_FALSE | CLK_ADDRESS_CLAMP_TO_EDGE | CLK_FILTER_LINEAR;
+    __kernel void probe(__read_only image3d_t img, __global float* out, int n) {
+      const int i = (int)get_global_id(0);
+      if (i < n) out[i] = read_imagef(img, s, (float4)(0.5f + (float)i / (float)(n - 1), 1.0f, 1.0f, 0.0f)).x;
+    })CL";
+  const int n = 4097;
+  const float texels[8] = {0, 1, 0, 1, 0, 1, 0, 1};  // 2x2x2, x fastest
+  cl_int err = CL_SUCCESS;
+  cl::Image3D img(cl.context(), CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, cl::ImageFormat(CL_R, CL_FLOAT), 2, 2, 2, 0,
+                  0, const_cast<float*>(texels), &err);
+  cl_check(err, "clCreateImage", "filter probe image");
+  cl::Buffer out(cl.context(), CL_MEM_WRITE_ONLY, n * sizeof(float), nullptr, &err);
+  cl_check(err, "clCreateBuffer", "filter probe output");
+  cl::Program program(cl.context(), source, false, &err);
+  cl_check(err, "clCreateProgramWithSource", "filter probe");
+  cl_check(program.build(std::vector<cl::Device>{cl.device()}), "clBuildProgram", "filter probe");
+  cl::Kernel k(program, "probe", &err);
+  cl_check(err, "clCreateKernel", "filter probe");
+  cl_check(k.setArg(0, img), "clSetKernelArg", "filter probe");
+  cl_check(k.setArg(1, out), "clSetKernelArg", "filter probe");
+  cl_check(k.setArg(2, n), "clSetKernelArg", "filter probe");
+  cl_check(cl.queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(n), cl::NullRange),
+           "clEnqueueNDRangeKernel", "filter probe");
+  std::vector<float> got(n);
+  cl_check(cl.queue().enqueueReadBuffer(out, CL_TRUE, 0, n * sizeof(float), got.data()), "clEnqueueReadBuffer",
+           "filter probe");
+  double worst = 0;
+  for (int i = 0; i < n; ++i) worst = std::max(worst, std::fabs(double(got[i]) - double(i) / (n - 1)));
+  return worst;
 }
 
 }  // namespace tvray::test

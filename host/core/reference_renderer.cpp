@@ -38,7 +38,7 @@ static inline double tvray_sample(TVRAY_VOLUME_PARAM, const tvray_shade* s, tvra
 }  // namespace f64
 
 Image render_reference(const Volume& volume, const TransferFunction& tf, const Camera& camera,
-                       const RenderSettings& settings, uint64_t* samples_out) {
+                       const RenderSettings& settings, uint64_t* samples_out, uint64_t* bound_hits_out) {
   using namespace f64;
   const RenderSetup rs = make_render_setup(volume.dims, volume.spacing, camera, settings);
   HostVolume hv;
@@ -67,7 +67,7 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
   img.width = settings.width;
   img.height = settings.height;
   img.rgba.assign(size_t(img.width) * img.height * 4, 0.0f);
-  std::vector<uint64_t> row_samples(img.height, 0);
+  std::vector<uint64_t> row_samples(img.height, 0), row_bound_hits(img.height, 0);
   auto render_rows = [&](int first, int stride) {
     for (int py = first; py < img.height; py += stride) {
       for (int px = 0; px < img.width; ++px) {
@@ -79,7 +79,8 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
         double t0, t1;
         if (tvray_intersect_box(o, d, s.box_min, bmax, &t0, &t1)) {
           double t_entry = std::fmax(t0, 0.0);
-          tvray_composite_interval(&hv, table, &s, o, d, t_entry, t_entry, t1, &k_next, &acc, &samples);
+          row_bound_hits[py] += tvray_composite_interval(&hv, table, &s, o, d, t_entry, t_entry, t1, &k_next, &acc,
+                                                         &samples) == TVRAY_RAY_BOUND_HIT;
         }
         float* out = &img.rgba[(size_t(py) * img.width + px) * 4];
         out[0] = float(acc.r);
@@ -97,6 +98,10 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
   if (samples_out) {
     *samples_out = 0;
     for (auto n : row_samples) *samples_out += n;
+  }
+  if (bound_hits_out) {
+    *bound_hits_out = 0;
+    for (auto n : row_bound_hits) *bound_hits_out += n;
   }
   return img;
 }

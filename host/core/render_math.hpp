@@ -13,6 +13,8 @@ using std::ceil;
 using std::floor;
 using std::fmax;
 using std::fmin;
+using std::expm1;
+using std::log1p;
 using std::pow;
 using std::sqrt;
 using std::fabs;
@@ -28,6 +30,8 @@ using std::ceil;
 using std::floor;
 using std::fmax;
 using std::fmin;
+using std::expm1;
+using std::log1p;
 using std::pow;
 using std::sqrt;
 #define TVRAY_REAL double

@@ -93,6 +93,7 @@ class Renderer {
 // The double-precision host reference: same model, same lattice, same
 // compositing loop (kernels/tvray_composite_loop.h instantiated with double).
 Image render_reference(const Volume& volume, const TransferFunction& tf, const Camera& camera,
-                       const RenderSettings& settings, uint64_t* samples = nullptr);
+                       const RenderSettings& settings, uint64_t* samples = nullptr,
+                       uint64_t* bound_hits = nullptr);  // rays the per-ray sample bound stopped
 
 }  // namespace tvray
