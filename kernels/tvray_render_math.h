@@ -139,8 +139,13 @@ TVRAY_INLINE void tvray_trilinear_axis(TVRAY_REAL c, int n, TVRAY_PRIVATE int* i
   *i1 = i + 1 < 0 ? 0 : (i + 1 > n - 1 ? n - 1 : i + 1);
 }
 
+/* a + w (b - a), unless b - a overflows (float voxels near -FLT_MAX and
+ * FLT_MAX side by side, where it would give inf, or NaN at w = 0): then the
+ * blend (1 - w) a + w b, whose terms cannot overflow. Any other pair takes
+ * the first form, so its bits do not change. NaN stays NaN. */
 TVRAY_INLINE TVRAY_REAL tvray_lerp(TVRAY_REAL a, TVRAY_REAL b, TVRAY_REAL w) {
-  return a + w * (b - a);
+  const TVRAY_REAL d = b - a;
+  return isfinite(d) ? a + w * d : ((TVRAY_REAL)1 - w) * a + w * b;
 }
 
 /* Trilinear blend of the 8 stencil values, v[z][y][x] flattened as 4z+2y+x. */
@@ -196,9 +201,14 @@ TVRAY_INLINE TVRAY_REAL tvray_correct_opacity(TVRAY_REAL alpha, TVRAY_REAL densi
  * subtraction and one product, both correctly rounded and with nothing a
  * compiler may fuse, so the emptiness classification (kernels/emptiness.cl)
  * reproduces the renderer's coordinate bit for bit; a sample equal to the
- * origin maps to exactly 0. NaN stays NaN. */
+ * origin maps to exactly 0. NaN stays NaN. Where sample - origin overflows
+ * (a range as wide as [-FLT_MAX, FLT_MAX]: u would be inf, and inf * a
+ * denormal-flushed to_tf NaN) the halves are subtracted instead, exact
+ * scalings by 2 that round as the direct form would without the overflow. */
 TVRAY_INLINE TVRAY_REAL tvray_tf_coord(TVRAY_REAL sample, TVRAY_REAL origin, TVRAY_REAL to_tf) {
-  return (sample - origin) * to_tf;
+  const TVRAY_REAL d = sample - origin;
+  return isfinite(d) ? d * to_tf
+                     : (sample * (TVRAY_REAL)0.5 - origin * (TVRAY_REAL)0.5) * (to_tf * (TVRAY_REAL)2);
 }
 
 /* Front-to-back emission-absorption, thesis eq. 3.12/3.13. */

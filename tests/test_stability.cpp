@@ -127,13 +127,15 @@ void print_header(const char* what) {
 TEST_CASE("a ray of 1e5 samples along a 4096-long axis keeps its lattice", "[stability][lattice]") {
   print_header("long ray");
   // 4096 x 2 x 2 float voxels: a low-opacity sawtooth (period 16 voxels, u in
-  // [0, 0.5]) and one bright slab at x = 4090, six voxels before the exit.
+  // [0, 0.5]) and one bright slab at x = 5, six voxels before the exit (the
+  // rays run down x).
   // Step 2e-5 over the length 2: exactly 100000 samples per ray (the last at
   // 2 - 1e-5, far from the exit in float and double). Had t_k been
   // accumulated in float (t += step, each add rounding by up to half an ulp
   // of t ~ 3, 1.2e-7 = 0.6 % of the step, the same way every time), the
-  // count would be off by hundreds and the slab, 2/2048 wide (49 samples),
-  // missed by up to 24 voxels: an error of order its opacity, 0.5.
+  // count would be off by hundreds: the exact count and the direct check of
+  // t_k below catch that (a lattice stretched by 0.3 % takes 299 samples
+  // fewer per ray, and moves the image by only ~6e-4, within the bound).
   // Bound (analytic): a position errs by <= ~8 u (|o| + |t| <= 7) = 5e-7
   // world = 1e-3 voxel, which moves u by <= 1e-3 in the slab's flanks, so each
   // of its ~50 samples' opacity by <= 0.5 * 0.2 * 1e-3 (exponent 0.2): 5e-3
@@ -141,7 +143,7 @@ TEST_CASE("a ray of 1e5 samples along a 4096-long axis keeps its lattice", "[sta
   // float rounding (see the compositing case): bound 2e-2. PoCL measures ~1e-5.
   Volume vol = make_volume<float>({4096, 2, 2}, VoxelType::Float32, [](double x, double, double) {
     const int i = int(x * 4096);
-    return i == 4090 ? 1.0 : 0.5 * (i % 16) / 15.0;
+    return i == 5 ? 1.0 : 0.5 * (i % 16) / 15.0;
   });
   const TransferFunction tf = two_level_tf(1.4e-4f, 0.5f);
   RenderSettings st;
@@ -150,8 +152,7 @@ TEST_CASE("a ray of 1e5 samples along a 4096-long axis keeps its lattice", "[sta
   st.ert_threshold = 1.0;
   st.range = {0, 1};
   Expect ex;
-  ex.bound = 2e-2;
-  ex.image_bound = 2e-2;
+  ex.bound = 2e-2;  // no image sampler: 4096 voxels exceed OpenCL's minimum 3-D image size, 2048
   const Camera cam = down_x(vol);
   check_case("long-ray-4096", vol, tf, cam, st, ex);
   uint64_t samples = 0;
@@ -175,15 +176,21 @@ TEST_CASE("extreme anisotropy and extreme scales of the spacing", "[stability][s
   std::vector<std::pair<std::string, Camera>> cams = {{"persp", Camera::orbit(30, 20, 3.5)},
                                                       {"axis-x", Camera::orbit(0, 0, 3, 30, true)},
                                                       {"top", Camera::orbit(45, 89, 3.2)}};
+  // The anisotropic volumes have 2 voxels along the long axis, so that the
+  // box keeps a usual shape (32 x 32 x 100 units: voxels 50 times longer than
+  // wide, 50 times fewer voxels per unit along z); the uniform scales keep the
+  // 16 x 12 x 20 volume's box.
+  Image unit_images[3];
   struct Spacing {
     const char* name;
+    Dims dims;
     std::array<double, 3> spacing;
   };
-  Image unit_images[3];
-  for (const Spacing& sp : {Spacing{"1:1:1", {1, 1, 1}}, Spacing{"1:1:50", {1, 1, 50}},
-                            Spacing{"50:1:1", {50, 1, 1}}, Spacing{"1e-6", {1e-6, 1e-6, 1e-6}},
-                            Spacing{"1e6", {1e6, 1e6, 1e6}}}) {
-    Volume vol = smooth_volume({16, 12, 20});
+  for (const Spacing& sp : {Spacing{"1:1:1", {16, 12, 20}, {1, 1, 1}}, Spacing{"1:1:50", {32, 32, 2}, {1, 1, 50}},
+                            Spacing{"50:1:1", {2, 32, 32}, {50, 1, 1}},
+                            Spacing{"1e-6", {16, 12, 20}, {1e-6, 1e-6, 1e-6}},
+                            Spacing{"1e6", {16, 12, 20}, {1e6, 1e6, 1e6}}}) {
+    Volume vol = smooth_volume(sp.dims);
     vol.spacing = sp.spacing;
     RenderSettings st;
     st.width = st.height = 24;
@@ -227,7 +234,19 @@ TEST_CASE("values at float extremes, denormals and signed zeros", "[stability][v
       return pattern[(int(x * 9) + 2 * int(y * 9) + 4 * int(z * 9)) % 9];
     });
     st.range = vol.finite_range();  // [-FLT_MAX, FLT_MAX]
-    check_case("float-extremes", vol, tf, cam, st, ex);
+    Expect buffer_only = ex;
+    buffer_only.image_bound = -1;
+    check_case("float-extremes", vol, tf, cam, st, buffer_only);
+    // The image sampler's filter is the driver's, whose blend of -FLT_MAX and
+    // FLT_MAX may overflow (PoCL's does): no bound on it, but no NaN pixel.
+    if (device().info().image_support) {
+      Renderer r(device(), SamplerKind::Image);
+      r.upload(vol);
+      r.set_transfer_function(tf);
+      FrameStats fs;
+      CHECK(nonfinite_pixels(r.render(cam, st, &fs)) == 0);
+      CHECK(fs.bound_hits == 0);
+    }
   }
   SECTION("denormal values under a range of a few FLT_MIN") {
     Volume vol = make_volume<float>({9, 9, 9}, VoxelType::Float32, [&](double x, double y, double z) {
@@ -340,7 +359,7 @@ TEST_CASE("opacity correction at strides 1/64 to 64 keeps opacities 1e-6 to 1", 
       FrameStats fs;
       const Image img = r.render(down_x(vol), st, &fs);
       const double corrected = -std::expm1(e * std::log1p(-double(a)));
-      const double A = -std::expm1(n * std::log1p(-corrected));
+      const double A = corrected == 1 ? 1.0 : -std::expm1(n * std::log1p(-corrected));
       const Image want = render_reference(vol, constant_tf(1, 1, 1, a), down_x(vol), st);
       double worst = 0, worst_ref = 0;
       for (size_t p = 0; p < img.rgba.size(); ++p) {
@@ -351,7 +370,8 @@ TEST_CASE("opacity correction at strides 1/64 to 64 keeps opacities 1e-6 to 1", 
                   corrected, A, worst, worst_ref);
       INFO("alpha " << alpha << " e " << e << " A " << A << " device " << img.rgba[3] << " reference "
                     << want.rgba[3]);
-      CHECK(fs.samples == 4u * n);
+      // Every sample is taken unless the float opacity reaches 1 (ERT 1).
+      if (img.rgba[3] < 1.0f) CHECK(fs.samples == 4u * n);
       CHECK(nonfinite_pixels(img) == 0);
       CHECK(worst <= 1e-5);
       CHECK(worst_ref <= 1e-6);  // double, whose only error is the image's float

@@ -1,6 +1,7 @@
 #include "host/core/render_setup.hpp"
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 
 #include "tvray/error.hpp"
@@ -60,7 +61,11 @@ RenderSetup make_render_setup(const Dims& dims, const std::array<double, 3>& spa
   s.tf_coord = tf_coord_map(settings);
   double diag = 0;
   for (int a = 0; a < 3; ++a) diag += std::pow(s.box.max[a] - s.box.min[a], 2);
-  s.max_samples = settings.max_samples > 0 ? settings.max_samples : int(std::ceil(std::sqrt(diag) / s.step)) + 2;
+  // Saturated in double: a tiny step would overflow the int (a negative bound
+  // stops every ray before its first sample).
+  s.max_samples = settings.max_samples > 0
+                      ? settings.max_samples
+                      : int(std::min(std::ceil(std::sqrt(diag) / s.step) + 2, double(INT_MAX)));
   s.frame = camera_frame(camera, settings.width, settings.height);
   return s;
 }
