@@ -16,7 +16,7 @@ __kernel void render_naive(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRA
 
   tvray_shade s = tvray_shade_from_params(&p);
   tvray_vec3 o, d;
-  tvray_camera_ray(tvray_make_vec3(p.eye[0], p.eye[1], p.eye[2]),
+  tvray_camera_ray(tvray_make_vec3(p.eye[0], p.eye[1], p.eye[2]), p.plane_distance,
                    tvray_make_vec3(p.forward[0], p.forward[1], p.forward[2]),
                    tvray_make_vec3(p.right[0], p.right[1], p.right[2]),
                    tvray_make_vec3(p.up[0], p.up[1], p.up[2]), p.orthographic, px, py, p.width, p.height, &o, &d);

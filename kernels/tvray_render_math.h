@@ -38,20 +38,24 @@ TVRAY_INLINE TVRAY_REAL tvray_axis(tvray_vec3 v, int axis) {
 }
 
 /* The ray through the centre of pixel (px, py), row 0 at the top. right and
- * up are pre-scaled by the view's half extents (see tvray::CameraFrame). The
- * direction is not normalised for perspective rays; t is in units of |dir|,
- * so the lattice step is scaled by 1/|dir| by the caller (tvray_ray_step). */
-TVRAY_INLINE void tvray_camera_ray(tvray_vec3 eye, tvray_vec3 forward, tvray_vec3 right, tvray_vec3 up,
-                                   int orthographic, int px, int py, int width, int height,
+ * up are pre-scaled by the view's half extents (see tvray::CameraFrame).
+ * Rays start on the plane plane_distance ahead of the eye along forward,
+ * centred at plane_centre (the eye itself at distance 0): the host puts it
+ * just in front of the volume (tvray::RenderSetup), so that a far camera's
+ * origins and lattice parameters t keep the precision of the box's
+ * coordinates. The direction is normalised: t is a distance. */
+TVRAY_INLINE void tvray_camera_ray(tvray_vec3 plane_centre, TVRAY_REAL plane_distance, tvray_vec3 forward,
+                                   tvray_vec3 right, tvray_vec3 up, int orthographic, int px, int py, int width, int height,
                                    TVRAY_PRIVATE tvray_vec3* origin, TVRAY_PRIVATE tvray_vec3* dir) {
   TVRAY_REAL sx = ((TVRAY_REAL)2 * ((TVRAY_REAL)px + (TVRAY_REAL)0.5)) / (TVRAY_REAL)width - (TVRAY_REAL)1;
   TVRAY_REAL sy = (TVRAY_REAL)1 - ((TVRAY_REAL)2 * ((TVRAY_REAL)py + (TVRAY_REAL)0.5)) / (TVRAY_REAL)height;
   tvray_vec3 offset = tvray_madd(tvray_madd(tvray_make_vec3(0, 0, 0), sx, right), sy, up);
   if (orthographic) {
-    *origin = tvray_madd(eye, (TVRAY_REAL)1, offset);
+    *origin = tvray_madd(plane_centre, (TVRAY_REAL)1, offset);
     *dir = forward;
   } else {
-    *origin = eye;
+    /* eye + plane_distance (forward + offset): the ray's point on the plane */
+    *origin = tvray_madd(plane_centre, plane_distance, offset);
     *dir = tvray_madd(forward, (TVRAY_REAL)1, offset);
   }
   /* Normalise so that t is a distance and the lattice step is in world units. */

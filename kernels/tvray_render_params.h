@@ -6,7 +6,7 @@
 #include "tvray_compat.h"
 
 typedef struct tvray_render_params {
-  float eye[3];            /* 12B (0)   camera position, or centre of the ortho image plane */
+  float eye[3];            /* 12B (0)   centre of the plane the rays start on: eye + plane_distance forward */
   float forward[3];        /* 12B (12)  view direction (unit) */
   float right[3];          /* 12B (24)  scaled by the half width of the view */
   float up[3];             /* 12B (36)  scaled by the half height of the view */
@@ -25,7 +25,8 @@ typedef struct tvray_render_params {
   tvray_i32 tf_size;       /*  4B (128) transfer-function entries */
   tvray_i32 orthographic;  /*  4B (132) 0: perspective, 1: orthographic */
   tvray_i32 max_samples;   /*  4B (136) loop bound per ray; hitting it is counted */
-  tvray_i32 pad[5];        /* 20B (140) to 160 bytes */
+  float plane_distance;    /*  4B (140) distance of that plane ahead of the camera (see tvray_camera_ray) */
+  tvray_i32 pad[4];        /* 16B (144) to 160 bytes */
 } tvray_render_params;     /* 160B */
 
 #endif /* TVRAY_RENDER_PARAMS_H */

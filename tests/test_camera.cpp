@@ -45,7 +45,7 @@ struct Ray {
 // The ray the kernel generates for pixel (px, py).
 Ray kernel_ray(const CameraFrame& f, int px, int py, int w, int h) {
   rm::tvray_vec3 o, d;
-  rm::tvray_camera_ray(to_rm(f.eye), to_rm(f.forward), to_rm(f.right), to_rm(f.up), f.orthographic ? 1 : 0, px, py,
+  rm::tvray_camera_ray(to_rm(f.eye), 0, to_rm(f.forward), to_rm(f.right), to_rm(f.up), f.orthographic ? 1 : 0, px, py,
                        w, h, &o, &d);
   return {from_rm(o), from_rm(d)};
 }

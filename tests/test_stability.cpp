@@ -434,18 +434,12 @@ TEST_CASE("cameras on a face, on an edge, inside the volume and 1e4 box diagonal
   check_case("eye-on-corner", vol, tf, look({1, 1, 1}, {0, 0, 0}, 60), st, near);
   check_case("eye-inside", vol, tf, look({0.2, 0.1, 0.05}, {1, 0.3, 0.2}, 70), st, near);
   // 1e4 box diagonals away (the diagonal is 2 sqrt 3): the eye's float
-  // coordinates are ~3.5e4 with an ulp of 0.004 world, 0.05 voxel. Every
-  // position on a ray errs by about half of that, and the lattice's t by as
-  // much (t_entry ~3.5e4), so samples move by <= ~0.03 voxel and the entry
-  // and exit by a quarter of a step. Bound (analytic): the smooth data's
-  // gradient (<= 0.35 of the range per voxel) moves u by ~0.01 per sample,
-  // the ramp's opacity (0.2 u) by 0.002; the ~100 samples of a ray then move
-  // a pixel by <= 0.2 in the worst case, and one sample more or less at
-  // either end by up to its opacity, 0.2: bound 0.2 (measured on PoCL ~1e-2).
-  // Counts may differ by one at each end of every ray.
-  Expect far = near;
-  far.bound = far.image_bound = 0.2;
-  far.max_sample_diff = 2 * uint64_t(st.width) * st.height;
+  // coordinates (~2e4) have an ulp of 0.002 world units, 0.03 voxel, and so
+  // would every sample's position and the lattice's t (~3.5e4) had the rays
+  // started at the eye: the device was 0.05 off with 16 samples fewer
+  // (PoCL). They start on a plane just before the box (RenderSetup), so the
+  // same bound as near the box holds, and the same counts.
+  const Expect far = near;
   const double d = 1e4 * 2 * std::sqrt(3.0);
   const double fov = 2 * std::atan(1.2 / d) * 180 / M_PI;
   check_case("far-persp", vol, tf, look({d / std::sqrt(3.0), d / std::sqrt(3.0), d / std::sqrt(3.0)}, {0, 0, 0}, fov),

@@ -72,8 +72,8 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
     for (int py = first; py < img.height; py += stride) {
       for (int px = 0; px < img.width; ++px) {
         tvray_vec3 o, d;
-        tvray_camera_ray(v3(rs.frame.eye), v3(rs.frame.forward), v3(rs.frame.right), v3(rs.frame.up),
-                         rs.frame.orthographic, px, py, img.width, img.height, &o, &d);
+        tvray_camera_ray(v3(rs.ray_plane_centre), rs.ray_plane_distance, v3(rs.frame.forward), v3(rs.frame.right),
+                         v3(rs.frame.up), rs.frame.orthographic, px, py, img.width, img.height, &o, &d);
         tvray_rgba acc = {0, 0, 0, 0};
         int samples = 0, k_next = 0;
         double t0, t1;

@@ -67,6 +67,14 @@ RenderSetup make_render_setup(const Dims& dims, const std::array<double, 3>& spa
                       ? settings.max_samples
                       : int(std::min(std::ceil(std::sqrt(diag) / s.step) + 2, double(INT_MAX)));
   s.frame = camera_frame(camera, settings.width, settings.height);
+  // Every point of the box (centred at 0) lies at least this far ahead of the
+  // eye along forward: an eye 1e4 box diagonals away has an ulp of 0.004
+  // world units, 0.05 voxel, which the samples would inherit.
+  const double box_ahead = -(s.frame.eye[0] * s.frame.forward[0] + s.frame.eye[1] * s.frame.forward[1] +
+                             s.frame.eye[2] * s.frame.forward[2]) -
+                           std::sqrt(diag) / 2;
+  s.ray_plane_distance = std::max(0.0, box_ahead);
+  for (int a = 0; a < 3; ++a) s.ray_plane_centre[a] = s.frame.eye[a] + s.ray_plane_distance * s.frame.forward[a];
   return s;
 }
 

@@ -23,6 +23,12 @@ struct RenderSetup {
   TfCoordMap tf_coord;  // for raw voxel values; samplers that normalise use tf_coord.for_sampler(norm)
   int max_samples;
   CameraFrame frame;
+  // Rays start on the plane ray_plane_distance ahead of the eye, centred at
+  // ray_plane_centre: where the box's bounding sphere begins (or at the eye,
+  // distance 0, where that is inside it), so that the float origins and t of a far
+  // camera are as precise as the box's coordinates (kernels' tvray_camera_ray).
+  Vec3d ray_plane_centre;
+  double ray_plane_distance;
 };
 
 // The OpenCL C type that holds voxels of `type` in a buffer: "uchar", ...

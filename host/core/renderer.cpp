@@ -265,7 +265,8 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
 
   tvray_render_params p;
   std::memset(&p, 0, sizeof p);
-  copy3(p.eye, s.frame.eye.data());
+  copy3(p.eye, s.ray_plane_centre.data());
+  p.plane_distance = float(s.ray_plane_distance);
   copy3(p.forward, s.frame.forward.data());
   copy3(p.right, s.frame.right.data());
   copy3(p.up, s.frame.up.data());
