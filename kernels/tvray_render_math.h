@@ -143,20 +143,30 @@ TVRAY_INLINE void tvray_trilinear_axis(TVRAY_REAL c, int n, TVRAY_PRIVATE int* i
   *i1 = i + 1 < 0 ? 0 : (i + 1 > n - 1 ? n - 1 : i + 1);
 }
 
-/* a + w (b - a), unless b - a overflows (float voxels near -FLT_MAX and
- * FLT_MAX side by side, where it would give inf, or NaN at w = 0): then the
- * blend (1 - w) a + w b, whose terms cannot overflow. Any other pair takes
- * the first form, so its bits do not change. NaN stays NaN. */
 TVRAY_INLINE TVRAY_REAL tvray_lerp(TVRAY_REAL a, TVRAY_REAL b, TVRAY_REAL w) {
+  return a + w * (b - a);
+}
+
+/* tvray_lerp, unless b - a overflows (float voxels near -FLT_MAX and FLT_MAX
+ * side by side, where it gives inf, or NaN at w = 0): then the blend
+ * (1 - w) a + w b, whose terms cannot overflow. NaN stays NaN. */
+TVRAY_INLINE TVRAY_REAL tvray_lerp_wide(TVRAY_REAL a, TVRAY_REAL b, TVRAY_REAL w) {
   const TVRAY_REAL d = b - a;
   return isfinite(d) ? a + w * d : ((TVRAY_REAL)1 - w) * a + w * b;
 }
 
-/* Trilinear blend of the 8 stencil values, v[z][y][x] flattened as 4z+2y+x. */
-TVRAY_INLINE TVRAY_REAL tvray_trilerp(const TVRAY_PRIVATE TVRAY_REAL* v, TVRAY_REAL wx, TVRAY_REAL wy, TVRAY_REAL wz) {
-  TVRAY_REAL y0 = tvray_lerp(tvray_lerp(v[0], v[1], wx), tvray_lerp(v[2], v[3], wx), wy);
-  TVRAY_REAL y1 = tvray_lerp(tvray_lerp(v[4], v[5], wx), tvray_lerp(v[6], v[7], wx), wy);
-  return tvray_lerp(y0, y1, wz);
+/* Trilinear blend of the 8 stencil values, v[z][y][x] flattened as 4z+2y+x,
+ * with tvray_lerp_wide if wide (values whose differences may overflow: float
+ * voxels), else tvray_lerp: the same bits wherever no difference overflows,
+ * but a check per lerp costs up to 2x the render time on PoCL, and integer
+ * voxels and double arithmetic cannot overflow. */
+TVRAY_INLINE TVRAY_REAL tvray_trilerp(const TVRAY_PRIVATE TVRAY_REAL* v, TVRAY_REAL wx, TVRAY_REAL wy, TVRAY_REAL wz,
+                                      int wide) {
+#define TVRAY_LERP_(a, b, w) (wide ? tvray_lerp_wide(a, b, w) : tvray_lerp(a, b, w))
+  TVRAY_REAL y0 = TVRAY_LERP_(TVRAY_LERP_(v[0], v[1], wx), TVRAY_LERP_(v[2], v[3], wx), wy);
+  TVRAY_REAL y1 = TVRAY_LERP_(TVRAY_LERP_(v[4], v[5], wx), TVRAY_LERP_(v[6], v[7], wx), wy);
+  return TVRAY_LERP_(y0, y1, wz);
+#undef TVRAY_LERP_
 }
 
 /* Entry i of an RGBA table. On the device one 16-byte read (the table is a

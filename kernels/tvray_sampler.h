@@ -35,6 +35,11 @@ typedef uint tvray_voxel_index;
 #else
 typedef size_t tvray_voxel_index;
 #endif
+/* 1 for float voxels, whose neighbours may differ by more than FLT_MAX
+ * (tvray_trilerp); the host sets it with TVRAY_VOXEL_T=float. */
+#ifndef TVRAY_FLOAT_VOXELS
+#define TVRAY_FLOAT_VOXELS 0
+#endif
 #define TVRAY_VOLUME_PARAM __global const TVRAY_VOXEL_T* restrict volume
 #define TVRAY_VOLUME_ARG volume
 
@@ -70,7 +75,7 @@ TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade*
   v[6] = (float)volume[r11 + x0];
   v[7] = (float)volume[r11 + x1];
 #endif
-  return tvray_trilerp(v, wx, wy, wz);
+  return tvray_trilerp(v, wx, wy, wz, TVRAY_FLOAT_VOXELS);
 }
 
 #endif

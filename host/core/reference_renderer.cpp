@@ -27,7 +27,7 @@ static inline double tvray_sample(TVRAY_VOLUME_PARAM, const tvray_shade* s, tvra
   auto at = [&](int x, int y, int z) { return volume->values[(size_t(z) * s->ny + y) * s->nx + x]; };
   double v[8] = {at(x0, y0, z0), at(x1, y0, z0), at(x0, y1, z0), at(x1, y1, z0),
                  at(x0, y0, z1), at(x1, y0, z1), at(x0, y1, z1), at(x1, y1, z1)};
-  return tvray_trilerp(v, wx, wy, wz);
+  return tvray_trilerp(v, wx, wy, wz, 0);  // double: no difference of float voxels overflows
 }
 #define TVRAY_REAL double
 #include "kernels/tvray_composite_loop.h"

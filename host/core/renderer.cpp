@@ -138,6 +138,7 @@ struct Renderer::Impl {
       opts += " -DTVRAY_SAMPLER_IMAGE";
     else
       opts += std::string(" -DTVRAY_VOXEL_T=") + cl_voxel_type(type) +
+              (type == VoxelType::Float32 ? " -DTVRAY_FLOAT_VOXELS=1" : "") +
               (layout == VolumeLayout::Bricked ? " -DTVRAY_BRICKED"
                : cl.is_cpu() && dims.count() <= 0xffffffffull ? " -DTVRAY_VOXEL_INDEX32"
                                                : "");
