@@ -132,12 +132,12 @@ TEST_CASE("a ray of 1e5 samples along a 4096-long axis keeps its lattice", "[sta
   // Step 2e-5 over the length 2: exactly 100000 samples per ray (the last at
   // 2 - 1e-5, far from the exit in float and double). Had t_k been
   // accumulated in float (t += step, each add rounding by up to half an ulp
-  // of t ~ 3, 1.2e-7 = 0.6 % of the step, the same way every time), the
+  // of t, 1.2e-7 near t = 2, 0.6 % of the step, the same way every time), the
   // count would be off by hundreds: the exact count and the direct check of
   // t_k below catch that (a lattice stretched by 0.3 % takes 299 samples
   // fewer per ray, and moves the image by only ~6e-4, within the bound).
-  // Bound (analytic): a position errs by <= ~8 u (|o| + |t| <= 7) = 5e-7
-  // world = 1e-3 voxel, which moves u by <= 1e-3 in the slab's flanks, so each
+  // Bound (analytic): a position errs by <= ~8 u (|o| + |t| <= 4; the rays
+  // start just before the box) = 5e-7 world = 1e-3 voxel, which moves u by <= 1e-3 in the slab's flanks, so each
   // of its ~50 samples' opacity by <= 0.5 * 0.2 * 1e-3 (exponent 0.2): 5e-3
   // in all; the sawtooth's 1e5 low-opacity blends add <= 2 n u = 1.2e-2 of
   // float rounding (see the compositing case): bound 2e-2. PoCL measures ~1e-5.
@@ -158,7 +158,8 @@ TEST_CASE("a ray of 1e5 samples along a 4096-long axis keeps its lattice", "[sta
   uint64_t samples = 0;
   render_reference(vol, tf, cam, st, &samples);
   CHECK(samples == 16u * 100000u);
-  // The float lattice itself: t_k from k, against double, over 1e5 samples.
+  // The float lattice itself: t_k from k, against double, over 1e5 samples
+  // (from t_entry = 2, coarser ulps than the render's t_entry ~ 0).
   double worst = 0;
   for (int k = 0; k < 100000; ++k)
     worst = std::max(worst, std::fabs(double(f32::tvray_lattice_t(2.0f, float(st.step), k)) -
