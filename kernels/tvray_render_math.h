@@ -38,20 +38,24 @@ TVRAY_INLINE TVRAY_REAL tvray_axis(tvray_vec3 v, int axis) {
 }
 
 /* The ray through the centre of pixel (px, py), row 0 at the top. right and
- * up are pre-scaled by the view's half extents (see tvray::CameraFrame). The
- * direction is not normalised for perspective rays; t is in units of |dir|,
- * so the lattice step is scaled by 1/|dir| by the caller (tvray_ray_step). */
-TVRAY_INLINE void tvray_camera_ray(tvray_vec3 eye, tvray_vec3 forward, tvray_vec3 right, tvray_vec3 up,
-                                   int orthographic, int px, int py, int width, int height,
+ * up are pre-scaled by the view's half extents (see tvray::CameraFrame).
+ * Rays start on the plane plane_distance ahead of the eye along forward,
+ * centred at plane_centre (the eye itself at distance 0): the host puts it
+ * just in front of the volume (tvray::RenderSetup), so that a far camera's
+ * origins and lattice parameters t keep the precision of the box's
+ * coordinates. The direction is normalised: t is a distance. */
+TVRAY_INLINE void tvray_camera_ray(tvray_vec3 plane_centre, TVRAY_REAL plane_distance, tvray_vec3 forward,
+                                   tvray_vec3 right, tvray_vec3 up, int orthographic, int px, int py, int width, int height,
                                    TVRAY_PRIVATE tvray_vec3* origin, TVRAY_PRIVATE tvray_vec3* dir) {
   TVRAY_REAL sx = ((TVRAY_REAL)2 * ((TVRAY_REAL)px + (TVRAY_REAL)0.5)) / (TVRAY_REAL)width - (TVRAY_REAL)1;
   TVRAY_REAL sy = (TVRAY_REAL)1 - ((TVRAY_REAL)2 * ((TVRAY_REAL)py + (TVRAY_REAL)0.5)) / (TVRAY_REAL)height;
   tvray_vec3 offset = tvray_madd(tvray_madd(tvray_make_vec3(0, 0, 0), sx, right), sy, up);
   if (orthographic) {
-    *origin = tvray_madd(eye, (TVRAY_REAL)1, offset);
+    *origin = tvray_madd(plane_centre, (TVRAY_REAL)1, offset);
     *dir = forward;
   } else {
-    *origin = eye;
+    /* eye + plane_distance (forward + offset): the ray's point on the plane */
+    *origin = tvray_madd(plane_centre, plane_distance, offset);
     *dir = tvray_madd(forward, (TVRAY_REAL)1, offset);
   }
   /* Normalise so that t is a distance and the lattice step is in world units. */
@@ -143,11 +147,26 @@ TVRAY_INLINE TVRAY_REAL tvray_lerp(TVRAY_REAL a, TVRAY_REAL b, TVRAY_REAL w) {
   return a + w * (b - a);
 }
 
-/* Trilinear blend of the 8 stencil values, v[z][y][x] flattened as 4z+2y+x. */
-TVRAY_INLINE TVRAY_REAL tvray_trilerp(const TVRAY_PRIVATE TVRAY_REAL* v, TVRAY_REAL wx, TVRAY_REAL wy, TVRAY_REAL wz) {
-  TVRAY_REAL y0 = tvray_lerp(tvray_lerp(v[0], v[1], wx), tvray_lerp(v[2], v[3], wx), wy);
-  TVRAY_REAL y1 = tvray_lerp(tvray_lerp(v[4], v[5], wx), tvray_lerp(v[6], v[7], wx), wy);
-  return tvray_lerp(y0, y1, wz);
+/* tvray_lerp, unless b - a overflows (float voxels near -FLT_MAX and FLT_MAX
+ * side by side, where it gives inf, or NaN at w = 0): then the blend
+ * (1 - w) a + w b, whose terms cannot overflow. NaN stays NaN. */
+TVRAY_INLINE TVRAY_REAL tvray_lerp_wide(TVRAY_REAL a, TVRAY_REAL b, TVRAY_REAL w) {
+  const TVRAY_REAL d = b - a;
+  return isfinite(d) ? a + w * d : ((TVRAY_REAL)1 - w) * a + w * b;
+}
+
+/* Trilinear blend of the 8 stencil values, v[z][y][x] flattened as 4z+2y+x,
+ * with tvray_lerp_wide if wide (values whose differences may overflow: float
+ * voxels), else tvray_lerp: the same bits wherever no difference overflows,
+ * but a check per lerp costs up to 2x the render time on PoCL, and integer
+ * voxels and double arithmetic cannot overflow. */
+TVRAY_INLINE TVRAY_REAL tvray_trilerp(const TVRAY_PRIVATE TVRAY_REAL* v, TVRAY_REAL wx, TVRAY_REAL wy, TVRAY_REAL wz,
+                                      int wide) {
+#define TVRAY_LERP_(a, b, w) (wide ? tvray_lerp_wide(a, b, w) : tvray_lerp(a, b, w))
+  TVRAY_REAL y0 = TVRAY_LERP_(TVRAY_LERP_(v[0], v[1], wx), TVRAY_LERP_(v[2], v[3], wx), wy);
+  TVRAY_REAL y1 = TVRAY_LERP_(TVRAY_LERP_(v[4], v[5], wx), TVRAY_LERP_(v[6], v[7], wx), wy);
+  return TVRAY_LERP_(y0, y1, wz);
+#undef TVRAY_LERP_
 }
 
 /* Entry i of an RGBA table. On the device one 16-byte read (the table is a
@@ -180,11 +199,14 @@ TVRAY_INLINE tvray_rgba tvray_tf_lookup(const TVRAY_TF_SPACE float* table, int n
 }
 
 /* Opacity scaled by the density and corrected for the step size:
- * alpha' = 1 - (1 - alpha)^(step / opacity_unit). */
+ * alpha' = 1 - (1 - alpha)^e with e = step / opacity_unit, evaluated as
+ * -expm1(e * log1p(-alpha)): 1 - alpha rounds a small alpha away (in float
+ * 1 - 1e-6 is off by 1.3 % of alpha, and pow(1 - 1e-6, 1/64) is 1), while log1p and
+ * expm1 keep its relative precision at every exponent. */
 TVRAY_INLINE TVRAY_REAL tvray_correct_opacity(TVRAY_REAL alpha, TVRAY_REAL density, TVRAY_REAL exponent) {
   TVRAY_REAL a = fmin(fmax(alpha * density, (TVRAY_REAL)0), (TVRAY_REAL)1);
   if (exponent == (TVRAY_REAL)1 || a == (TVRAY_REAL)0 || a == (TVRAY_REAL)1) return a;
-  return (TVRAY_REAL)1 - pow((TVRAY_REAL)1 - a, exponent);
+  return -expm1(exponent * log1p(-a));
 }
 
 /* Transfer-function coordinate of a sampler value: u = (sample - origin) *
@@ -193,9 +215,14 @@ TVRAY_INLINE TVRAY_REAL tvray_correct_opacity(TVRAY_REAL alpha, TVRAY_REAL densi
  * subtraction and one product, both correctly rounded and with nothing a
  * compiler may fuse, so the emptiness classification (kernels/emptiness.cl)
  * reproduces the renderer's coordinate bit for bit; a sample equal to the
- * origin maps to exactly 0. NaN stays NaN. */
+ * origin maps to exactly 0. NaN stays NaN. Where sample - origin overflows
+ * (a range as wide as [-FLT_MAX, FLT_MAX]: u would be inf, and inf * a
+ * denormal-flushed to_tf NaN) the halves are subtracted instead, exact
+ * scalings by 2 that round as the direct form would without the overflow. */
 TVRAY_INLINE TVRAY_REAL tvray_tf_coord(TVRAY_REAL sample, TVRAY_REAL origin, TVRAY_REAL to_tf) {
-  return (sample - origin) * to_tf;
+  const TVRAY_REAL d = sample - origin;
+  return isfinite(d) ? d * to_tf
+                     : (sample * (TVRAY_REAL)0.5 - origin * (TVRAY_REAL)0.5) * (to_tf * (TVRAY_REAL)2);
 }
 
 /* Front-to-back emission-absorption, thesis eq. 3.12/3.13. */

@@ -27,7 +27,7 @@ static inline double tvray_sample(TVRAY_VOLUME_PARAM, const tvray_shade* s, tvra
   auto at = [&](int x, int y, int z) { return volume->values[(size_t(z) * s->ny + y) * s->nx + x]; };
   double v[8] = {at(x0, y0, z0), at(x1, y0, z0), at(x0, y1, z0), at(x1, y1, z0),
                  at(x0, y0, z1), at(x1, y0, z1), at(x0, y1, z1), at(x1, y1, z1)};
-  return tvray_trilerp(v, wx, wy, wz);
+  return tvray_trilerp(v, wx, wy, wz, 0);  // double: no difference of float voxels overflows
 }
 #define TVRAY_REAL double
 #include "kernels/tvray_composite_loop.h"
@@ -38,7 +38,7 @@ static inline double tvray_sample(TVRAY_VOLUME_PARAM, const tvray_shade* s, tvra
 }  // namespace f64
 
 Image render_reference(const Volume& volume, const TransferFunction& tf, const Camera& camera,
-                       const RenderSettings& settings, uint64_t* samples_out) {
+                       const RenderSettings& settings, uint64_t* samples_out, uint64_t* bound_hits_out) {
   using namespace f64;
   const RenderSetup rs = make_render_setup(volume.dims, volume.spacing, camera, settings);
   HostVolume hv;
@@ -67,19 +67,20 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
   img.width = settings.width;
   img.height = settings.height;
   img.rgba.assign(size_t(img.width) * img.height * 4, 0.0f);
-  std::vector<uint64_t> row_samples(img.height, 0);
+  std::vector<uint64_t> row_samples(img.height, 0), row_bound_hits(img.height, 0);
   auto render_rows = [&](int first, int stride) {
     for (int py = first; py < img.height; py += stride) {
       for (int px = 0; px < img.width; ++px) {
         tvray_vec3 o, d;
-        tvray_camera_ray(v3(rs.frame.eye), v3(rs.frame.forward), v3(rs.frame.right), v3(rs.frame.up),
-                         rs.frame.orthographic, px, py, img.width, img.height, &o, &d);
+        tvray_camera_ray(v3(rs.ray_plane_centre), rs.ray_plane_distance, v3(rs.frame.forward), v3(rs.frame.right),
+                         v3(rs.frame.up), rs.frame.orthographic, px, py, img.width, img.height, &o, &d);
         tvray_rgba acc = {0, 0, 0, 0};
         int samples = 0, k_next = 0;
         double t0, t1;
         if (tvray_intersect_box(o, d, s.box_min, bmax, &t0, &t1)) {
           double t_entry = std::fmax(t0, 0.0);
-          tvray_composite_interval(&hv, table, &s, o, d, t_entry, t_entry, t1, &k_next, &acc, &samples);
+          row_bound_hits[py] += tvray_composite_interval(&hv, table, &s, o, d, t_entry, t_entry, t1, &k_next, &acc,
+                                                         &samples) == TVRAY_RAY_BOUND_HIT;
         }
         float* out = &img.rgba[(size_t(py) * img.width + px) * 4];
         out[0] = float(acc.r);
@@ -97,6 +98,10 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
   if (samples_out) {
     *samples_out = 0;
     for (auto n : row_samples) *samples_out += n;
+  }
+  if (bound_hits_out) {
+    *bound_hits_out = 0;
+    for (auto n : row_bound_hits) *bound_hits_out += n;
   }
   return img;
 }

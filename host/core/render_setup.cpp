@@ -1,6 +1,7 @@
 #include "host/core/render_setup.hpp"
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 
 #include "tvray/error.hpp"
@@ -60,8 +61,20 @@ RenderSetup make_render_setup(const Dims& dims, const std::array<double, 3>& spa
   s.tf_coord = tf_coord_map(settings);
   double diag = 0;
   for (int a = 0; a < 3; ++a) diag += std::pow(s.box.max[a] - s.box.min[a], 2);
-  s.max_samples = settings.max_samples > 0 ? settings.max_samples : int(std::ceil(std::sqrt(diag) / s.step)) + 2;
+  // Saturated in double: a tiny step would overflow the int (a negative bound
+  // stops every ray before its first sample).
+  s.max_samples = settings.max_samples > 0
+                      ? settings.max_samples
+                      : int(std::min(std::ceil(std::sqrt(diag) / s.step) + 2, double(INT_MAX)));
   s.frame = camera_frame(camera, settings.width, settings.height);
+  // Every point of the box (centred at 0) lies at least this far ahead of the
+  // eye along forward: an eye 1e4 box diagonals away has an ulp of 0.004
+  // world units, 0.05 voxel, which the samples would inherit.
+  const double box_ahead = -(s.frame.eye[0] * s.frame.forward[0] + s.frame.eye[1] * s.frame.forward[1] +
+                             s.frame.eye[2] * s.frame.forward[2]) -
+                           std::sqrt(diag) / 2;
+  s.ray_plane_distance = std::max(0.0, box_ahead);
+  for (int a = 0; a < 3; ++a) s.ray_plane_centre[a] = s.frame.eye[a] + s.ray_plane_distance * s.frame.forward[a];
   return s;
 }
 

@@ -138,6 +138,7 @@ struct Renderer::Impl {
       opts += " -DTVRAY_SAMPLER_IMAGE";
     else
       opts += std::string(" -DTVRAY_VOXEL_T=") + cl_voxel_type(type) +
+              (type == VoxelType::Float32 ? " -DTVRAY_FLOAT_VOXELS=1" : "") +
               (layout == VolumeLayout::Bricked ? " -DTVRAY_BRICKED"
                : cl.is_cpu() && dims.count() <= 0xffffffffull ? " -DTVRAY_VOXEL_INDEX32"
                                                : "");
@@ -265,7 +266,8 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
 
   tvray_render_params p;
   std::memset(&p, 0, sizeof p);
-  copy3(p.eye, s.frame.eye.data());
+  copy3(p.eye, s.ray_plane_centre.data());
+  p.plane_distance = float(s.ray_plane_distance);
   copy3(p.forward, s.frame.forward.data());
   copy3(p.right, s.frame.right.data());
   copy3(p.up, s.frame.up.data());
