@@ -7,7 +7,12 @@
  * node_stride bytes, cell occupancy or cell distances); kd methods walk
  * MIXED leaves cell by cell over cells_occ when mixed_dda is set. Per pixel
  * the kernel also writes the nodes or cells visited and the empty and filled
- * boxes met (debug views). */
+ * boxes met (debug views).
+ * With -DTVRAY_ADAPTIVE each run is composited with strides, restarted at
+ * stride 1 and never striding past the run's end: strides line up with the
+ * runs, not with the naive ray's, so the image is not bitwise the adaptive
+ * naive one (both stay within the adaptive error of the fixed-step image;
+ * tests/test_adaptive.cpp measures it). */
 #define TVRAY_REAL float
 #include "tvray_render_params.h"
 #include "tvray_render_math.h"
@@ -114,7 +119,8 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_
                          __global uint4* restrict counts_per_pixel, __global uint* bound_hits,
                          __global const uchar* restrict structure, int node_stride, int cells_x, int cells_y,
                          int cells_z, int cell_size, int depth, __local tvray_ess_stack_entry* stacks,
-                         int stack_capacity, __global const uchar* restrict cells_occ, int mixed_dda) {
+                         int stack_capacity, __global const uchar* restrict cells_occ, int mixed_dda,
+                         __global const uchar* restrict stride_limits) {
   const int px = (int)get_global_id(0), py = (int)get_global_id(1);
   const int lid = (int)(get_local_id(1) * get_local_size(0) + get_local_id(0));
   if (px >= p.width || py >= p.height) return;
@@ -122,6 +128,7 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_
   tvray_ess_visitor visitor;
   __private tvray_ess_visitor* v = &visitor;
   v->s = tvray_shade_from_params(&p);
+  v->s.stride_limits = stride_limits; /* read only with -DTVRAY_ADAPTIVE=2 */
   tvray_camera_ray(tvray_make_vec3(p.eye[0], p.eye[1], p.eye[2]),
                    tvray_make_vec3(p.forward[0], p.forward[1], p.forward[2]),
                    tvray_make_vec3(p.right[0], p.right[1], p.right[2]),

@@ -1,6 +1,8 @@
 /* Naive emission-absorption ray casting with early ray termination (thesis
  * 3.1, 5): every lattice sample inside the volume's box. The reference every
- * empty-space skipper must match bitwise. */
+ * empty-space skipper must match bitwise. With -DTVRAY_ADAPTIVE the loop
+ * takes strides (kernels/tvray_adaptive.h); stride_limits is the bounded
+ * mode's per-cell limits (any buffer otherwise). */
 #define TVRAY_REAL float
 #include "tvray_render_params.h"
 #include "tvray_render_math.h"
@@ -10,11 +12,12 @@
 
 __kernel void render_naive(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_TF_SPACE const float* restrict tf,
                            __global float4* restrict image, __global uint* restrict samples_per_pixel,
-                           __global uint* bound_hits) {
+                           __global uint* bound_hits, __global const uchar* restrict stride_limits) {
   int px = (int)get_global_id(0), py = (int)get_global_id(1);
   if (px >= p.width || py >= p.height) return;
 
   tvray_shade s = tvray_shade_from_params(&p);
+  s.stride_limits = stride_limits; /* read only with -DTVRAY_ADAPTIVE=2 */
   tvray_vec3 o, d;
   tvray_camera_ray(tvray_make_vec3(p.eye[0], p.eye[1], p.eye[2]),
                    tvray_make_vec3(p.forward[0], p.forward[1], p.forward[2]),

@@ -17,6 +17,22 @@
 
 enum { TVRAY_RAY_OPEN = 0, TVRAY_RAY_TERMINATED = 1, TVRAY_RAY_BOUND_HIT = 2 };
 
+/* Adaptive sampling (kernels/tvray_adaptive.h): the device fixes the mode at
+ * build time (-DTVRAY_ADAPTIVE=1 thesis, 2 bounded; host/core/renderer.cpp),
+ * so the fixed-step loop is compiled alone and stays as fast; the host
+ * reference defines TVRAY_ADAPTIVE_MODE(s) as the shade's run-time mode. */
+#ifndef TVRAY_ADAPTIVE_OFF
+#define TVRAY_ADAPTIVE_OFF 0
+#define TVRAY_ADAPTIVE_THESIS 1
+#define TVRAY_ADAPTIVE_BOUNDED 2
+#endif
+#ifndef TVRAY_ADAPTIVE
+#define TVRAY_ADAPTIVE TVRAY_ADAPTIVE_OFF
+#endif
+#ifndef TVRAY_ADAPTIVE_MODE
+#define TVRAY_ADAPTIVE_MODE(s) TVRAY_ADAPTIVE
+#endif
+
 /* The value sampled at lattice index k of the ray o + t d (entered at t_entry). */
 TVRAY_INLINE TVRAY_REAL tvray_lattice_value(TVRAY_VOLUME_PARAM, const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o,
                                             tvray_vec3 d, TVRAY_REAL t_entry, int k) {
@@ -64,6 +80,115 @@ TVRAY_INLINE int tvray_interval_first(TVRAY_REAL t_entry, TVRAY_REAL step, TVRAY
  * dependent batch reads is the sum of this over its intervals. */
 TVRAY_INLINE int tvray_interval_reads(int n) { return tvray_batch_reads(n, TVRAY_SAMPLE_BATCH); }
 
+/* Blends a sample that stands for `stride` lattice steps of a medium like
+ * it: alpha' = 1 - (1 - alpha)^(stride * exponent), which is exactly what
+ * `stride` blends of the same sample give (the thesis repeated the blending
+ * in a loop; one corrected blend is the closed form). At stride 1 this is
+ * tvray_blend_sample's blend, bit for bit (exponent * 1 is exact). Not
+ * counted here: the caller counts the scan. The closed form's 1 - alpha'
+ * may round a little differently from the product of s factors. */
+TVRAY_INLINE int tvray_blend_strided(const TVRAY_PRIVATE tvray_shade* s, TVRAY_REAL value, tvray_rgba col, int stride,
+                                     TVRAY_PRIVATE tvray_rgba* acc) {
+  if (!(value == value)) return TVRAY_RAY_OPEN; /* non-finite voxels are transparent */
+  TVRAY_REAL alpha = tvray_correct_opacity(col.a, s->density, s->opacity_exponent * (TVRAY_REAL)stride);
+  if (!(alpha > (TVRAY_REAL)0)) return TVRAY_RAY_OPEN;
+  if (stride > 1 && (TVRAY_REAL)1 - ((TVRAY_REAL)1 - acc->a) * ((TVRAY_REAL)1 - alpha) >= s->ert_threshold) {
+    /* The stride would end the ray: fixed steps would stop after the first
+     * of its samples that reaches the threshold, so blend them one by one
+     * (once per ray) instead of overshooting by up to a stride's opacity. */
+    const TVRAY_REAL alpha1 = tvray_correct_opacity(col.a, s->density, s->opacity_exponent);
+    for (int i = 0; i < stride; ++i) {
+      tvray_composite(acc, col, alpha1);
+      if (acc->a >= s->ert_threshold) return TVRAY_RAY_TERMINATED;
+    }
+    return TVRAY_RAY_OPEN;
+  }
+  tvray_composite(acc, col, alpha);
+  if (acc->a >= s->ert_threshold) return TVRAY_RAY_TERMINATED;
+  return TVRAY_RAY_OPEN;
+}
+
+/* Thesis mode's "identical" scans: classified samples (density-scaled
+ * opacity, opacity-weighted colour, as tvray_tf_variation measures them)
+ * within the tolerance; NaN samples are transparent. */
+TVRAY_INLINE int tvray_scans_identical(const TVRAY_PRIVATE tvray_shade* s, TVRAY_REAL va, tvray_rgba a,
+                                       TVRAY_REAL vb, tvray_rgba b) {
+  const TVRAY_REAL one = (TVRAY_REAL)1, zero = (TVRAY_REAL)0;
+  const TVRAY_REAL aa = va == va ? fmin(fmax(a.a * s->density, zero), one) : zero;
+  const TVRAY_REAL ab = vb == vb ? fmin(fmax(b.a * s->density, zero), one) : zero;
+  const TVRAY_REAL tol = s->adaptive_tolerance;
+  return fabs(aa - ab) <= tol && fabs(aa * a.r - ab * b.r) <= tol && fabs(aa * a.g - ab * b.g) <= tol &&
+         fabs(aa * a.b - ab * b.b) <= tol;
+}
+
+/* Bounded mode: the stride limit of the cell holding lattice sample k (the
+ * voxel's cell; samples outside the box clamp to its edge). */
+TVRAY_INLINE int tvray_stride_limit_at(const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
+                                       TVRAY_REAL t_entry, int k) {
+  const tvray_vec3 c =
+      tvray_voxel_coord(tvray_madd(o, tvray_lattice_t(t_entry, s->step, k), d), s->box_min, s->voxels_per_unit);
+  int x = tvray_ifloor(c.x), y = tvray_ifloor(c.y), z = tvray_ifloor(c.z);
+  x = (x < 0 ? 0 : (x > s->nx - 1 ? s->nx - 1 : x)) / s->stride_cell_size;
+  y = (y < 0 ? 0 : (y > s->ny - 1 ? s->ny - 1 : y)) / s->stride_cell_size;
+  z = (z < 0 ? 0 : (z > s->nz - 1 ? s->nz - 1 : z)) / s->stride_cell_size;
+  const int limit = (int)s->stride_limits[((size_t)z * (size_t)s->stride_cells[1] + (size_t)y) *
+                                              (size_t)s->stride_cells[0] + (size_t)x];
+  return limit < s->max_stride ? limit : s->max_stride;
+}
+
+/* tvray_composite_interval with strides of several lattice steps; every
+ * sample stays on the lattice (a stride s goes from sample k to k + s, whose
+ * blend stands for samples k + 1 .. k + s). The interval's first sample is
+ * blended at stride 1 (what lies before it is outside or, for a skipper,
+ * empty); a stride never lands past t_end. Every scan is counted, the
+ * discarded ones of thesis mode too, so `samples` is the work done.
+ *   thesis:  the stride doubles (up to max_stride) after a scan identical to
+ *            the previous one; a different scan at a stride > 1 is discarded,
+ *            the ray stays where it was and the stride halves (thesis 4.5).
+ *   bounded: the stride is the limit of the cell of the stride's first
+ *            sample (tvray_stride_limit_at): no scan is ever discarded.
+ * With max_stride 1 both take every sample in order and give the fixed-step
+ * image bit for bit. The sample batch is not used: the next read depends on
+ * the last. */
+TVRAY_INLINE int tvray_composite_adaptive(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE float* tf,
+                                          const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
+                                          TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
+                                          TVRAY_PRIVATE int* k_next, TVRAY_PRIVATE tvray_rgba* acc,
+                                          TVRAY_PRIVATE int* samples) {
+  const int bounded = TVRAY_ADAPTIVE_MODE(s) == TVRAY_ADAPTIVE_BOUNDED;
+  int k = tvray_interval_first(t_entry, s->step, t_begin, *k_next);
+  *k_next = k;
+  if (!(tvray_lattice_t(t_entry, s->step, k) < t_end)) return TVRAY_RAY_OPEN;
+  TVRAY_REAL last_value = tvray_lattice_value(TVRAY_VOLUME_ARG, s, o, d, t_entry, k);
+  tvray_rgba last_col = tvray_sample_colour(tf, s, &last_value);
+  int status = tvray_blend_sample(s, last_value, last_col, acc, samples);
+  if (status == TVRAY_RAY_BOUND_HIT) return status;
+  *k_next = k + 1;
+  if (status == TVRAY_RAY_TERMINATED) return status;
+  int stride = 1; /* thesis: the stride the next scan tries */
+  for (;;) {
+    int try_stride = bounded ? tvray_stride_limit_at(s, o, d, t_entry, k) : stride;
+    while (try_stride > 1 && !(tvray_lattice_t(t_entry, s->step, k + try_stride) < t_end)) try_stride >>= 1;
+    if (!(tvray_lattice_t(t_entry, s->step, k + try_stride) < t_end)) return TVRAY_RAY_OPEN;
+    if (*samples >= s->max_samples) return TVRAY_RAY_BOUND_HIT;
+    ++*samples;
+    TVRAY_REAL value = tvray_lattice_value(TVRAY_VOLUME_ARG, s, o, d, t_entry, k + try_stride);
+    const tvray_rgba col = tvray_sample_colour(tf, s, &value);
+    const int identical = !bounded && tvray_scans_identical(s, value, col, last_value, last_col);
+    if (!bounded && !identical && try_stride > 1) { /* discarded: retreat, halve */
+      stride = try_stride >> 1;
+      continue;
+    }
+    status = tvray_blend_strided(s, value, col, try_stride, acc);
+    k += try_stride;
+    *k_next = k + 1;
+    if (status == TVRAY_RAY_TERMINATED) return status;
+    last_value = value;
+    last_col = col;
+    if (identical) stride = try_stride * 2 < s->max_stride ? try_stride * 2 : s->max_stride;
+  }
+}
+
 /* Composites lattice samples k >= *k_next with t_begin <= t_k < t_end and
  * leaves *k_next at the first sample not taken. Keeping k across calls means
  * a skipper may widen its intervals by a safety margin (a sample that lies in
@@ -71,12 +196,15 @@ TVRAY_INLINE int tvray_interval_reads(int n) { return tvray_batch_reads(n, TVRAY
  * sample twice, so its image stays bitwise identical to the naive one.
  * Returns TVRAY_RAY_TERMINATED once the opacity reaches the early-termination
  * threshold, TVRAY_RAY_BOUND_HIT if the per-ray sample bound stops it
- * (counted by the caller), else TVRAY_RAY_OPEN. */
+ * (counted by the caller), else TVRAY_RAY_OPEN. An adaptive mode hands the
+ * interval to tvray_composite_adaptive. */
 TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE float* tf,
                                           const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
                                           TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
                                           TVRAY_PRIVATE int* k_next, TVRAY_PRIVATE tvray_rgba* acc,
                                           TVRAY_PRIVATE int* samples) {
+  if (TVRAY_ADAPTIVE_MODE(s) != TVRAY_ADAPTIVE_OFF)
+    return tvray_composite_adaptive(TVRAY_VOLUME_ARG, tf, s, o, d, t_entry, t_begin, t_end, k_next, acc, samples);
   for (int k = tvray_interval_first(t_entry, s->step, t_begin, *k_next);; k += TVRAY_SAMPLE_BATCH) {
     /* A batch of samples is read, then looked up in the transfer function,
      * before any is composited: reads that do not depend on each other and

@@ -25,7 +25,11 @@ typedef struct tvray_render_params {
   tvray_i32 tf_size;       /*  4B (128) transfer-function entries */
   tvray_i32 orthographic;  /*  4B (132) 0: perspective, 1: orthographic */
   tvray_i32 max_samples;   /*  4B (136) loop bound per ray; hitting it is counted */
-  tvray_i32 pad[5];        /* 20B (140) to 160 bytes */
-} tvray_render_params;     /* 160B */
+  tvray_i32 max_stride;    /*  4B (140) adaptive sampling: the largest stride in lattice steps (1: off) */
+  tvray_i32 stride_cell_size; /* 4B (144) bounded: voxels per cell edge of the stride limits */
+  tvray_i32 stride_cells[3];  /* 12B (148) bounded: cells per axis of the stride limits */
+  float adaptive_tolerance;   /*  4B (160) thesis: scans this close count as identical */
+  tvray_i32 pad[3];        /* 12B (164) to 176 bytes */
+} tvray_render_params;     /* 176B */
 
 #endif /* TVRAY_RENDER_PARAMS_H */

@@ -7,6 +7,12 @@ typedef struct tvray_shade {
   TVRAY_REAL step, ert_threshold, opacity_exponent, density;
   TVRAY_REAL value_origin, value_to_tf;
   int nx, ny, nz, tf_size, max_samples;
+  /* Adaptive sampling (kernels/tvray_adaptive.h). The device fixes the mode
+   * at build time (-DTVRAY_ADAPTIVE); the host reference reads `adaptive`. */
+  int adaptive, max_stride;
+  TVRAY_REAL adaptive_tolerance;          /* thesis: scans this close are identical */
+  int stride_cell_size, stride_cells[3];  /* bounded: the limits' grid */
+  const TVRAY_GLOBAL tvray_u8* stride_limits; /* bounded: per cell, tvray_cell_stride_limit */
 } tvray_shade;
 
 #ifdef TVRAY_RENDER_PARAMS_H
@@ -26,6 +32,14 @@ TVRAY_INLINE tvray_shade tvray_shade_from_params(const TVRAY_PRIVATE tvray_rende
   s.nz = p->dims[2];
   s.tf_size = p->tf_size;
   s.max_samples = p->max_samples;
+  s.adaptive = 0;
+  s.max_stride = p->max_stride;
+  s.adaptive_tolerance = p->adaptive_tolerance;
+  s.stride_cell_size = p->stride_cell_size;
+  s.stride_cells[0] = p->stride_cells[0];
+  s.stride_cells[1] = p->stride_cells[1];
+  s.stride_cells[2] = p->stride_cells[2];
+  s.stride_limits = 0; /* the kernel sets its argument */
   return s;
 }
 #endif

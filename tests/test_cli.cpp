@@ -243,8 +243,33 @@ TEST_CASE("bad input gets one clear line and a non-zero exit", "[cli][bad-input]
     require_one_line_error(tvray("render " + kSmallRaw + " --camera " + tmp("cam.json") + out), "cam.json");
   }
   SECTION("bad --size") { require_one_line_error(tvray("render " + kSmallRaw + " --size 0x5" + out), "--size"); }
+  SECTION("unknown --adaptive mode") {
+    require_one_line_error(tvray("render " + kSmallRaw + " --adaptive sometimes" + out), "sometimes");
+  }
+  SECTION("--adaptive-max-stride not a power of two") {
+    require_one_line_error(tvray("render " + kSmallRaw + " --adaptive thesis --adaptive-max-stride 6" + out),
+                           "--adaptive-max-stride");
+  }
+  SECTION("negative --adaptive-tolerance") {
+    require_one_line_error(tvray("render " + kSmallRaw + " --adaptive bounded --adaptive-tolerance -1" + out),
+                           "--adaptive-tolerance");
+  }
   // No image may be left behind by any failed run.
   CHECK_FALSE(fs::exists(tmp("bad/frame.raw")));
+}
+
+TEST_CASE("render --adaptive bounded builds the grid for naive and records the mode", "[cli][adaptive]") {
+  SmallVolume vol;
+  fs::remove_all(tmp("render_adaptive"));
+  Run r = tvray("render " + kSmallRaw + " --size 32x24 --adaptive bounded --adaptive-max-stride 4 --out " +
+                tmp("render_adaptive/frame.raw") + " --no-progress");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const nlohmann::json rec = first_stats_record(tmp("render_adaptive/stats.jsonl"));
+  CHECK(rec["adaptive"] == "bounded");
+  CHECK(rec["max_stride"] == 4);
+  CHECK(rec["build_phases"].contains("stride_limits"));
+  CHECK(rec["samples"].get<uint64_t>() > 0);
 }
 
 TEST_CASE("info reports dims, type, range and emptiness", "[cli]") {

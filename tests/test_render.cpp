@@ -89,7 +89,7 @@ TEST_CASE("shared structs have the same layout on host and device", "[layout]") 
   CHECK(got[8] == offsetof(tvray_render_params, width));
   CHECK(got[9] == offsetof(tvray_render_params, max_samples));
   CHECK(got[10] == offsetof(tvray_render_params, pad));
-  CHECK(sizeof(tvray_render_params) == 160);
+  CHECK(sizeof(tvray_render_params) == 176);
 }
 
 TEST_CASE("ray-box test is IEEE-robust for zero directions and origins on slab planes", "[math][hard]") {

@@ -288,6 +288,11 @@ json run_ess_bench(const EssBenchOptions& o, const VolumeSeries& series, const T
                 ideal > 0 ? samples / ideal : 0.0, lanes > 0 ? naive_simd / lanes : 0.0,
                 r["nodes_visited_per_ray"].get<double>(), r["ray_reads_max"].get<unsigned>(),
                 r["bitwise_equal_naive"].get<bool>() ? "yes" : "NO");
+    if (r["adaptive"].get<std::string>() != "off")  // compared with the fixed step
+      std::printf("%-40s adaptive %s, tolerance %g, max stride %d: max abs diff %.5f, PSNR %s dB\n", "",
+                  r["adaptive"].get<std::string>().c_str(), r["adaptive_tolerance"].get<double>(),
+                  r["max_stride"].get<int>(), r["max_abs_diff_naive"].get<double>(),
+                  r["psnr_naive_db"].is_null() ? "inf" : std::to_string(r["psnr_naive_db"].get<double>()).c_str());
     std::fflush(stdout);
     if (r["bound_hits"].get<uint64_t>())
       std::fprintf(stderr, "tvray bench: warning: %s: %llu rays hit a loop bound\n",

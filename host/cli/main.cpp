@@ -268,7 +268,10 @@ int run_render(RenderOptions& o) {
                 {"build_phases", phases},
                 {"samples", st.samples},
                 {"bound_hits", st.bound_hits},
-                {"visited", st.visited}};
+                {"visited", st.visited},
+                {"adaptive", adaptive_name(o.settings.adaptive)},
+                {"adaptive_tolerance", o.settings.adaptive_tolerance},
+                {"max_stride", st.max_stride}};
     const BuildReport& br = pipeline.build_report();
     if (br.has_kd_stats) {
       rec["update"] = ess_config.update.name();
@@ -384,11 +387,40 @@ int run_info(const SeriesOptions& so, const DeviceOptions& device, const std::st
   return 0;
 }
 
+// Runs a parse callback, reporting tvray's one-line error as CLI11's, so it
+// leaves app.parse as every other bad option does.
+template <class Parse>
+void as_parse_error(Parse parse) {
+  try {
+    parse();
+  } catch (const Error& e) {
+    throw CLI::ValidationError(e.what());
+  }
+}
+
 // The lattice and termination options that render and bench share.
 void add_sampling_options(CLI::App* cmd, RenderSettings& settings) {
   cmd->add_option("--step", settings.step, "Sample distance (default 2/(5*max dim), thesis 5)");
   cmd->add_option("--opacity-unit", settings.opacity_unit, "Distance the TF's opacity refers to (default: default step)");
   cmd->add_option("--ert", settings.ert_threshold, "Early ray termination opacity")->capture_default_str();
+  cmd->add_option_function<std::string>(
+      "--adaptive",
+      [&settings](const std::string& name) { as_parse_error([&] { settings.adaptive = parse_adaptive(name); }); },
+      "Adaptive sampling: off|thesis|bounded (thesis 4.5 stride doubling; bounded: strides only where the TF over "
+      "the emptiness cells varies by at most the tolerance)");
+  cmd->add_option_function<double>(
+      "--adaptive-tolerance",
+      [&settings](double t) {
+        as_parse_error([&] {
+          if (!(t >= 0)) throw Error("--adaptive-tolerance: expected a value >= 0, got " + std::to_string(t));
+          settings.adaptive_tolerance = t;
+        });
+      },
+      "Largest change of the classified sample (opacity, opacity x colour) a stride may skip (default 1/255)");
+  cmd->add_option_function<int>(
+      "--adaptive-max-stride",
+      [&settings](int n) { as_parse_error([&] { settings.adaptive_max_stride = check_adaptive_max_stride(n); }); },
+      "Largest stride in lattice steps, a power of two (default 8)");
 }
 
 struct BenchOptions {

@@ -79,10 +79,16 @@ json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferF
                       {"device", cl.info().name}});
 
   json results = json::array();
+  // With adaptive sampling the baseline ("naive", the reference of every
+  // image comparison) stays the fixed step; every configuration, naive
+  // included, renders adaptively and is compared with it.
+  const bool adaptive = base.adaptive != AdaptiveMode::Off;
   for (const auto& wh : spec.sizes) {
     RenderSettings st = base;
     st.width = wh.first;
     st.height = wh.second;
+    RenderSettings fixed = st;
+    fixed.adaptive = AdaptiveMode::Off;
     const std::string size = std::to_string(wh.first) + "x" + std::to_string(wh.second);
     const double rays = double(st.width) * st.height;
 
@@ -104,7 +110,7 @@ json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferF
     for (size_t c = 0; c < cams.size(); ++c) {
       FrameStats fs;
       fs.keep_pixel_counts = true;
-      naive[c] = renderer.render(cams[c], st, &fs);
+      naive[c] = renderer.render(cams[c], fixed, &fs);
       naive_simd[c] = simd_count(fs, fs.pixel_samples, st.width, st.height);
       group_w = fs.group_w;
       group_h = fs.group_h;
@@ -114,13 +120,13 @@ json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferF
       fs.keep_pixel_counts = false;
       std::vector<double> ms;
       for (int k = 0; k < spec.repeat; ++k) {
-        renderer.render(cams[c], st, &fs);
+        renderer.render(cams[c], fixed, &fs);
         ms.push_back(fs.render_ms);
       }
       naive_ms_per_cam[c] = median(ms);
       naive_samples[c] = double(fs.samples);
       fs.keep_pixel_counts = true;
-      renderer.render(cams[c], st, &fs, &dda_view);
+      renderer.render(cams[c], fixed, &fs, &dda_view);
       ideal[c] = double(fs.samples);
       ideal_simd[c] = simd_count(fs, fs.pixel_samples, st.width, st.height);
       ideal_ray_max = std::max(ideal_ray_max, frame_max(fs.pixel_samples));
@@ -174,13 +180,14 @@ json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferF
       std::vector<double> per_cam_ms;
       uint32_t ray_samples_max = 0;  // the longest ray's chain of dependent samples bounds a GPU's render time
       uint32_t ray_reads_max = 0;    // and, read in batches, its chain of dependent reads
-      int sample_batch = 0;
+      int sample_batch = 0, max_stride = 1;
+      double psnr = INFINITY;
       double samples = 0, lane_samples = 0, lane_visits = 0, visited = 0, empty_boxes = 0, filled_boxes = 0,
              worst_diff = 0;
       uint64_t bound_hits = 0;
       bool equal = true;
       for (size_t c = 0; c < cams.size(); ++c) {
-        if (!skipping) {  // the baseline measured above, so naive's speedup is exactly 1
+        if (!skipping && !adaptive) {  // the baseline measured above, so naive's speedup is exactly 1
           per_cam_ms.push_back(naive_ms_per_cam[c]);
           samples += naive_samples[c] / double(cams.size());
           lane_samples += naive_simd[c] / double(cams.size());
@@ -191,7 +198,10 @@ json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferF
         }
         FrameStats fs;
         fs.keep_pixel_counts = true;
-        const Image img = renderer.render(cams[c], st, &fs, &view);  // warm-up
+        const SkipView* skip = skipping ? &view : nullptr;
+        const Image img = renderer.render(cams[c], st, &fs, skip);  // warm-up
+        max_stride = fs.max_stride;
+        psnr = std::min(psnr, psnr_db(img, naive[c]));
         lane_samples += simd_count(fs, fs.pixel_samples, st.width, st.height) / double(cams.size());
         lane_visits += simd_count(fs, fs.pixel_visited, st.width, st.height) / double(cams.size());
         ray_samples_max = std::max(ray_samples_max, frame_max(fs.pixel_samples));
@@ -202,7 +212,7 @@ json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferF
         worst_diff = std::max(worst_diff, double(max_abs_diff(img, naive[c])));
         std::vector<double> ms;
         for (int k = 0; k < spec.repeat; ++k) {
-          renderer.render(cams[c], st, &fs, &view);
+          renderer.render(cams[c], st, &fs, skip);
           ms.push_back(fs.render_ms);
         }
         per_cam_ms.push_back(median(ms));
@@ -252,6 +262,10 @@ json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferF
                          {"structure_bytes", skipping ? ess.structure_bytes(cfg) : 0},
                          {"bitwise_equal_naive", equal},
                          {"max_abs_diff_naive", worst_diff},
+                         {"adaptive", adaptive_name(st.adaptive)},
+                         {"adaptive_tolerance", st.adaptive_tolerance},
+                         {"max_stride", max_stride},
+                         {"psnr_naive_db", std::isinf(psnr) ? json(nullptr) : json(psnr)},
                          {"bound_hits", bound_hits}});
       if (listener.result) listener.result(results.back());
     }

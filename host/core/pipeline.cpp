@@ -5,6 +5,7 @@
 #include <cstring>
 #include <future>
 
+#include "tvray/adaptive.hpp"
 #include "tvray/error.hpp"
 #include "tvray/occupancy_window.hpp"
 
@@ -93,7 +94,9 @@ struct StepPipeline::Impl {
         cl_check(err, "clEnqueueMapBuffer", "pinned staging");
       }
     }
-    if (options.grid || structure.structure != Structure::Naive)
+    // Bounded adaptive sampling takes its stride limits from the grid's cell
+    // min/max, so the grid is built for the naive renderer too.
+    if (options.grid || structure.structure != Structure::Naive || settings.adaptive == AdaptiveMode::Bounded)
       skipping = std::make_unique<EmptySpaceSkipping>(cl, options.cell_size);
     if (skipping && structure.update.mode == UpdateMode::Window) {
       window = std::make_unique<OccupancyWindow>(cl, options.cell_size);
@@ -140,6 +143,28 @@ struct StepPipeline::Impl {
     }
   }
 
+  // Bounded adaptive sampling: the stride limit of every cell
+  // (tvray_cell_stride_limit) from the grid's min/max, computed on the host
+  // (a few ten thousand cells) and handed to the renderer. Its host time
+  // counts as the grid's ("stride_limits").
+  void set_stride_limits() {
+    const Clock::time_point start = Clock::now();
+    const EmptinessGrid& g = skipping->grid();
+    EmptinessGrid::HostCopy host = g.read_back();
+    CellGrid cells;
+    cells.cells = g.cells();
+    cells.cell_size = g.cell_size();
+    cells.type = g.type();
+    cells.min = std::move(host.min);
+    cells.max = std::move(host.max);
+    renderer.set_stride_limits(
+        cell_stride_limits(cells, tf, EmptinessMapping::from_settings(settings, cells.type), settings.adaptive_tolerance),
+        cells.cells, cells.cell_size);
+    const double ms = ms_since(start);
+    times.grid_ms += ms;
+    build.phases.push_back({"stride_limits", ms});
+  }
+
   bool advance() {
     finish();
     if (position >= steps.size()) {
@@ -182,6 +207,7 @@ struct StepPipeline::Impl {
       const EmptinessTimes& g = skipping->grid().times();
       times.grid_ms = g.minmax_ms + g.classify_ms + g.summed_ms;
       build.phases = {{"minmax", g.minmax_ms}, {"classify", g.classify_ms}, {"summed", g.summed_ms}};
+      if (settings.adaptive == AdaptiveMode::Bounded) set_stride_limits();
       if (structure.structure != Structure::Naive) {
         // A window's first step reads the window's steps and unites their
         // occupancy (its cost is this step's build).

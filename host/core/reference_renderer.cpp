@@ -7,6 +7,7 @@
 
 #include "host/core/render_math.hpp"
 #include "host/core/render_setup.hpp"
+#include "tvray/adaptive.hpp"
 #include "tvray/renderer.hpp"
 
 namespace tvray {
@@ -29,11 +30,22 @@ static inline double tvray_sample(TVRAY_VOLUME_PARAM, const tvray_shade* s, tvra
                  at(x0, y0, z1), at(x1, y0, z1), at(x0, y1, z1), at(x1, y1, z1)};
   return tvray_trilerp(v, wx, wy, wz);
 }
+// The adaptive mode is the shade's, at run time (the device fixes it at build time).
+#define TVRAY_ADAPTIVE_MODE(s) ((s)->adaptive)
 #define TVRAY_REAL double
 #include "kernels/tvray_composite_loop.h"
 #undef TVRAY_REAL
 #undef TVRAY_VOLUME_PARAM
 #undef TVRAY_VOLUME_ARG
+#undef TVRAY_ADAPTIVE_MODE
+
+static_assert(int(AdaptiveMode::Off) == TVRAY_ADAPTIVE_OFF && int(AdaptiveMode::Thesis) == TVRAY_ADAPTIVE_THESIS &&
+                  int(AdaptiveMode::Bounded) == TVRAY_ADAPTIVE_BOUNDED,
+              "AdaptiveMode names the loop's modes");
+
+// The cells of the reference's stride limits: the step pipeline's default
+// (PipelineOptions::cell_size), so the reference takes the device's strides.
+constexpr int kReferenceStrideCellSize = 8;
 
 }  // namespace f64
 
@@ -45,7 +57,7 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
   hv.values.resize(volume.dims.count());
   for (uint64_t i = 0; i < hv.values.size(); ++i) hv.values[i] = volume.value(i);
 
-  tvray_shade s;
+  tvray_shade s{};
   s.box_min = tvray_make_vec3(rs.box.min[0], rs.box.min[1], rs.box.min[2]);
   s.voxels_per_unit = tvray_make_vec3(rs.voxels_per_unit[0], rs.voxels_per_unit[1], rs.voxels_per_unit[2]);
   s.step = rs.step;
@@ -59,6 +71,21 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
   s.nz = int(volume.dims.z);
   s.tf_size = int(tf.table.size());
   s.max_samples = rs.max_samples;
+  s.adaptive = int(settings.adaptive);
+  s.max_stride = effective_max_stride(settings, rs.step, rs.voxels_per_unit, kReferenceStrideCellSize);
+  s.adaptive_tolerance = settings.adaptive_tolerance;
+  // Bounded: the limits as the pipeline builds them (float classification,
+  // the same function), from the host's cell min/max with the apron.
+  std::vector<uint8_t> stride_limits;
+  if (settings.adaptive == AdaptiveMode::Bounded) {
+    Dims cells{0, 0, 0};
+    stride_limits = cell_stride_limits(volume, tf, settings, kReferenceStrideCellSize, &cells);
+    s.stride_cell_size = kReferenceStrideCellSize;
+    s.stride_cells[0] = int(cells.x);
+    s.stride_cells[1] = int(cells.y);
+    s.stride_cells[2] = int(cells.z);
+    s.stride_limits = stride_limits.data();
+  }
   const float* table = tf.table.front().data();
   const tvray_vec3 bmax = tvray_make_vec3(rs.box.max[0], rs.box.max[1], rs.box.max[2]);
   auto v3 = [](const Vec3d& v) { return tvray_make_vec3(v[0], v[1], v[2]); };

@@ -3,6 +3,7 @@
 // device's float arithmetic (and holds the emptiness classification, which is
 // float only), tvray::f64 is the double-precision reference.
 #include <cmath>
+#include <cstddef>
 
 #include "kernels/tvray_compat.h"
 #include "kernels/tvray_render_params.h"
@@ -20,6 +21,7 @@ using std::fabs;
 #include "kernels/tvray_render_math.h"
 #include "kernels/tvray_shade.h"
 #include "kernels/tvray_classify.h"
+#include "kernels/tvray_adaptive.h"
 #undef TVRAY_REAL
 }  // namespace f32
 
@@ -30,6 +32,7 @@ using std::fmax;
 using std::fmin;
 using std::pow;
 using std::sqrt;
+using std::fabs;
 #define TVRAY_REAL double
 #include "kernels/tvray_render_math.h"
 #include "kernels/tvray_shade.h"

@@ -42,6 +42,58 @@ VolumeLayout parse_layout(const std::string& name) {
 
 const char* layout_name(VolumeLayout layout) { return layout == VolumeLayout::Bricked ? "bricked" : "linear"; }
 
+AdaptiveMode parse_adaptive(const std::string& name) {
+  if (name == "off") return AdaptiveMode::Off;
+  if (name == "thesis") return AdaptiveMode::Thesis;
+  if (name == "bounded") return AdaptiveMode::Bounded;
+  throw Error("--adaptive: unknown mode '" + name + "' (off, thesis, bounded)");
+}
+
+const char* adaptive_name(AdaptiveMode mode) {
+  switch (mode) {
+    case AdaptiveMode::Thesis:
+      return "thesis";
+    case AdaptiveMode::Bounded:
+      return "bounded";
+    default:
+      return "off";
+  }
+}
+
+int check_adaptive_max_stride(int n) {
+  if (n < 1 || n > TVRAY_STRIDE_UNLIMITED || (n & (n - 1)) != 0)
+    throw Error("--adaptive-max-stride: expected a power of two in 1.." + std::to_string(TVRAY_STRIDE_UNLIMITED) +
+                ", got " + std::to_string(n));
+  return n;
+}
+
+namespace {
+int adaptive_kernel_mode(AdaptiveMode mode) {
+  switch (mode) {
+    case AdaptiveMode::Thesis:
+      return TVRAY_ADAPTIVE_THESIS;
+    case AdaptiveMode::Bounded:
+      return TVRAY_ADAPTIVE_BOUNDED;
+    default:
+      return TVRAY_ADAPTIVE_OFF;
+  }
+}
+
+}  // namespace
+
+// The largest stride a render takes: 1 when off; bounded: capped so a stride
+// fits one cell edge (tvray_stride_cap, the argument of tvray_cell_stride_limit).
+int effective_max_stride(const RenderSettings& settings, double step, const double voxels_per_unit[3], int cell_size) {
+  if (settings.adaptive == AdaptiveMode::Off) return 1;
+  const int requested = check_adaptive_max_stride(settings.adaptive_max_stride);
+  if (!(settings.adaptive_tolerance >= 0))
+    throw Error("--adaptive-tolerance: expected a value >= 0, got " + std::to_string(settings.adaptive_tolerance));
+  if (settings.adaptive != AdaptiveMode::Bounded) return requested;
+  const double cells_edge =
+      double(cell_size) / std::max(voxels_per_unit[0], std::max(voxels_per_unit[1], voxels_per_unit[2]));
+  return f32::tvray_stride_cap(requested, float(step), float(cells_edge));
+}
+
 namespace {
 
 // The voxels of `vol` in 8^3 bricks (kernels/tvray_layout.h), padded with
@@ -108,6 +160,9 @@ struct Renderer::Impl {
   int tf_size = 0;
   cl::Buffer image_buffer, samples_buffer, counts_buffer, bound_buffer;
   size_t image_capacity = 0;
+  cl::Buffer stride_limits;  // bounded adaptive sampling; one byte until set
+  Dims stride_cells{0, 0, 0};
+  int stride_cell_size = 0;
 
   Impl(ClContext& c, SamplerKind s, VolumeLayout l) : cl(c), requested(s), layout_requested(l) {}
 
@@ -129,8 +184,9 @@ struct Renderer::Impl {
     return {cl.is_cpu() ? 32u : 16u, cl.is_cpu() ? 4u : 8u};
   }
 
-  cl::Kernel kernel(int method) {
+  cl::Kernel kernel(int method, int adaptive) {
     std::string opts = "-cl-std=CL1.2 -DTVRAY_SAMPLE_BATCH=" + std::to_string(sample_batch(method != TVRAY_SKIP_NONE));
+    if (adaptive != TVRAY_ADAPTIVE_OFF) opts += " -DTVRAY_ADAPTIVE=" + std::to_string(adaptive);
     // Inlined on CPUs too (GPUs get it for every program, ClContext::kernel):
     // 1.1x faster renders on PoCL (docs/performance.md).
     if (cl.is_cpu()) opts += " -DTVRAY_FORCE_INLINE";
@@ -245,6 +301,18 @@ double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
   return ms;
 }
 
+void Renderer::set_stride_limits(const std::vector<uint8_t>& limits, const Dims& cells, int cell_size) {
+  Impl& m = *impl_;
+  if (limits.size() != cells.count() || limits.empty() || cell_size < 1)
+    throw Error("stride limits: " + std::to_string(limits.size()) + " limits for " + to_string(cells) + " cells");
+  cl_int err = CL_SUCCESS;
+  m.stride_limits = cl::Buffer(m.cl.context(), CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, limits.size(),
+                               const_cast<uint8_t*>(limits.data()), &err);
+  cl_check(err, "clCreateBuffer", "stride limits");
+  m.stride_cells = cells;
+  m.stride_cell_size = cell_size;
+}
+
 void Renderer::set_transfer_function(const TransferFunction& tf) {
   Impl& m = *impl_;
   if (tf.table.empty()) throw Error("transfer function '" + tf.name + "' has an empty table");
@@ -288,9 +356,30 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   p.tf_size = m.tf_size;
   p.orthographic = s.frame.orthographic ? 1 : 0;
   p.max_samples = s.max_samples;
+  const int adaptive = adaptive_kernel_mode(settings.adaptive);
+  if (adaptive == TVRAY_ADAPTIVE_BOUNDED) {
+    const uint32_t cs = uint32_t(std::max(m.stride_cell_size, 1));
+    const Dims want{(m.dims.x + cs - 1) / cs, (m.dims.y + cs - 1) / cs, (m.dims.z + cs - 1) / cs};
+    if (!m.stride_limits() || m.stride_cell_size < 1 || want.x != m.stride_cells.x || want.y != m.stride_cells.y ||
+        want.z != m.stride_cells.z)
+      throw Error("--adaptive bounded: the renderer has no stride limits for this volume (the step pipeline builds "
+                  "them from the emptiness grid)");
+  }
+  p.max_stride = effective_max_stride(settings, s.step, s.voxels_per_unit, std::max(m.stride_cell_size, 1));
+  p.adaptive_tolerance = float(settings.adaptive_tolerance);
+  p.stride_cell_size = std::max(m.stride_cell_size, 1);
+  p.stride_cells[0] = int(m.stride_cells.x);
+  p.stride_cells[1] = int(m.stride_cells.y);
+  p.stride_cells[2] = int(m.stride_cells.z);
 
   const size_t pixels = size_t(settings.width) * settings.height;
   cl_int err = CL_SUCCESS;
+  if (!m.stride_limits()) {  // a valid argument for the modes that never read it
+    const uint8_t one = 1;
+    m.stride_limits = cl::Buffer(m.cl.context(), CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, 1,
+                                 const_cast<uint8_t*>(&one), &err);
+    cl_check(err, "clCreateBuffer", "stride limits");
+  }
   if (pixels > m.image_capacity) {
     m.image_buffer = cl::Buffer(m.cl.context(), CL_MEM_WRITE_ONLY, pixels * 4 * sizeof(float), nullptr, &err);
     cl_check(err, "clCreateBuffer", "image");
@@ -308,7 +397,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
 
   const int method = skip ? skip->method : TVRAY_SKIP_NONE;
   const bool skipping = method != TVRAY_SKIP_NONE;
-  cl::Kernel k = m.kernel(method);
+  cl::Kernel k = m.kernel(method, adaptive);
   const char* kernel_name = skipping ? "render_ess" : "render_naive";
   int arg = 0;
   cl_check(k.setArg(arg++, sizeof p, &p), "clSetKernelArg", "render params");
@@ -337,6 +426,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     set_kernel_arg(k, arg++, skip->mixed_cells ? *skip->mixed_cells : *skip->bytes, "mixed-leaf occupancy");
     set_kernel_arg(k, arg++, cl_int(skip->mixed_cells ? 1 : 0), "mixed_dda");
   }
+  set_kernel_arg(k, arg++, m.stride_limits, "stride limits");
   const cl::NDRange global((settings.width + lx - 1) / lx * lx, (settings.height + ly - 1) / ly * ly);
   cl::Event ev;
   err = m.cl.queue().enqueueNDRangeKernel(k, cl::NullRange, global, cl::NDRange(lx, ly), nullptr, &ev);
@@ -366,7 +456,8 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     stats->readback_ms = readback_ms;
     stats->group_w = int(lx);
     stats->group_h = int(ly);
-    stats->sample_batch = m.sample_batch(skipping);
+    stats->sample_batch = adaptive == TVRAY_ADAPTIVE_OFF ? m.sample_batch(skipping) : 1;
+    stats->max_stride = p.max_stride;
     stats->samples = 0;
     for (cl_uint n : samples) stats->samples += n;
     stats->bound_hits = bound_hits;

@@ -22,6 +22,22 @@ enum class VolumeLayout { Linear, Bricked };
 VolumeLayout parse_layout(const std::string& name);  // linear|bricked
 const char* layout_name(VolumeLayout layout);
 
+// Adaptive sampling (issue 25): off, the thesis's stride doubling (4.5) or
+// tvray's error-bounded strides from the emptiness grid.
+enum class AdaptiveMode { Off, Thesis, Bounded };
+AdaptiveMode parse_adaptive(const std::string& name);  // off|thesis|bounded
+const char* adaptive_name(AdaptiveMode mode);
+// 1/255: the least change of an 8-bit opacity or opacity-weighted colour
+// channel, so a stride is taken only where the classified samples it skips
+// differ from the one composited by less than one display level.
+constexpr double kDefaultAdaptiveTolerance = 1.0 / 255.0;
+// Throws tvray::Error unless 1 <= n <= 64 and n is a power of two.
+int check_adaptive_max_stride(int n);
+struct RenderSettings;
+// The largest stride a render with `settings` takes (1 when off); bounded:
+// halved until stride * step fits one cell edge of `cell_size` voxels.
+int effective_max_stride(const RenderSettings& settings, double step, const double voxels_per_unit[3], int cell_size);
+
 struct RenderSettings {
   int width = 512, height = 512;
   double step = 0.0;           // 0: data range / (5 * points per axis) = 2 / (5 * max dim)
@@ -31,6 +47,14 @@ struct RenderSettings {
   double tf_scale = 1.0, tf_offset = 0.0;  // transfer scale/offset (thesis 5.4)
   ValueRange range;            // the series' value range mapped onto the TF
   int max_samples = 0;         // per-ray bound; 0: derived from the box diagonal
+  // Adaptive sampling: strides of 1..adaptive_max_stride lattice steps
+  // (kernels/tvray_adaptive.h). thesis: a stride doubles while the
+  // classified scans stay within the tolerance; bounded: a stride is taken
+  // only where the transfer function over the emptiness cells around the
+  // ray varies by at most the tolerance.
+  AdaptiveMode adaptive = AdaptiveMode::Off;
+  double adaptive_tolerance = kDefaultAdaptiveTolerance;  // of density-scaled opacity and opacity x colour
+  int adaptive_max_stride = 8;                            // a power of two
 };
 
 // Geometry of a volume in world space: centred at the origin, longest
@@ -55,6 +79,7 @@ struct FrameStats {
   // The work-group shape the kernel ran with (pixels in x, y), and the
   // samples its compositing loop reads at once (DeveloperOptions::sample_batch_*).
   int group_w = 0, group_h = 0, sample_batch = 0;
+  int max_stride = 1;  // adaptive sampling's largest stride after the cell cap (1: fixed step)
   // Per pixel, row 0 at the top, filled if keep_pixel_counts is set before render().
   bool keep_pixel_counts = false;
   std::vector<uint32_t> pixel_samples, pixel_visited, pixel_empty_boxes, pixel_filled_boxes;
@@ -79,6 +104,9 @@ class Renderer {
   // allocations are kept while the dims and type stay.
   double upload(const Volume& volume, const cl::Buffer* on_device = nullptr);
   void set_transfer_function(const TransferFunction& tf);
+  // Bounded adaptive sampling's per-cell stride limits (tvray::cell_stride_limits)
+  // over cells of `cell_size` voxels of the uploaded volume; kept until replaced.
+  void set_stride_limits(const std::vector<uint8_t>& limits, const Dims& cells, int cell_size);
   // With `skip` (a structure of EmptySpaceSkipping over the same step), only
   // the intervals its traversal reports as non-empty are sampled; the image
   // is bitwise the naive one.

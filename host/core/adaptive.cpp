@@ -1,0 +1,38 @@
+#include "tvray/adaptive.hpp"
+
+#include "host/core/render_math.hpp"
+#include "tvray/error.hpp"
+
+namespace tvray {
+
+std::vector<uint8_t> cell_stride_limits(const CellGrid& grid, const TransferFunction& tf,
+                                        const EmptinessMapping& mapping, double tolerance) {
+  if (tf.table.empty()) throw Error("transfer function '" + tf.name + "' has an empty table");
+  const int ncx = int(grid.cells.x), ncy = int(grid.cells.y), ncz = int(grid.cells.z);
+  std::vector<uint8_t> limits(grid.cells.count());
+  const float* table = tf.table.front().data();
+  for (int z = 0; z < ncz; ++z)
+    for (int y = 0; y < ncy; ++y)
+      for (int x = 0; x < ncx; ++x)
+        limits[(size_t(z) * ncy + y) * ncx + x] = uint8_t(f32::tvray_cell_stride_limit(
+            grid.min.data(), grid.max.data(), ncx, ncy, ncz, x, y, z, table, int(tf.table.size()),
+            mapping.value_origin, mapping.value_to_tf, mapping.density, float(tolerance)));
+  return limits;
+}
+
+std::vector<uint8_t> cell_stride_limits(const Volume& volume, const TransferFunction& tf,
+                                        const RenderSettings& settings, int cell_size, Dims* cells) {
+  const CellGrid grid = cell_min_max(volume, cell_size);
+  if (cells) *cells = grid.cells;
+  return cell_stride_limits(grid, tf, EmptinessMapping::from_settings(settings, volume.type),
+                            settings.adaptive_tolerance);
+}
+
+double strided_cell_fraction(const std::vector<uint8_t>& limits) {
+  if (limits.empty()) return 0;
+  size_t n = 0;
+  for (uint8_t l : limits) n += l > 1;
+  return double(n) / double(limits.size());
+}
+
+}  // namespace tvray

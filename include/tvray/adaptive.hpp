@@ -1,0 +1,30 @@
+#pragma once
+// Bounded adaptive sampling's per-cell stride limits (kernels/tvray_adaptive.h):
+// the host side, shared by the step pipeline (device renders) and the
+// double-precision reference.
+#include <cstdint>
+#include <vector>
+
+#include "tvray/emptiness.hpp"
+#include "tvray/renderer.hpp"
+#include "tvray/transfer_function.hpp"
+
+namespace tvray {
+
+// Per cell of `grid`, tvray_cell_stride_limit: TVRAY_STRIDE_UNLIMITED where
+// the classified sample varies by at most `tolerance` over the values of the
+// cell and its 26 neighbours under `mapping`, else 1.
+std::vector<uint8_t> cell_stride_limits(const CellGrid& grid, const TransferFunction& tf,
+                                        const EmptinessMapping& mapping, double tolerance);
+
+// The same from `volume`'s own cells of `cell_size` (host min/max with the
+// apron, tvray::cell_min_max) under `settings`' buffer-sampler mapping and
+// tolerance: what the double-precision reference and tests use. `cells`
+// receives the grid's dims.
+std::vector<uint8_t> cell_stride_limits(const Volume& volume, const TransferFunction& tf,
+                                        const RenderSettings& settings, int cell_size, Dims* cells = nullptr);
+
+// Fraction of cells whose limit allows strides (for reports).
+double strided_cell_fraction(const std::vector<uint8_t>& limits);
+
+}  // namespace tvray
