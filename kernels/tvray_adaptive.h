@@ -7,10 +7,10 @@
  * identical and halved it when it changed; with a thin object inside a
  * region whose values look the same at both ends of a stride, that steps
  * over it (fig 5.12, lambda2). tvray's bounded mode takes a stride only
- * where the transfer function over the emptiness cells around the ray
+ * where the transfer function over the emptiness cells the stride crosses
  * (their [min, max], trilinear apron included, thesis 4.1) changes the
- * classified sample by at most a tolerance: whatever lies inside such a
- * cell, every sample the stride skips looks like the one it composites.
+ * classified sample by at most a tolerance: whatever lies inside those
+ * cells, every sample the stride skips looks like the one it composites.
  *
  * Float arithmetic (as tvray_classify.h, which it needs before it); the
  * limits are a classification, computed once and read by both precisions. */
@@ -61,46 +61,34 @@ TVRAY_INLINE float tvray_tf_variation(const TVRAY_GLOBAL float* table, int n, fl
   return variation;
 }
 
-/* The stride limit of a ray segment whose samples all see voxel values in
- * [mn, mx]: unlimited where the classified sample varies by at most
- * `tolerance` over them, else 1. No finite value (mn > mx: only NaN voxels,
- * which are transparent): unlimited. */
+/* The stride limit of a cell whose voxels (with the trilinear apron) span
+ * [mn, mx]: unlimited where the classified sample varies by at most half
+ * the tolerance over them, else 1. Why half: the compositing loop takes a
+ * stride only if every cell in the box of cells between the stride's first
+ * and landing samples allows it (tvray_stride_allowed in
+ * kernels/tvray_composite_loop.h). The segment between them lies in the
+ * axis-aligned box of its ends, and cell indices grow with the coordinate,
+ * so every sample the stride skips lies in one of those cells. Those cells'
+ * value ranges overlap pairwise (neighbours share their apron voxels: the
+ * box spans at most two cells per axis, see tvray_stride_cap), so, in one
+ * dimension, they share a common value v (Helly); each sample is within
+ * tolerance/2 of v's classification, so any two, the skipped ones and the
+ * one composited, are within the tolerance of each other.
+ * A cell of only NaN voxels (mn > mx) has no such common value: limit 1
+ * (NaN samples are transparent, the landing sample might not be). NaN
+ * voxels inside a cell are not in its range: not bounded (rare). */
 TVRAY_INLINE int tvray_range_stride_limit(float mn, float mx, const TVRAY_GLOBAL float* table, int n, float origin,
                                           float to_tf, float density, float tolerance) {
-  if (!(mn <= mx)) return TVRAY_STRIDE_UNLIMITED;
+  if (!(mn <= mx)) return 1;
   const float u0 = tvray_tf_coord(mn, origin, to_tf), u1 = tvray_tf_coord(mx, origin, to_tf);
-  return tvray_tf_variation(table, n, u0, u1, density) <= tolerance ? TVRAY_STRIDE_UNLIMITED : 1;
-}
-
-/* The stride limit of cell (cx, cy, cz) of a grid of ncx x ncy x ncz: over the union of the
- * value ranges of c and its 26 neighbours (cell ranges overlap by the apron,
- * so the union is one interval). The compositing loop looks up only the cell
- * of a stride's first sample k: a stride s spans s * step along the ray, and
- * tvray_stride_cap keeps s * step at most one cell edge, so every sample
- * from k to k + s lies in c or a neighbour of c (in no axis can the segment
- * cross more than one cell boundary), whose values this union covers. */
-TVRAY_INLINE int tvray_cell_stride_limit(const TVRAY_GLOBAL float* cell_min, const TVRAY_GLOBAL float* cell_max,
-                                         int ncx, int ncy, int ncz, int cx, int cy, int cz,
-                                         const TVRAY_GLOBAL float* table, int n,
-                                         float origin, float to_tf, float density, float tolerance) {
-  float mn = INFINITY, mx = -INFINITY;
-  for (int dz = -1; dz <= 1; ++dz)
-    for (int dy = -1; dy <= 1; ++dy)
-      for (int dx = -1; dx <= 1; ++dx) {
-        const int x = cx + dx, y = cy + dy, z = cz + dz;
-        if (x < 0 || y < 0 || z < 0 || x >= ncx || y >= ncy || z >= ncz) continue;
-        const size_t i = ((size_t)z * (size_t)ncy + (size_t)y) * (size_t)ncx + (size_t)x;
-        if (!(cell_min[i] <= cell_max[i])) continue; /* only NaN voxels */
-        mn = (float)fmin(mn, cell_min[i]);
-        mx = (float)fmax(mx, cell_max[i]);
-      }
-  return tvray_range_stride_limit(mn, mx, table, n, origin, to_tf, density, tolerance);
+  return tvray_tf_variation(table, n, u0, u1, density) <= 0.5f * tolerance ? TVRAY_STRIDE_UNLIMITED : 1;
 }
 
 /* The largest stride the bounded mode may take: the requested power of two,
  * halved until stride * step fits one cell edge (cell_edge: the shortest
- * world-space edge of a cell), the condition tvray_cell_stride_limit's
- * argument needs. At least 1. */
+ * world-space edge of a cell). Then a stride's cell box spans at most two
+ * cells per axis: at most 8 limits to read, and neighbouring cells, whose
+ * ranges overlap, as tvray_range_stride_limit's argument needs. At least 1. */
 TVRAY_INLINE int tvray_stride_cap(int requested, float step, float cell_edge) {
   int s = requested < 1 ? 1 : requested;
   while (s > 1 && (float)s * step > cell_edge) s >>= 1;

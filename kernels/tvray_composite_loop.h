@@ -121,19 +121,35 @@ TVRAY_INLINE int tvray_scans_identical(const TVRAY_PRIVATE tvray_shade* s, TVRAY
          fabs(aa * a.b - ab * b.b) <= tol;
 }
 
-/* Bounded mode: the stride limit of the cell holding lattice sample k (the
- * voxel's cell; samples outside the box clamp to its edge). */
-TVRAY_INLINE int tvray_stride_limit_at(const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
-                                       TVRAY_REAL t_entry, int k) {
+/* Bounded mode: the emptiness cell of lattice sample k (of the voxel it
+ * lies in; samples outside the box clamp to its edge). */
+TVRAY_INLINE void tvray_lattice_cell(const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
+                                     TVRAY_REAL t_entry, int k, TVRAY_PRIVATE int* cell) {
   const tvray_vec3 c =
       tvray_voxel_coord(tvray_madd(o, tvray_lattice_t(t_entry, s->step, k), d), s->box_min, s->voxels_per_unit);
-  int x = tvray_ifloor(c.x), y = tvray_ifloor(c.y), z = tvray_ifloor(c.z);
-  x = (x < 0 ? 0 : (x > s->nx - 1 ? s->nx - 1 : x)) / s->stride_cell_size;
-  y = (y < 0 ? 0 : (y > s->ny - 1 ? s->ny - 1 : y)) / s->stride_cell_size;
-  z = (z < 0 ? 0 : (z > s->nz - 1 ? s->nz - 1 : z)) / s->stride_cell_size;
-  const int limit = (int)s->stride_limits[((size_t)z * (size_t)s->stride_cells[1] + (size_t)y) *
-                                              (size_t)s->stride_cells[0] + (size_t)x];
-  return limit < s->max_stride ? limit : s->max_stride;
+  const int v[3] = {tvray_ifloor(c.x), tvray_ifloor(c.y), tvray_ifloor(c.z)};
+  const int n[3] = {s->nx, s->ny, s->nz};
+  for (int a = 0; a < 3; ++a) cell[a] = (v[a] < 0 ? 0 : (v[a] > n[a] - 1 ? n[a] - 1 : v[a])) / s->stride_cell_size;
+}
+
+/* Bounded mode: whether a stride may go from the sample in cell `from` to
+ * lattice sample k_to: every cell of the box between the two samples' cells
+ * allows it (the argument is tvray_range_stride_limit's; the host caps the
+ * stride at one cell edge, so the box has at most 2 cells per axis). */
+TVRAY_INLINE int tvray_stride_allowed(const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
+                                      TVRAY_REAL t_entry, const TVRAY_PRIVATE int* from, int k_to, int stride) {
+  int to[3];
+  tvray_lattice_cell(s, o, d, t_entry, k_to, to);
+  const int x0 = from[0] < to[0] ? from[0] : to[0], x1 = from[0] < to[0] ? to[0] : from[0];
+  const int y0 = from[1] < to[1] ? from[1] : to[1], y1 = from[1] < to[1] ? to[1] : from[1];
+  const int z0 = from[2] < to[2] ? from[2] : to[2], z1 = from[2] < to[2] ? to[2] : from[2];
+  for (int z = z0; z <= z1; ++z)
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x)
+        if ((int)s->stride_limits[((size_t)z * (size_t)s->stride_cells[1] + (size_t)y) * (size_t)s->stride_cells[0] +
+                                  (size_t)x] < stride)
+          return 0;
+  return 1;
 }
 
 /* tvray_composite_interval with strides of several lattice steps; every
@@ -145,8 +161,9 @@ TVRAY_INLINE int tvray_stride_limit_at(const TVRAY_PRIVATE tvray_shade* s, tvray
  *   thesis:  the stride doubles (up to max_stride) after a scan identical to
  *            the previous one; a different scan at a stride > 1 is discarded,
  *            the ray stays where it was and the stride halves (thesis 4.5).
- *   bounded: the stride is the limit of the cell of the stride's first
- *            sample (tvray_stride_limit_at): no scan is ever discarded.
+ *   bounded: the longest stride up to max_stride that every cell between
+ *            its first and landing samples allows (tvray_stride_allowed),
+ *            decided before the scan: no scan is ever discarded.
  * With max_stride 1 both take every sample in order and give the fixed-step
  * image bit for bit. The sample batch is not used: the next read depends on
  * the last. */
@@ -167,9 +184,15 @@ TVRAY_INLINE int tvray_composite_adaptive(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
   if (status == TVRAY_RAY_TERMINATED) return status;
   int stride = 1; /* thesis: the stride the next scan tries */
   for (;;) {
-    int try_stride = bounded ? tvray_stride_limit_at(s, o, d, t_entry, k) : stride;
+    int try_stride = bounded ? s->max_stride : stride;
     while (try_stride > 1 && !(tvray_lattice_t(t_entry, s->step, k + try_stride) < t_end)) try_stride >>= 1;
     if (!(tvray_lattice_t(t_entry, s->step, k + try_stride) < t_end)) return TVRAY_RAY_OPEN;
+    if (bounded && try_stride > 1) {
+      int from[3];
+      tvray_lattice_cell(s, o, d, t_entry, k, from);
+      while (try_stride > 1 && !tvray_stride_allowed(s, o, d, t_entry, from, k + try_stride, try_stride))
+        try_stride >>= 1;
+    }
     if (*samples >= s->max_samples) return TVRAY_RAY_BOUND_HIT;
     ++*samples;
     TVRAY_REAL value = tvray_lattice_value(TVRAY_VOLUME_ARG, s, o, d, t_entry, k + try_stride);

@@ -12,7 +12,7 @@ typedef struct tvray_shade {
   int adaptive, max_stride;
   TVRAY_REAL adaptive_tolerance;          /* thesis: scans this close are identical */
   int stride_cell_size, stride_cells[3];  /* bounded: the limits' grid */
-  const TVRAY_GLOBAL tvray_u8* stride_limits; /* bounded: per cell, tvray_cell_stride_limit */
+  const TVRAY_GLOBAL tvray_u8* stride_limits; /* bounded: per cell, tvray_range_stride_limit */
 } tvray_shade;
 
 #ifdef TVRAY_RENDER_PARAMS_H

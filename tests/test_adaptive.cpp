@@ -234,8 +234,9 @@ TEST_CASE("stride limits: empty and smooth cells allow strides, cells near a she
     for (uint32_t y = 0; y < cells.y; ++y)
       for (uint32_t x = 0; x < cells.x; ++x) {
         INFO(x << "," << y << "," << z);
-        // The sheet lies in cell x = 4; its neighbours see its range too.
-        const int want = x >= 3 && x <= 5 ? 1 : TVRAY_STRIDE_UNLIMITED;
+        // The sheet lies in cell x = 4 (voxels 32..39); its neighbours'
+        // aprons (voxels 23..32 and 39..48) do not reach voxel 37.
+        const int want = x == 4 ? 1 : TVRAY_STRIDE_UNLIMITED;
         REQUIRE(int(limits[(size_t(z) * cells.y + y) * cells.x + x]) == want);
       }
   // A ramp TF over a value ramp: every cell's opacity changes by far more

@@ -8,15 +8,12 @@ namespace tvray {
 std::vector<uint8_t> cell_stride_limits(const CellGrid& grid, const TransferFunction& tf,
                                         const EmptinessMapping& mapping, double tolerance) {
   if (tf.table.empty()) throw Error("transfer function '" + tf.name + "' has an empty table");
-  const int ncx = int(grid.cells.x), ncy = int(grid.cells.y), ncz = int(grid.cells.z);
   std::vector<uint8_t> limits(grid.cells.count());
   const float* table = tf.table.front().data();
-  for (int z = 0; z < ncz; ++z)
-    for (int y = 0; y < ncy; ++y)
-      for (int x = 0; x < ncx; ++x)
-        limits[(size_t(z) * ncy + y) * ncx + x] = uint8_t(f32::tvray_cell_stride_limit(
-            grid.min.data(), grid.max.data(), ncx, ncy, ncz, x, y, z, table, int(tf.table.size()),
-            mapping.value_origin, mapping.value_to_tf, mapping.density, float(tolerance)));
+  for (size_t i = 0; i < limits.size(); ++i)
+    limits[i] = uint8_t(f32::tvray_range_stride_limit(grid.min[i], grid.max[i], table, int(tf.table.size()),
+                                                      mapping.value_origin, mapping.value_to_tf, mapping.density,
+                                                      float(tolerance)));
   return limits;
 }
 

@@ -144,7 +144,7 @@ struct StepPipeline::Impl {
   }
 
   // Bounded adaptive sampling: the stride limit of every cell
-  // (tvray_cell_stride_limit) from the grid's min/max, computed on the host
+  // (tvray_range_stride_limit) from the grid's min/max, computed on the host
   // (a few ten thousand cells) and handed to the renderer. Its host time
   // counts as the grid's ("stride_limits").
   void set_stride_limits() {

@@ -82,7 +82,7 @@ int adaptive_kernel_mode(AdaptiveMode mode) {
 }  // namespace
 
 // The largest stride a render takes: 1 when off; bounded: capped so a stride
-// fits one cell edge (tvray_stride_cap, the argument of tvray_cell_stride_limit).
+// fits one cell edge (tvray_stride_cap: a stride's box of cells spans at most 2 per axis).
 int effective_max_stride(const RenderSettings& settings, double step, const double voxels_per_unit[3], int cell_size) {
   if (settings.adaptive == AdaptiveMode::Off) return 1;
   const int requested = check_adaptive_max_stride(settings.adaptive_max_stride);

@@ -11,9 +11,9 @@
 
 namespace tvray {
 
-// Per cell of `grid`, tvray_cell_stride_limit: TVRAY_STRIDE_UNLIMITED where
-// the classified sample varies by at most `tolerance` over the values of the
-// cell and its 26 neighbours under `mapping`, else 1.
+// Per cell of `grid`, tvray_range_stride_limit: TVRAY_STRIDE_UNLIMITED where
+// the classified sample varies by at most `tolerance` / 2 over the cell's
+// values under `mapping`, else 1.
 std::vector<uint8_t> cell_stride_limits(const CellGrid& grid, const TransferFunction& tf,
                                         const EmptinessMapping& mapping, double tolerance);
 
