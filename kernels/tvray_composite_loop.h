@@ -122,14 +122,26 @@ TVRAY_INLINE int tvray_scans_identical(const TVRAY_PRIVATE tvray_shade* s, TVRAY
 }
 
 /* Bounded mode: the emptiness cell of lattice sample k (of the voxel it
- * lies in; samples outside the box clamp to its edge). */
+ * lies in; samples outside the box clamp to its edge). The voxel centre
+ * times 1 / cell size, truncated: no integer division (PoCL does not
+ * vectorise it), and the centre lies 1/2 voxel from any cell boundary, far
+ * beyond the product's rounding, so it is the voxel's cell exactly. */
 TVRAY_INLINE void tvray_lattice_cell(const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
                                      TVRAY_REAL t_entry, int k, TVRAY_PRIVATE int* cell) {
   const tvray_vec3 c =
       tvray_voxel_coord(tvray_madd(o, tvray_lattice_t(t_entry, s->step, k), d), s->box_min, s->voxels_per_unit);
   const int v[3] = {tvray_ifloor(c.x), tvray_ifloor(c.y), tvray_ifloor(c.z)};
   const int n[3] = {s->nx, s->ny, s->nz};
-  for (int a = 0; a < 3; ++a) cell[a] = (v[a] < 0 ? 0 : (v[a] > n[a] - 1 ? n[a] - 1 : v[a])) / s->stride_cell_size;
+  for (int a = 0; a < 3; ++a) {
+    const int voxel = v[a] < 0 ? 0 : (v[a] > n[a] - 1 ? n[a] - 1 : v[a]);
+    cell[a] = (int)(((TVRAY_REAL)voxel + (TVRAY_REAL)0.5) * s->cells_per_voxel);
+  }
+}
+
+/* Bounded mode: the stride limit of cell c. */
+TVRAY_INLINE int tvray_cell_limit(const TVRAY_PRIVATE tvray_shade* s, int x, int y, int z) {
+  return (int)s->stride_limits[((size_t)z * (size_t)s->stride_cells[1] + (size_t)y) * (size_t)s->stride_cells[0] +
+                               (size_t)x];
 }
 
 /* Bounded mode: whether a stride may go from the sample in cell `from` to
@@ -146,9 +158,7 @@ TVRAY_INLINE int tvray_stride_allowed(const TVRAY_PRIVATE tvray_shade* s, tvray_
   for (int z = z0; z <= z1; ++z)
     for (int y = y0; y <= y1; ++y)
       for (int x = x0; x <= x1; ++x)
-        if ((int)s->stride_limits[((size_t)z * (size_t)s->stride_cells[1] + (size_t)y) * (size_t)s->stride_cells[0] +
-                                  (size_t)x] < stride)
-          return 0;
+        if (tvray_cell_limit(s, x, y, z) < stride) return 0;
   return 1;
 }
 
@@ -190,6 +200,8 @@ TVRAY_INLINE int tvray_composite_adaptive(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
     if (bounded && try_stride > 1) {
       int from[3];
       tvray_lattice_cell(s, o, d, t_entry, k, from);
+      if (tvray_cell_limit(s, from[0], from[1], from[2]) < 2) /* one read where no stride can start */
+        try_stride = 1;
       while (try_stride > 1 && !tvray_stride_allowed(s, o, d, t_entry, from, k + try_stride, try_stride))
         try_stride >>= 1;
     }

@@ -12,6 +12,7 @@ typedef struct tvray_shade {
   int adaptive, max_stride;
   TVRAY_REAL adaptive_tolerance;          /* thesis: scans this close are identical */
   int stride_cell_size, stride_cells[3];  /* bounded: the limits' grid */
+  TVRAY_REAL cells_per_voxel;             /* bounded: 1 / stride_cell_size */
   const TVRAY_GLOBAL tvray_u8* stride_limits; /* bounded: per cell, tvray_range_stride_limit */
 } tvray_shade;
 
@@ -39,6 +40,7 @@ TVRAY_INLINE tvray_shade tvray_shade_from_params(const TVRAY_PRIVATE tvray_rende
   s.stride_cells[0] = p->stride_cells[0];
   s.stride_cells[1] = p->stride_cells[1];
   s.stride_cells[2] = p->stride_cells[2];
+  s.cells_per_voxel = 1.0f / (float)p->stride_cell_size;
   s.stride_limits = 0; /* the kernel sets its argument */
   return s;
 }

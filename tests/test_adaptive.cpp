@@ -185,6 +185,7 @@ TEST_CASE("a stride of s blends like s compositings of a constant medium (closed
   s.tf_size = int(tf.table.size());
   s.max_samples = 100000;
   s.stride_cell_size = 8;
+  s.cells_per_voxel = 1.0 / 8;
   s.stride_cells[0] = 8;
   s.stride_cells[1] = s.stride_cells[2] = 1;
   s.stride_limits = limits.data();

@@ -81,6 +81,7 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
     Dims cells{0, 0, 0};
     stride_limits = cell_stride_limits(volume, tf, settings, kReferenceStrideCellSize, &cells);
     s.stride_cell_size = kReferenceStrideCellSize;
+    s.cells_per_voxel = 1.0 / kReferenceStrideCellSize;
     s.stride_cells[0] = int(cells.x);
     s.stride_cells[1] = int(cells.y);
     s.stride_cells[2] = int(cells.z);
