@@ -17,6 +17,22 @@
 
 enum { TVRAY_RAY_OPEN = 0, TVRAY_RAY_TERMINATED = 1, TVRAY_RAY_BOUND_HIT = 2 };
 
+/* Adaptive sampling (kernels/tvray_adaptive.h): the device fixes the mode at
+ * build time (-DTVRAY_ADAPTIVE=1 thesis, 2 bounded; host/core/renderer.cpp),
+ * so the fixed-step loop is compiled alone and stays as fast; the host
+ * reference defines TVRAY_ADAPTIVE_MODE(s) as the shade's run-time mode. */
+#ifndef TVRAY_ADAPTIVE_OFF
+#define TVRAY_ADAPTIVE_OFF 0
+#define TVRAY_ADAPTIVE_THESIS 1
+#define TVRAY_ADAPTIVE_BOUNDED 2
+#endif
+#ifndef TVRAY_ADAPTIVE
+#define TVRAY_ADAPTIVE TVRAY_ADAPTIVE_OFF
+#endif
+#ifndef TVRAY_ADAPTIVE_MODE
+#define TVRAY_ADAPTIVE_MODE(s) TVRAY_ADAPTIVE
+#endif
+
 /* The value sampled at lattice index k of the ray o + t d (entered at t_entry). */
 TVRAY_INLINE TVRAY_REAL tvray_lattice_value(TVRAY_VOLUME_PARAM, const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o,
                                             tvray_vec3 d, TVRAY_REAL t_entry, int k) {
@@ -64,6 +80,150 @@ TVRAY_INLINE int tvray_interval_first(TVRAY_REAL t_entry, TVRAY_REAL step, TVRAY
  * dependent batch reads is the sum of this over its intervals. */
 TVRAY_INLINE int tvray_interval_reads(int n) { return tvray_batch_reads(n, TVRAY_SAMPLE_BATCH); }
 
+/* Blends a sample that stands for `stride` lattice steps of a medium like
+ * it: alpha' = 1 - (1 - alpha)^(stride * exponent), which is exactly what
+ * `stride` blends of the same sample give (the thesis repeated the blending
+ * in a loop; one corrected blend is the closed form). At stride 1 this is
+ * tvray_blend_sample's blend, bit for bit (exponent * 1 is exact). Not
+ * counted here: the caller counts the scan. The closed form's 1 - alpha'
+ * may round a little differently from the product of s factors. */
+TVRAY_INLINE int tvray_blend_strided(const TVRAY_PRIVATE tvray_shade* s, TVRAY_REAL value, tvray_rgba col, int stride,
+                                     TVRAY_PRIVATE tvray_rgba* acc) {
+  if (!(value == value)) return TVRAY_RAY_OPEN; /* non-finite voxels are transparent */
+  TVRAY_REAL alpha = tvray_correct_opacity(col.a, s->density, s->opacity_exponent * (TVRAY_REAL)stride);
+  if (!(alpha > (TVRAY_REAL)0)) return TVRAY_RAY_OPEN;
+  if (stride > 1 && (TVRAY_REAL)1 - ((TVRAY_REAL)1 - acc->a) * ((TVRAY_REAL)1 - alpha) >= s->ert_threshold) {
+    /* The stride would end the ray: fixed steps would stop after the first
+     * of its samples that reaches the threshold, so blend them one by one
+     * (once per ray) instead of overshooting by up to a stride's opacity. */
+    const TVRAY_REAL alpha1 = tvray_correct_opacity(col.a, s->density, s->opacity_exponent);
+    for (int i = 0; i < stride; ++i) {
+      tvray_composite(acc, col, alpha1);
+      if (acc->a >= s->ert_threshold) return TVRAY_RAY_TERMINATED;
+    }
+    return TVRAY_RAY_OPEN;
+  }
+  tvray_composite(acc, col, alpha);
+  if (acc->a >= s->ert_threshold) return TVRAY_RAY_TERMINATED;
+  return TVRAY_RAY_OPEN;
+}
+
+/* Thesis mode's "identical" scans: classified samples (density-scaled
+ * opacity, opacity-weighted colour, as tvray_tf_variation measures them)
+ * within the tolerance; NaN samples are transparent. */
+TVRAY_INLINE int tvray_scans_identical(const TVRAY_PRIVATE tvray_shade* s, TVRAY_REAL va, tvray_rgba a,
+                                       TVRAY_REAL vb, tvray_rgba b) {
+  const TVRAY_REAL one = (TVRAY_REAL)1, zero = (TVRAY_REAL)0;
+  const TVRAY_REAL aa = va == va ? fmin(fmax(a.a * s->density, zero), one) : zero;
+  const TVRAY_REAL ab = vb == vb ? fmin(fmax(b.a * s->density, zero), one) : zero;
+  const TVRAY_REAL tol = s->adaptive_tolerance;
+  return fabs(aa - ab) <= tol && fabs(aa * a.r - ab * b.r) <= tol && fabs(aa * a.g - ab * b.g) <= tol &&
+         fabs(aa * a.b - ab * b.b) <= tol;
+}
+
+/* Bounded mode: the emptiness cell of lattice sample k (of the voxel it
+ * lies in; samples outside the box clamp to its edge). The voxel centre
+ * times 1 / cell size, truncated: no integer division (PoCL does not
+ * vectorise it), and the centre lies 1/2 voxel from any cell boundary, far
+ * beyond the product's rounding, so it is the voxel's cell exactly. */
+TVRAY_INLINE void tvray_lattice_cell(const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
+                                     TVRAY_REAL t_entry, int k, TVRAY_PRIVATE int* cell) {
+  const tvray_vec3 c =
+      tvray_voxel_coord(tvray_madd(o, tvray_lattice_t(t_entry, s->step, k), d), s->box_min, s->voxels_per_unit);
+  const int v[3] = {tvray_ifloor(c.x), tvray_ifloor(c.y), tvray_ifloor(c.z)};
+  const int n[3] = {s->nx, s->ny, s->nz};
+  for (int a = 0; a < 3; ++a) {
+    const int voxel = v[a] < 0 ? 0 : (v[a] > n[a] - 1 ? n[a] - 1 : v[a]);
+    cell[a] = (int)(((TVRAY_REAL)voxel + (TVRAY_REAL)0.5) * s->cells_per_voxel);
+  }
+}
+
+/* Bounded mode: the stride limit of cell c. */
+TVRAY_INLINE int tvray_cell_limit(const TVRAY_PRIVATE tvray_shade* s, int x, int y, int z) {
+  return (int)s->stride_limits[((size_t)z * (size_t)s->stride_cells[1] + (size_t)y) * (size_t)s->stride_cells[0] +
+                               (size_t)x];
+}
+
+/* Bounded mode: whether a stride may go from the sample in cell `from` to
+ * lattice sample k_to: every cell of the box between the two samples' cells
+ * allows it (the argument is tvray_range_stride_limit's; the host caps the
+ * stride at one cell edge, so the box has at most 2 cells per axis). */
+TVRAY_INLINE int tvray_stride_allowed(const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
+                                      TVRAY_REAL t_entry, const TVRAY_PRIVATE int* from, int k_to, int stride) {
+  int to[3];
+  tvray_lattice_cell(s, o, d, t_entry, k_to, to);
+  const int x0 = from[0] < to[0] ? from[0] : to[0], x1 = from[0] < to[0] ? to[0] : from[0];
+  const int y0 = from[1] < to[1] ? from[1] : to[1], y1 = from[1] < to[1] ? to[1] : from[1];
+  const int z0 = from[2] < to[2] ? from[2] : to[2], z1 = from[2] < to[2] ? to[2] : from[2];
+  for (int z = z0; z <= z1; ++z)
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x)
+        if (tvray_cell_limit(s, x, y, z) < stride) return 0;
+  return 1;
+}
+
+/* tvray_composite_interval with strides of several lattice steps; every
+ * sample stays on the lattice (a stride s goes from sample k to k + s, whose
+ * blend stands for samples k + 1 .. k + s). The interval's first sample is
+ * blended at stride 1 (what lies before it is outside or, for a skipper,
+ * empty); a stride never lands past t_end. Every scan is counted, the
+ * discarded ones of thesis mode too, so `samples` is the work done.
+ *   thesis:  the stride doubles (up to max_stride) after a scan identical to
+ *            the previous one; a different scan at a stride > 1 is discarded,
+ *            the ray stays where it was and the stride halves (thesis 4.5).
+ *   bounded: the longest stride up to max_stride that every cell between
+ *            its first and landing samples allows (tvray_stride_allowed),
+ *            decided before the scan: no scan is ever discarded.
+ * With max_stride 1 both take every sample in order and give the fixed-step
+ * image bit for bit. The sample batch is not used: the next read depends on
+ * the last. */
+TVRAY_INLINE int tvray_composite_adaptive(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE float* tf,
+                                          const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
+                                          TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
+                                          TVRAY_PRIVATE int* k_next, TVRAY_PRIVATE tvray_rgba* acc,
+                                          TVRAY_PRIVATE int* samples) {
+  const int bounded = TVRAY_ADAPTIVE_MODE(s) == TVRAY_ADAPTIVE_BOUNDED;
+  int k = tvray_interval_first(t_entry, s->step, t_begin, *k_next);
+  *k_next = k;
+  if (!(tvray_lattice_t(t_entry, s->step, k) < t_end)) return TVRAY_RAY_OPEN;
+  TVRAY_REAL last_value = tvray_lattice_value(TVRAY_VOLUME_ARG, s, o, d, t_entry, k);
+  tvray_rgba last_col = tvray_sample_colour(tf, s, &last_value);
+  int status = tvray_blend_sample(s, last_value, last_col, acc, samples);
+  if (status == TVRAY_RAY_BOUND_HIT) return status;
+  *k_next = k + 1;
+  if (status == TVRAY_RAY_TERMINATED) return status;
+  int stride = 1; /* thesis: the stride the next scan tries */
+  for (;;) {
+    int try_stride = bounded ? s->max_stride : stride;
+    while (try_stride > 1 && !(tvray_lattice_t(t_entry, s->step, k + try_stride) < t_end)) try_stride >>= 1;
+    if (!(tvray_lattice_t(t_entry, s->step, k + try_stride) < t_end)) return TVRAY_RAY_OPEN;
+    if (bounded && try_stride > 1) {
+      int from[3];
+      tvray_lattice_cell(s, o, d, t_entry, k, from);
+      if (tvray_cell_limit(s, from[0], from[1], from[2]) < 2) /* one read where no stride can start */
+        try_stride = 1;
+      while (try_stride > 1 && !tvray_stride_allowed(s, o, d, t_entry, from, k + try_stride, try_stride))
+        try_stride >>= 1;
+    }
+    if (*samples >= s->max_samples) return TVRAY_RAY_BOUND_HIT;
+    ++*samples;
+    TVRAY_REAL value = tvray_lattice_value(TVRAY_VOLUME_ARG, s, o, d, t_entry, k + try_stride);
+    const tvray_rgba col = tvray_sample_colour(tf, s, &value);
+    const int identical = !bounded && tvray_scans_identical(s, value, col, last_value, last_col);
+    if (!bounded && !identical && try_stride > 1) { /* discarded: retreat, halve */
+      stride = try_stride >> 1;
+      continue;
+    }
+    status = tvray_blend_strided(s, value, col, try_stride, acc);
+    k += try_stride;
+    *k_next = k + 1;
+    if (status == TVRAY_RAY_TERMINATED) return status;
+    last_value = value;
+    last_col = col;
+    if (identical) stride = try_stride * 2 < s->max_stride ? try_stride * 2 : s->max_stride;
+  }
+}
+
 /* Composites lattice samples k >= *k_next with t_begin <= t_k < t_end and
  * leaves *k_next at the first sample not taken. Keeping k across calls means
  * a skipper may widen its intervals by a safety margin (a sample that lies in
@@ -71,12 +231,15 @@ TVRAY_INLINE int tvray_interval_reads(int n) { return tvray_batch_reads(n, TVRAY
  * sample twice, so its image stays bitwise identical to the naive one.
  * Returns TVRAY_RAY_TERMINATED once the opacity reaches the early-termination
  * threshold, TVRAY_RAY_BOUND_HIT if the per-ray sample bound stops it
- * (counted by the caller), else TVRAY_RAY_OPEN. */
+ * (counted by the caller), else TVRAY_RAY_OPEN. An adaptive mode hands the
+ * interval to tvray_composite_adaptive. */
 TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE float* tf,
                                           const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
                                           TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
                                           TVRAY_PRIVATE int* k_next, TVRAY_PRIVATE tvray_rgba* acc,
                                           TVRAY_PRIVATE int* samples) {
+  if (TVRAY_ADAPTIVE_MODE(s) != TVRAY_ADAPTIVE_OFF)
+    return tvray_composite_adaptive(TVRAY_VOLUME_ARG, tf, s, o, d, t_entry, t_begin, t_end, k_next, acc, samples);
   for (int k = tvray_interval_first(t_entry, s->step, t_begin, *k_next);; k += TVRAY_SAMPLE_BATCH) {
     /* A batch of samples is read, then looked up in the transfer function,
      * before any is composited: reads that do not depend on each other and

@@ -26,7 +26,11 @@ typedef struct tvray_render_params {
   tvray_i32 orthographic;  /*  4B (132) 0: perspective, 1: orthographic */
   tvray_i32 max_samples;   /*  4B (136) loop bound per ray; hitting it is counted */
   float plane_distance;    /*  4B (140) distance of that plane ahead of the camera (see tvray_camera_ray) */
-  tvray_i32 pad[4];        /* 16B (144) to 160 bytes */
-} tvray_render_params;     /* 160B */
+  tvray_i32 max_stride;    /*  4B (144) adaptive sampling: the largest stride in lattice steps (1: off) */
+  tvray_i32 stride_cell_size; /* 4B (148) bounded: voxels per cell edge of the stride limits */
+  tvray_i32 stride_cells[3];  /* 12B (152) bounded: cells per axis of the stride limits */
+  float adaptive_tolerance;   /*  4B (164) thesis: scans this close count as identical */
+  tvray_i32 pad[2];        /*  8B (168) to 176 bytes */
+} tvray_render_params;     /* 176B */
 
 #endif /* TVRAY_RENDER_PARAMS_H */
