@@ -16,4 +16,6 @@ __kernel void layout_probe(__global uint* out) {
   out[8] = TVRAY_OFFSET(tvray_render_params, width);
   out[9] = TVRAY_OFFSET(tvray_render_params, max_samples);
   out[10] = TVRAY_OFFSET(tvray_render_params, pad);
+  out[11] = TVRAY_OFFSET(tvray_render_params, ambient);
+  out[12] = TVRAY_OFFSET(tvray_render_params, specular_power);
 }

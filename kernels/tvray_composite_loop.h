@@ -6,6 +6,7 @@
  *   TVRAY_REAL (and tvray_render_math.h, tvray_shade.h), TVRAY_VOLUME_PARAM / TVRAY_VOLUME_ARG (the volume argument), and
  *   TVRAY_REAL tvray_sample(TVRAY_VOLUME_PARAM, const tvray_shade* s, tvray_vec3 voxel_coord)
  * which returns the trilinear sample (NaN where the stencil touches a NaN voxel).
+ * With -DTVRAY_LIGHTING, samples that show are shaded (tvray_lighting.h).
  * kernels/tvray_sampler.h does this for the device, host/core/reference_renderer.cpp
  * for the double-precision reference. No include guard, as for tvray_render_math.h. */
 
@@ -23,6 +24,16 @@ TVRAY_INLINE TVRAY_REAL tvray_lattice_value(TVRAY_VOLUME_PARAM, const TVRAY_PRIV
   TVRAY_REAL t = tvray_lattice_t(t_entry, s->step, k);
   return tvray_sample(TVRAY_VOLUME_ARG, s, tvray_voxel_coord(tvray_madd(o, t, d), s->box_min, s->voxels_per_unit));
 }
+
+#ifdef TVRAY_LIGHTING
+#include "tvray_lighting.h"
+
+/* The voxel coordinate of lattice sample k, as tvray_lattice_value samples it. */
+TVRAY_INLINE tvray_vec3 tvray_lattice_voxel(const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
+                                            TVRAY_REAL t_entry, int k) {
+  return tvray_voxel_coord(tvray_madd(o, tvray_lattice_t(t_entry, s->step, k), d), s->box_min, s->voxels_per_unit);
+}
+#endif
 
 /* The transfer function's colour of a sampled value, which becomes its table
  * coordinate (NaN stays NaN: tvray_blend_sample skips it). */
@@ -102,6 +113,12 @@ TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
     for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) {
       *k_next = k + j;
       if (j >= in_interval) return TVRAY_RAY_OPEN;
+#ifdef TVRAY_LIGHTING
+      /* Only samples that show are lit: empty ones cost nothing extra, and
+       * opacity, hence emptiness, is unchanged. */
+      if (tvray_lighting_on(s) && col[j].a > (TVRAY_REAL)0 && value[j] == value[j])
+        col[j] = tvray_lit_colour(TVRAY_VOLUME_ARG, s, tvray_lattice_voxel(s, o, d, t_entry, k + j), d, col[j]);
+#endif
       const int status = tvray_blend_sample(s, value[j], col[j], acc, samples);
       if (status == TVRAY_RAY_BOUND_HIT) return status;
       *k_next = k + j + 1;

@@ -25,7 +25,11 @@ typedef struct tvray_render_params {
   tvray_i32 tf_size;       /*  4B (128) transfer-function entries */
   tvray_i32 orthographic;  /*  4B (132) 0: perspective, 1: orthographic */
   tvray_i32 max_samples;   /*  4B (136) loop bound per ray; hitting it is counted */
-  tvray_i32 pad[5];        /* 20B (140) to 160 bytes */
+  float ambient;           /*  4B (140) Blinn-Phong material (tvray_lighting.h), read */
+  float diffuse;           /*  4B (144) only by programs built with -DTVRAY_LIGHTING */
+  float specular;          /*  4B (148) */
+  float specular_power;    /*  4B (152) */
+  tvray_i32 pad[1];        /*  4B (156) to 160 bytes */
 } tvray_render_params;     /* 160B */
 
 #endif /* TVRAY_RENDER_PARAMS_H */

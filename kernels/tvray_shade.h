@@ -6,6 +6,15 @@ typedef struct tvray_shade {
   tvray_vec3 voxels_per_unit;
   TVRAY_REAL step, ert_threshold, opacity_exponent, density;
   TVRAY_REAL value_origin, value_to_tf;
+#if defined(TVRAY_LIGHTING) || !defined(__OPENCL_VERSION__)
+  /* The lighting material (tvray_lighting.h): only in shaded programs, so the
+   * unshaded ones keep their ray state as it was; always on the host, whose
+   * reference has one loop for both. */
+  TVRAY_REAL ambient, diffuse, specular, specular_power;
+#endif
+#ifndef __OPENCL_VERSION__
+  int lighting; /* the host reference's one loop lights samples only if set (tvray_lighting_on) */
+#endif
   int nx, ny, nz, tf_size, max_samples;
 } tvray_shade;
 
@@ -21,6 +30,12 @@ TVRAY_INLINE tvray_shade tvray_shade_from_params(const TVRAY_PRIVATE tvray_rende
   s.density = p->density;
   s.value_origin = p->value_origin;
   s.value_to_tf = p->value_to_tf;
+#if defined(TVRAY_LIGHTING) || !defined(__OPENCL_VERSION__)
+  s.ambient = p->ambient;
+  s.diffuse = p->diffuse;
+  s.specular = p->specular;
+  s.specular_power = p->specular_power;
+#endif
   s.nx = p->dims[0];
   s.ny = p->dims[1];
   s.nz = p->dims[2];

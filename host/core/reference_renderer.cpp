@@ -30,7 +30,11 @@ static inline double tvray_sample(TVRAY_VOLUME_PARAM, const tvray_shade* s, tvra
   return tvray_trilerp(v, wx, wy, wz);
 }
 #define TVRAY_REAL double
+// With the lighting code the device's shaded programs have; whether a render
+// uses it is tvray_shade::lighting (unshaded renders compute as before).
+#define TVRAY_LIGHTING
 #include "kernels/tvray_composite_loop.h"
+#undef TVRAY_LIGHTING
 #undef TVRAY_REAL
 #undef TVRAY_VOLUME_PARAM
 #undef TVRAY_VOLUME_ARG
@@ -59,6 +63,11 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
   s.nz = int(volume.dims.z);
   s.tf_size = int(tf.table.size());
   s.max_samples = rs.max_samples;
+  s.ambient = tf.material.ambient;
+  s.diffuse = tf.material.diffuse;
+  s.specular = tf.material.specular;
+  s.specular_power = tf.material.specular_power;
+  s.lighting = shading_on(settings.shade, tf.material) ? 1 : 0;
   const float* table = tf.table.front().data();
   const tvray_vec3 bmax = tvray_make_vec3(rs.box.max[0], rs.box.max[1], rs.box.max[2]);
   auto v3 = [](const Vec3d& v) { return tvray_make_vec3(v[0], v[1], v[2]); };

@@ -30,6 +30,7 @@ using std::fmax;
 using std::fmin;
 using std::pow;
 using std::sqrt;
+using std::fabs;
 #define TVRAY_REAL double
 #include "kernels/tvray_render_math.h"
 #include "kernels/tvray_shade.h"

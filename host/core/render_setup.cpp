@@ -33,6 +33,10 @@ TfCoordMap tf_coord_map(const RenderSettings& settings) {
   return {lo + settings.tf_offset * span, settings.tf_scale / span};
 }
 
+bool shading_on(Shading shade, const Material& material) {
+  return shade == Shading::On || (shade == Shading::Auto && material.shade);
+}
+
 const char* cl_voxel_type(VoxelType t) {
   switch (t) {
     case VoxelType::UInt8:

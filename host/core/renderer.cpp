@@ -34,6 +34,17 @@ const char* sampler_name(SamplerKind kind) {
   }
 }
 
+Shading parse_shading(const std::string& name) {
+  if (name == "auto") return Shading::Auto;
+  if (name == "on") return Shading::On;
+  if (name == "off") return Shading::Off;
+  throw Error("--shade: unknown value '" + name + "' (auto, on, off)");
+}
+
+const char* shading_name(Shading shading) {
+  return shading == Shading::On ? "on" : shading == Shading::Off ? "off" : "auto";
+}
+
 VolumeLayout parse_layout(const std::string& name) {
   if (name == "linear") return VolumeLayout::Linear;
   if (name == "bricked") return VolumeLayout::Bricked;
@@ -106,6 +117,7 @@ struct Renderer::Impl {
   cl::Image3D volume_image;
   cl::Buffer tf_buffer;
   int tf_size = 0;
+  Material material;  // the transfer function's lighting
   cl::Buffer image_buffer, samples_buffer, counts_buffer, bound_buffer;
   size_t image_capacity = 0;
 
@@ -129,8 +141,10 @@ struct Renderer::Impl {
     return {cl.is_cpu() ? 32u : 16u, cl.is_cpu() ? 4u : 8u};
   }
 
-  cl::Kernel kernel(int method) {
+  cl::Kernel kernel(int method, bool lit) {
     std::string opts = "-cl-std=CL1.2 -DTVRAY_SAMPLE_BATCH=" + std::to_string(sample_batch(method != TVRAY_SKIP_NONE));
+    // A program of its own, so unshaded renders run exactly the code they did.
+    if (lit) opts += " -DTVRAY_LIGHTING";
     // Inlined on CPUs too (GPUs get it for every program, ClContext::kernel):
     // 1.1x faster renders on PoCL (docs/performance.md).
     if (cl.is_cpu()) opts += " -DTVRAY_FORCE_INLINE";
@@ -254,6 +268,7 @@ void Renderer::set_transfer_function(const TransferFunction& tf) {
                            const_cast<std::array<float, 4>*>(tf.table.data()), &err);
   cl_check(err, "clCreateBuffer", "transfer function");
   m.tf_size = int(tf.table.size());
+  m.material = tf.material;
 }
 
 Image Renderer::render(const Camera& camera, const RenderSettings& settings, FrameStats* stats,
@@ -288,6 +303,11 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   p.tf_size = m.tf_size;
   p.orthographic = s.frame.orthographic ? 1 : 0;
   p.max_samples = s.max_samples;
+  const bool lit = shading_on(settings.shade, m.material);
+  p.ambient = float(m.material.ambient);
+  p.diffuse = float(m.material.diffuse);
+  p.specular = float(m.material.specular);
+  p.specular_power = float(m.material.specular_power);
 
   const size_t pixels = size_t(settings.width) * settings.height;
   cl_int err = CL_SUCCESS;
@@ -308,7 +328,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
 
   const int method = skip ? skip->method : TVRAY_SKIP_NONE;
   const bool skipping = method != TVRAY_SKIP_NONE;
-  cl::Kernel k = m.kernel(method);
+  cl::Kernel k = m.kernel(method, lit);
   const char* kernel_name = skipping ? "render_ess" : "render_naive";
   int arg = 0;
   cl_check(k.setArg(arg++, sizeof p, &p), "clSetKernelArg", "render params");

@@ -72,6 +72,12 @@ std::string fmt(double v) {
   return os.str();
 }
 
+// A JSON value in an error message, cut short.
+std::string shown(const json& j) {
+  std::string text = j.dump();
+  return text.size() > 40 ? text.substr(0, 37) + "..." : text;
+}
+
 // ---------------------------------------------------------------- colour math
 
 using Rgb = std::array<double, 3>;
@@ -377,14 +383,38 @@ std::vector<double> number_list(const json& j, const char* key, const std::strin
   std::vector<double> out;
   out.reserve(j.size());
   for (size_t i = 0; i < j.size(); ++i) {
-    if (!j[i].is_number()) {
-      std::string shown = j[i].dump();
-      if (shown.size() > 40) shown = shown.substr(0, 37) + "...";
-      fail(context, std::string(key) + "[" + std::to_string(i) + "] is not a number: " + shown);
-    }
+    if (!j[i].is_number()) fail(context, std::string(key) + "[" + std::to_string(i) + "] is not a number: " + shown(j[i]));
     out.push_back(j[i].get<double>());
   }
   return out;
+}
+
+// The optional lighting keys, ParaView's volume-property names; anything
+// else than a number >= 0 (or a boolean Shade) is an error.
+Material parse_material(const json& doc, const std::string& context) {
+  Material m;
+  if (doc.contains("Shade")) {
+    const json& v = doc["Shade"];
+    if (v.is_boolean())
+      m.shade = v.get<bool>();
+    else if (v.is_number_integer() && (v.get<long long>() == 0 || v.get<long long>() == 1))
+      m.shade = v.get<long long>() == 1;  // ParaView's vtkVolumeProperty stores an int
+    else
+      fail(context, "Shade is not a boolean (true, false, 0 or 1): " + shown(v));
+  }
+  const auto coefficient = [&](const char* key, double* out) {
+    if (!doc.contains(key)) return;
+    const json& v = doc[key];
+    if (!v.is_number()) fail(context, std::string(key) + " is not a number: " + shown(v));
+    const double x = v.get<double>();
+    if (!(std::isfinite(x) && x >= 0.0)) fail(context, std::string(key) + " must be a finite number >= 0, not " + fmt(x));
+    *out = x;
+  };
+  coefficient("Ambient", &m.ambient);
+  coefficient("Diffuse", &m.diffuse);
+  coefficient("Specular", &m.specular);
+  coefficient("SpecularPower", &m.specular_power);
+  return m;
 }
 
 // ---------------------------------------------------------------- presets
@@ -394,7 +424,11 @@ struct Preset {
   const char* color_space;
   std::vector<double> rgb;     // ParaView RGBPoints
   std::vector<double> points;  // ParaView Points; empty: opacity ramp
+  Material material = {};
 };
+
+// Surfaces in CT read better lit: soft ambient, a moderate white highlight.
+constexpr Material kCtMaterial = {true, 0.2, 0.7, 0.3, 30.0};
 
 // The same numbers as data/tf/<name>.json (a test checks they agree). CT
 // presets use stored values HU+1024 over 0..4095, so u = (HU+1024)/4095.
@@ -416,7 +450,8 @@ const std::vector<Preset>& presets() {
         1124, 0, 0.5, 0,      //
         1324, 0.8, 0.5, 0,    //
         1724, 0.95, 0.5, 0,   //
-        4095, 1, 0.5, 0}},
+        4095, 1, 0.5, 0},
+       kCtMaterial},
       {"ct-skin", "RGB",
        // Air transparent, soft tissue orange-pink semi-transparent over HU
        // -500..100, bone opaque white above HU ~300.
@@ -432,7 +467,8 @@ const std::vector<Preset>& presets() {
         1124, 0.18, 0.5, 0,   // HU 100
         1324, 0.85, 0.5, 0,   // HU 300
         1724, 0.95, 0.5, 0,   //
-        4095, 1, 0.5, 0}},
+        4095, 1, 0.5, 0},
+       kCtMaterial},
       {"cool-warm", "Diverging",
        // ParaView's "Cool to Warm" (Moreland's diverging map), opacity ramp.
        {0, 0.23137254902, 0.298039215686, 0.752941176471,  //
@@ -569,7 +605,9 @@ TransferFunction TransferFunction::from_paraview_json_text(const std::string& te
   const bool has_points = doc.contains("Points");
   std::vector<double> points;
   if (has_points) points = number_list(doc["Points"], "Points", context);
-  return build(name, space, rgb, points, has_points, context);
+  TransferFunction tf = build(name, space, rgb, points, has_points, context);
+  tf.material = parse_material(doc, context);
+  return tf;
 }
 
 TransferFunction TransferFunction::from_paraview_json(const std::string& path) {
@@ -590,7 +628,11 @@ TransferFunction TransferFunction::from_paraview_json(const std::string& path) {
 
 TransferFunction TransferFunction::preset(const std::string& name) {
   for (const Preset& p : presets())
-    if (name == p.name) return build(p.name, p.color_space, p.rgb, p.points, !p.points.empty(), "preset " + name);
+    if (name == p.name) {
+      TransferFunction tf = build(p.name, p.color_space, p.rgb, p.points, !p.points.empty(), "preset " + name);
+      tf.material = p.material;
+      return tf;
+    }
   throw Error("unknown transfer function preset '" + name + "' (presets: " + preset_list() + ")");
 }
 

@@ -22,6 +22,15 @@ enum class VolumeLayout { Linear, Bricked };
 VolumeLayout parse_layout(const std::string& name);  // linear|bricked
 const char* layout_name(VolumeLayout layout);
 
+// Whether samples are shaded (kernels/tvray_lighting.h): Auto follows the
+// transfer function's Material::shade.
+enum class Shading { Auto, On, Off };
+Shading parse_shading(const std::string& name);  // auto|on|off
+const char* shading_name(Shading shading);
+// Whether a render lights its samples: the setting, or with Auto the
+// transfer function's Material::shade.
+bool shading_on(Shading shade, const Material& material);
+
 struct RenderSettings {
   int width = 512, height = 512;
   double step = 0.0;           // 0: data range / (5 * points per axis) = 2 / (5 * max dim)
@@ -31,6 +40,7 @@ struct RenderSettings {
   double tf_scale = 1.0, tf_offset = 0.0;  // transfer scale/offset (thesis 5.4)
   ValueRange range;            // the series' value range mapped onto the TF
   int max_samples = 0;         // per-ray bound; 0: derived from the box diagonal
+  Shading shade = Shading::Auto;  // lighting with the transfer function's Material
 };
 
 // Geometry of a volume in world space: centred at the origin, longest

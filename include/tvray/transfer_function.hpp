@@ -6,6 +6,15 @@
 
 namespace tvray {
 
+// How samples are lit when shading is on (kernels/tvray_lighting.h): the
+// Blinn-Phong coefficients of ParaView's volume property, with its defaults.
+// In the JSON object: "Shade" (bool), "Ambient", "Diffuse", "Specular",
+// "SpecularPower", each a number >= 0.
+struct Material {
+  bool shade = false;  // what `--shade auto` does
+  double ambient = 0.0, diffuse = 1.0, specular = 0.0, specular_power = 10.0;
+};
+
 // A table of `kTableSize` RGBA entries spanning the normalised value range
 // [0, 1] (entry i at i/(N-1)); the renderer maps the series' value range
 // [lo, hi] onto it, as ParaView rescales a preset to the data range. Colour is
@@ -15,11 +24,12 @@ struct TransferFunction {
   static constexpr int kTableSize = 1024;
   std::string name;
   std::vector<std::array<float, 4>> table;  // kTableSize entries
+  Material material;
 
   // A ParaView colormap JSON file (an object or an array whose first element
   // is used) with "RGBPoints" (x,r,g,b)* and optional "Points" (x,alpha,mid,sharp)*
-  // — missing "Points" means a linear ramp of opacity. Positions are rescaled
-  // from their own [min, max] to [0, 1].
+  // — missing "Points" means a linear ramp of opacity — and the optional
+  // Material keys. Positions are rescaled from their own [min, max] to [0, 1].
   static TransferFunction from_paraview_json(const std::string& path);
   // Same from JSON text; `context` names the source in errors.
   static TransferFunction from_paraview_json_text(const std::string& text, const std::string& context);
