@@ -1090,3 +1090,25 @@ TEST_CASE("bench --suite runs a list of benches, records each run and keeps what
     CHECK_FALSE(fs::exists(out));
   }
 }
+
+TEST_CASE("render --shade: auto follows the TF's Shade, off is the unshaded image, bad values fail", "[cli][shading]") {
+  SmallVolume vol;
+  fs::remove_all(tmp("shade"));
+  const std::string base = "render " + kSmallRaw + " --size 24x20 --tf ct-bone --range 0:255 --no-progress";
+  auto render = [&](const std::string& name, const std::string& shade) {
+    const std::string dir = tmp("shade/" + name);
+    Run r = tvray(base + shade + " --out " + dir + "/f.raw");
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    return std::make_pair(slurp(dir + "/f.raw"), first_stats_record(dir + "/stats.jsonl"));
+  };
+  const auto [auto_image, auto_stats] = render("auto", "");
+  const auto [on_image, on_stats] = render("on", " --shade on");
+  const auto [off_image, off_stats] = render("off", " --shade off");
+  CHECK(auto_stats["shading"] == true);  // ct-bone's "Shade" is true
+  CHECK(on_stats["shading"] == true);
+  CHECK(off_stats["shading"] == false);
+  CHECK(auto_image == on_image);
+  CHECK(auto_image != off_image);
+  require_one_line_error(tvray(base + " --shade maybe --out " + tmp("shade/bad/f.raw")), "--shade");
+}

@@ -276,6 +276,7 @@ int run_render(RenderOptions& o) {
                 {"structure", ess_config.label()},
                 {"structure_choice", po.auto_structure ? "auto" : "given"},
                 {"traversal", traversal_name(ess_config.traversal)},
+                {"shading", shading_on(o.settings.shade, tf.material)},
                 {"read_ms", t.read_ms},
                 {"upload_ms", t.upload_ms},
                 {"grid_ms", t.grid_ms},
@@ -410,6 +411,11 @@ void add_sampling_options(CLI::App* cmd, RenderSettings& settings) {
   cmd->add_option("--step", settings.step, "Sample distance (default 2/(5*max dim), thesis 5)");
   cmd->add_option("--opacity-unit", settings.opacity_unit, "Distance the TF's opacity refers to (default: default step)");
   cmd->add_option("--ert", settings.ert_threshold, "Early ray termination opacity")->capture_default_str();
+  cmd->add_option_function<std::string>(
+         "--shade", [&settings](const std::string& v) { settings.shade = parse_shading(v); },
+         "Blinn-Phong headlight shading with the TF's material: on|off|auto (auto, the default: the TF's \"Shade\", "
+         "on for the CT presets)")
+      ->check(CLI::IsMember({"auto", "on", "off"}));
 }
 
 struct BenchOptions {
