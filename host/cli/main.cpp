@@ -320,7 +320,14 @@ int run_tf(const std::string& name) {
   const TransferFunction tf = TransferFunction::load(name);
   nlohmann::json table = nlohmann::json::array();
   for (const auto& e : tf.table) table.push_back({e[0], e[1], e[2], e[3]});
-  const nlohmann::json doc = {{"name", tf.name}, {"entries", tf.table.size()}, {"table", table}};
+  const Material& m = tf.material;  // under ParaView's names, as the TF JSON has them
+  const nlohmann::json material = {{"Shade", m.shade},
+                                   {"Ambient", m.ambient},
+                                   {"Diffuse", m.diffuse},
+                                   {"Specular", m.specular},
+                                   {"SpecularPower", m.specular_power}};
+  const nlohmann::json doc = {
+      {"name", tf.name}, {"entries", tf.table.size()}, {"material", material}, {"table", table}};
   std::printf("%s\n", doc.dump().c_str());
   return 0;
 }
@@ -650,7 +657,7 @@ int main(int argc, char** argv) {
   info->footer("Example:\n  tvray info data/generated/blobs_96x96x96x8_uint8.raw --tf blobs");
 
   std::string tf_name;
-  CLI::App* tf_cmd = app.add_subcommand("tf", "Print a transfer function's lookup table as JSON");
+  CLI::App* tf_cmd = app.add_subcommand("tf", "Print a transfer function's lookup table and material as JSON");
   tf_cmd->add_option("tf", tf_name, "Preset name or ParaView colormap JSON")->required();
   tf_cmd->footer("Table entry i is the RGBA at u = i / (entries - 1) of the value range; lookups are linear.\n"
                  "Example:\n  tvray tf ct-bone > ct-bone-table.json");
