@@ -6,6 +6,7 @@
  *   TVRAY_REAL (and tvray_render_math.h, tvray_shade.h), TVRAY_VOLUME_PARAM / TVRAY_VOLUME_ARG (the volume argument), and
  *   TVRAY_REAL tvray_sample(TVRAY_VOLUME_PARAM, const tvray_shade* s, tvray_vec3 voxel_coord)
  * which returns the trilinear sample (NaN where the stencil touches a NaN voxel).
+ * With -DTVRAY_LIGHTING, samples that show are shaded (tvray_lighting.h).
  * kernels/tvray_sampler.h does this for the device, host/core/reference_renderer.cpp
  * for the double-precision reference. No include guard, as for tvray_render_math.h. */
 
@@ -40,12 +41,35 @@ TVRAY_INLINE TVRAY_REAL tvray_lattice_value(TVRAY_VOLUME_PARAM, const TVRAY_PRIV
   return tvray_sample(TVRAY_VOLUME_ARG, s, tvray_voxel_coord(tvray_madd(o, t, d), s->box_min, s->voxels_per_unit));
 }
 
+#ifdef TVRAY_LIGHTING
+#include "tvray_lighting.h"
+
+/* The voxel coordinate of lattice sample k, as tvray_lattice_value samples it. */
+TVRAY_INLINE tvray_vec3 tvray_lattice_voxel(const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
+                                            TVRAY_REAL t_entry, int k) {
+  return tvray_voxel_coord(tvray_madd(o, tvray_lattice_t(t_entry, s->step, k), d), s->box_min, s->voxels_per_unit);
+}
+#endif
+
 /* The transfer function's colour of a sampled value, which becomes its table
  * coordinate (NaN stays NaN: tvray_blend_sample skips it). */
 TVRAY_INLINE tvray_rgba tvray_sample_colour(const TVRAY_TF_SPACE float* tf, const TVRAY_PRIVATE tvray_shade* s,
                                             TVRAY_PRIVATE TVRAY_REAL* value) {
   *value = tvray_tf_coord(*value, s->value_origin, s->value_to_tf);
   return tvray_tf_lookup(tf, s->tf_size, *value == *value ? *value : (TVRAY_REAL)0);
+}
+
+/* The colour lattice sample k is blended with: with -DTVRAY_LIGHTING and the
+ * shade's lighting on, lit (tvray_lighting.h). Only samples that show are
+ * lit: empty ones cost nothing extra, and opacity, hence emptiness, is
+ * unchanged. */
+TVRAY_INLINE tvray_rgba tvray_blend_colour(TVRAY_VOLUME_PARAM, const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o,
+                                           tvray_vec3 d, TVRAY_REAL t_entry, int k, TVRAY_REAL value, tvray_rgba col) {
+#ifdef TVRAY_LIGHTING
+  if (tvray_lighting_on(s) && col.a > (TVRAY_REAL)0 && value == value)
+    return tvray_lit_colour(TVRAY_VOLUME_ARG, s, tvray_lattice_voxel(s, o, d, t_entry, k), d, col);
+#endif
+  return col;
 }
 
 /* Counts one sample (value as tvray_sample_colour left it, colour col) and
@@ -188,7 +212,8 @@ TVRAY_INLINE int tvray_composite_adaptive(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
   if (!(tvray_lattice_t(t_entry, s->step, k) < t_end)) return TVRAY_RAY_OPEN;
   TVRAY_REAL last_value = tvray_lattice_value(TVRAY_VOLUME_ARG, s, o, d, t_entry, k);
   tvray_rgba last_col = tvray_sample_colour(tf, s, &last_value);
-  int status = tvray_blend_sample(s, last_value, last_col, acc, samples);
+  int status = tvray_blend_sample(
+      s, last_value, tvray_blend_colour(TVRAY_VOLUME_ARG, s, o, d, t_entry, k, last_value, last_col), acc, samples);
   if (status == TVRAY_RAY_BOUND_HIT) return status;
   *k_next = k + 1;
   if (status == TVRAY_RAY_TERMINATED) return status;
@@ -214,7 +239,8 @@ TVRAY_INLINE int tvray_composite_adaptive(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
       stride = try_stride >> 1;
       continue;
     }
-    status = tvray_blend_strided(s, value, col, try_stride, acc);
+    status = tvray_blend_strided(
+        s, value, tvray_blend_colour(TVRAY_VOLUME_ARG, s, o, d, t_entry, k + try_stride, value, col), try_stride, acc);
     k += try_stride;
     *k_next = k + 1;
     if (status == TVRAY_RAY_TERMINATED) return status;
@@ -265,6 +291,7 @@ TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
     for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) {
       *k_next = k + j;
       if (j >= in_interval) return TVRAY_RAY_OPEN;
+      col[j] = tvray_blend_colour(TVRAY_VOLUME_ARG, s, o, d, t_entry, k + j, value[j], col[j]);
       const int status = tvray_blend_sample(s, value[j], col[j], acc, samples);
       if (status == TVRAY_RAY_BOUND_HIT) return status;
       *k_next = k + j + 1;

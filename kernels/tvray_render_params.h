@@ -30,7 +30,11 @@ typedef struct tvray_render_params {
   tvray_i32 stride_cell_size; /* 4B (148) bounded: voxels per cell edge of the stride limits */
   tvray_i32 stride_cells[3];  /* 12B (152) bounded: cells per axis of the stride limits */
   float adaptive_tolerance;   /*  4B (164) thesis: scans this close count as identical */
-  tvray_i32 pad[2];        /*  8B (168) to 176 bytes */
-} tvray_render_params;     /* 176B */
+  float ambient;           /*  4B (168) Blinn-Phong material (tvray_lighting.h), read */
+  float diffuse;           /*  4B (172) only by programs built with -DTVRAY_LIGHTING */
+  float specular;          /*  4B (176) */
+  float specular_power;    /*  4B (180) */
+  tvray_i32 pad[2];        /*  8B (184) to 192 bytes */
+} tvray_render_params;     /* 192B */
 
 #endif /* TVRAY_RENDER_PARAMS_H */

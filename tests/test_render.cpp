@@ -90,7 +90,9 @@ TEST_CASE("shared structs have the same layout on host and device", "[layout]") 
   CHECK(got[9] == offsetof(tvray_render_params, max_samples));
   CHECK(got[10] == offsetof(tvray_render_params, pad));
   CHECK(got[11] == offsetof(tvray_render_params, plane_distance));
-  CHECK(sizeof(tvray_render_params) == 176);
+  CHECK(got[12] == offsetof(tvray_render_params, ambient));
+  CHECK(got[13] == offsetof(tvray_render_params, specular_power));
+  CHECK(sizeof(tvray_render_params) == 192);
 }
 
 TEST_CASE("ray-box test is IEEE-robust for zero directions and origins on slab planes", "[math][hard]") {

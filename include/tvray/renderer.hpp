@@ -37,6 +37,14 @@ struct RenderSettings;
 // The largest stride a render with `settings` takes (1 when off); bounded:
 // halved until stride * step fits one cell edge of `cell_size` voxels.
 int effective_max_stride(const RenderSettings& settings, double step, const double voxels_per_unit[3], int cell_size);
+// Whether samples are shaded (kernels/tvray_lighting.h): Auto follows the
+// transfer function's Material::shade.
+enum class Shading { Auto, On, Off };
+Shading parse_shading(const std::string& name);  // auto|on|off
+const char* shading_name(Shading shading);
+// Whether a render lights its samples: the setting, or with Auto the
+// transfer function's Material::shade.
+bool shading_on(Shading shade, const Material& material);
 
 struct RenderSettings {
   int width = 512, height = 512;
@@ -55,6 +63,7 @@ struct RenderSettings {
   AdaptiveMode adaptive = AdaptiveMode::Off;
   double adaptive_tolerance = kDefaultAdaptiveTolerance;  // of density-scaled opacity and opacity x colour
   int adaptive_max_stride = 8;                            // a power of two
+  Shading shade = Shading::Auto;  // lighting with the transfer function's Material
 };
 
 // Geometry of a volume in world space: centred at the origin, longest
