@@ -135,6 +135,16 @@ TEST_CASE("quality configurations are named by the settings that differ from the
   CHECK(c.precision == DataPrecision::Bits8);
   CHECK(parse_quality_config("step=0.5").step_factor == 0.5);
   CHECK(parse_quality_config("structure=naive").structure->structure == Structure::Naive);
+  const QualityConfig a = parse_quality_config("adaptive=bounded+adaptive_tolerance=0.01+adaptive_max_stride=16+shade=on");
+  CHECK(*a.adaptive == AdaptiveMode::Bounded);
+  CHECK(*a.adaptive_tolerance == 0.01);
+  CHECK(*a.adaptive_max_stride == 16);
+  CHECK(*a.shade == Shading::On);
+  const RenderSettings as = quality_settings(a, RenderSettings{}, Dims{10, 10, 10});
+  CHECK(as.adaptive == AdaptiveMode::Bounded);
+  CHECK(as.adaptive_max_stride == 16);
+  CHECK(as.shade == Shading::On);
+  CHECK(as.step == Approx(default_step(Dims{10, 10, 10})));
 
   auto rejects = [](const std::string& name, const std::string& needle) {
     INFO(name);
@@ -154,6 +164,11 @@ TEST_CASE("quality configurations are named by the settings that differ from the
   rejects("ert=1.5", "(0, 1]");
   rejects("precision=12", "native, 16 or 8");
   rejects("shading=on", "unknown key 'shading'");
+  rejects("adaptive=fast", "off, thesis or bounded");
+  rejects("adaptive_max_stride=3", "power of two");
+  rejects("adaptive_max_stride=2.5", "power of two");
+  rejects("adaptive_tolerance=-1", ">= 0");
+  rejects("shade=yes", "on, off or auto");
   rejects("step", "not key=value");
   rejects("", "empty");
   rejects("step=2+", "not key=value");
@@ -221,10 +236,12 @@ TEST_CASE("the quality report measures each configuration against the double ref
   spec.steps = {0};
   spec.cameras = {Camera::orbit(30, 20, 3.5), Camera::orbit(150, -10, 3.0)};
   for (const char* name :
-       {"default", "structure=naive", "precision=8", "step=0.5", "ert=0.95", "ert=1", "sampler=buffer+step=4"})
+       {"default", "structure=naive", "precision=8", "step=0.5", "ert=0.95", "ert=1", "sampler=buffer+step=4",
+        "adaptive=bounded+structure=naive", "adaptive=thesis", "shade=on"})
     spec.configs.push_back(parse_quality_config(name));
   spec.width = 32;
   spec.height = 24;
+  spec.cell_size = 4;  // the corner cells are empty: bounded strides there
   spec.repeat = 1;
   std::map<std::string, Image> images;
   QualityListener listener;
@@ -255,8 +272,9 @@ TEST_CASE("the quality report measures each configuration against the double ref
     INFO(same);
     CHECK(r[same]["psnr"] == r["default"]["psnr"]);
     CHECK(r[same]["max_abs"] == r["default"]["max_abs"]);
-    CHECK(r[same]["samples"] == r["default"]["samples"]);
   }
+  CHECK(r["precision=8"]["samples"] == r["default"]["samples"]);
+  CHECK(r["structure=naive"]["samples"].get<double>() > r["default"]["samples"].get<double>());  // empty corners skipped
   // Early termination at 0.95 (the thesis's) leaves out up to 5 % of an opaque
   // ray's colour: the largest error on an opaque ball. The default (0.99) at
   // most 1 %; without termination only the step and float remain.
@@ -270,4 +288,14 @@ TEST_CASE("the quality report measures each configuration against the double ref
   CHECK(r["step=0.5"]["samples"].get<double>() == Approx(2 * r["default"]["samples"].get<double>()).epsilon(0.05));
   CHECK(r["sampler=buffer+step=4"]["step"].get<double>() == Approx(4 * doc["default_step"].get<double>()));
   CHECK(r["sampler=buffer+step=4"]["sampler"] == "buffer");
+  // Adaptive sampling within its tolerance on the ball's smooth ramp, with fewer samples.
+  CHECK(r["adaptive=bounded+structure=naive"]["adaptive"] == "bounded");
+  CHECK(r["adaptive=bounded+structure=naive"]["samples"].get<double>() < r["structure=naive"]["samples"].get<double>());
+  CHECK(r["adaptive=bounded+structure=naive"]["psnr"].get<double>() > 40);
+  CHECK(r["adaptive=thesis"]["psnr"].get<double>() > 30);
+  // A shaded configuration is measured against a shaded reference: as close as the unshaded default.
+  CHECK(r["shade=on"]["shaded"] == true);
+  CHECK(r["default"]["shaded"] == false);
+  CHECK(r["shade=on"]["psnr"].get<double>() > 40);
+  CHECK(compare_images(images["shade=on"], images["default"]).max_abs_any > 0.05);  // lighting did change the image
 }

@@ -1,6 +1,7 @@
 #include "tvray/adaptive.hpp"
 
 #include "host/core/render_math.hpp"
+#include "tvray/emptiness_grid.hpp"
 #include "tvray/error.hpp"
 
 namespace tvray {
@@ -23,6 +24,20 @@ std::vector<uint8_t> cell_stride_limits(const Volume& volume, const TransferFunc
   if (cells) *cells = grid.cells;
   return cell_stride_limits(grid, tf, EmptinessMapping::from_settings(settings, volume.type),
                             settings.adaptive_tolerance);
+}
+
+void bind_stride_limits(Renderer& renderer, const EmptinessGrid& grid, const TransferFunction& tf,
+                        const RenderSettings& settings) {
+  EmptinessGrid::HostCopy host = grid.read_back();
+  CellGrid cells;
+  cells.cells = grid.cells();
+  cells.cell_size = grid.cell_size();
+  cells.type = grid.type();
+  cells.min = std::move(host.min);
+  cells.max = std::move(host.max);
+  renderer.set_stride_limits(cell_stride_limits(cells, tf, EmptinessMapping::from_settings(settings, cells.type),
+                                                settings.adaptive_tolerance),
+                             cells.cells, cells.cell_size);
 }
 
 double strided_cell_fraction(const std::vector<uint8_t>& limits) {

@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "host/core/bench_util.hpp"
+#include "tvray/adaptive.hpp"
 #include "tvray/error.hpp"
 #include "tvray/quality.hpp"
 
@@ -93,13 +94,19 @@ json bench_quality(ClContext& cl, const VolumeSeries& series, const TransferFunc
     return s;
   };
   // The truth: no early termination (a ray stops only at opacity exactly 1,
-  // where nothing behind it adds anything).
-  auto reference_settings = [&](int factor) {
+  // where nothing behind it adds anything), every lattice sample, the finer
+  // step. Shading changes the model, not its accuracy, so there is a
+  // reference for lit and one for unlit configurations.
+  auto reference_settings = [&](int factor, bool lit) {
     RenderSettings s = st;
     s.step = base_step / factor;
     s.ert_threshold = 1.0;
+    s.adaptive = AdaptiveMode::Off;
+    s.shade = lit ? Shading::On : Shading::Off;
     return s;
   };
+  auto lit_of = [&](const QualityConfig& c) { return shading_on(settings_of(c).shade, tf.material); };
+  const bool base_lit = lit_of(QualityConfig{});
 
   std::map<SamplerKind, SamplerSlot> slots;
   auto slot_of = [&](SamplerKind kind) -> SamplerSlot& {
@@ -137,6 +144,7 @@ json bench_quality(ClContext& cl, const VolumeSeries& series, const TransferFunc
       slot.step = step;
       slot.precision = c.precision;
     }
+    if (s.adaptive == AdaptiveMode::Bounded) bind_stride_limits(*slot.renderer, slot.ess->grid(), tf, s);
     const EssConfig structure = c.structure.value_or(auto_structure);
     SkipView view;
     const SkipView* skip = nullptr;
@@ -177,11 +185,11 @@ json bench_quality(ClContext& cl, const VolumeSeries& series, const TransferFunc
   const Volume first = series.load(spec.steps[0]);
   const Rendered first_default = render_config(QualityConfig{}, spec.steps[0], spec.cameras[0], nullptr);
   int factor = spec.reference_factor;
-  Image ref = render_reference(first, tf, spec.cameras[0], reference_settings(factor));
+  Image ref = render_reference(first, tf, spec.cameras[0], reference_settings(factor, base_lit));
   json convergence = json::array();
   bool converged = false;
   while (factor * 2 <= spec.max_reference_factor) {
-    Image finer = render_reference(first, tf, spec.cameras[0], reference_settings(factor * 2));
+    Image finer = render_reference(first, tf, spec.cameras[0], reference_settings(factor * 2, base_lit));
     const ImageMetrics at = compare_images(first_default.image, ref), at_finer = compare_images(first_default.image, finer);
     const ImageMetrics ref_vs_finer = compare_images(ref, finer);
     const double change = std::isfinite(at.psnr) && std::isfinite(at_finer.psnr) ? std::fabs(at.psnr - at_finer.psnr)
@@ -204,7 +212,7 @@ json bench_quality(ClContext& cl, const VolumeSeries& series, const TransferFunc
     factor *= 2;
     ref = std::move(finer);
   }
-  const RenderSettings ref_settings = reference_settings(factor);
+  const RenderSettings ref_settings = reference_settings(factor, base_lit);
   if (listener.image) listener.image("reference", ref);
 
   std::vector<ConfigTotals> totals(spec.configs.size());
@@ -213,9 +221,14 @@ json bench_quality(ClContext& cl, const VolumeSeries& series, const TransferFunc
   for (int step : spec.steps) {
     const Volume native = series.load(step);
     for (size_t ci = 0; ci < spec.cameras.size(); ++ci) {
-      const Image frame_ref = first_frame ? ref : render_reference(native, tf, spec.cameras[ci], ref_settings);
+      std::map<bool, Image> frame_refs;  // lit or not
+      if (first_frame) frame_refs[base_lit] = ref;
       for (size_t k = 0; k < spec.configs.size(); ++k) {
         const QualityConfig& c = spec.configs[k];
+        const bool lit = lit_of(c);
+        if (!frame_refs.count(lit))
+          frame_refs[lit] = render_reference(native, tf, spec.cameras[ci], reference_settings(factor, lit));
+        const Image& frame_ref = frame_refs[lit];
         ConfigTotals& t = totals[k];
         const Rendered r = render_config(c, step, spec.cameras[ci], &t);
         const ImageMetrics m = compare_images(r.image, frame_ref);
@@ -249,7 +262,9 @@ json bench_quality(ClContext& cl, const VolumeSeries& series, const TransferFunc
               {"bound_hits", t.bound_hits},
               {"sampler", t.sampler},
               {"structure", t.structure},
-              {"step", settings_of(spec.configs[k]).step}};
+              {"step", settings_of(spec.configs[k]).step},
+              {"adaptive", adaptive_name(settings_of(spec.configs[k]).adaptive)},
+              {"shaded", lit_of(spec.configs[k])}};
     r.update(metrics_json(t.worst));
     r["frames"] = t.frames;
     results.push_back(r);

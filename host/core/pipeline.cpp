@@ -149,17 +149,7 @@ struct StepPipeline::Impl {
   // counts as the grid's ("stride_limits").
   void set_stride_limits() {
     const Clock::time_point start = Clock::now();
-    const EmptinessGrid& g = skipping->grid();
-    EmptinessGrid::HostCopy host = g.read_back();
-    CellGrid cells;
-    cells.cells = g.cells();
-    cells.cell_size = g.cell_size();
-    cells.type = g.type();
-    cells.min = std::move(host.min);
-    cells.max = std::move(host.max);
-    renderer.set_stride_limits(
-        cell_stride_limits(cells, tf, EmptinessMapping::from_settings(settings, cells.type), settings.adaptive_tolerance),
-        cells.cells, cells.cell_size);
+    bind_stride_limits(renderer, skipping->grid(), tf, settings);
     const double ms = ms_since(start);
     times.grid_ms += ms;
     build.phases.push_back({"stride_limits", ms});

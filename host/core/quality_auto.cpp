@@ -21,6 +21,10 @@ std::vector<std::string> quality_auto_candidates(bool cpu, bool image_support, S
           if (!part.empty()) name += (name.empty() ? "" : "+") + part;
         out.push_back(name);
       }
+  // The thesis's stride doubling (4.5) is lossy but may pass the target where a scene is homogeneous;
+  // bounded strides give the fixed step's image where a skipper already removes the empty space.
+  for (const std::string& s : samplers)
+    for (const char* ert : {"ert=0.99", "ert=0.996"}) out.push_back((s.empty() ? "" : s + "+") + "adaptive=thesis+" + ert);
   return out;
 }
 
@@ -30,6 +34,10 @@ RenderSettings quality_settings(const QualityConfig& config, const RenderSetting
   if (s.opacity_unit <= 0) s.opacity_unit = default_step(dims);  // the TF's opacity keeps its meaning
   s.step = step * config.step_factor;
   if (config.ert) s.ert_threshold = *config.ert;
+  if (config.adaptive) s.adaptive = *config.adaptive;
+  if (config.adaptive_tolerance) s.adaptive_tolerance = *config.adaptive_tolerance;
+  if (config.adaptive_max_stride) s.adaptive_max_stride = *config.adaptive_max_stride;
+  if (config.shade) s.shade = *config.shade;
   return s;
 }
 

@@ -13,7 +13,8 @@
 namespace tvray {
 namespace {
 
-const char* const kKnownKeys = "step, sampler, structure, ert, precision";
+const char* const kKnownKeys =
+    "step, sampler, structure, ert, precision, adaptive, adaptive_tolerance, adaptive_max_stride, shade";
 
 double parse_number(const std::string& config, const std::string& key, const std::string& value) {
   char* end = nullptr;
@@ -70,6 +71,26 @@ QualityConfig parse_quality_config(const std::string& name) {
         c.precision = DataPrecision::Bits8;
       else
         throw Error("config '" + name + "': precision=" + value + " (native, 16 or 8)");
+    } else if (key == "adaptive") {
+      if (value != "off" && value != "thesis" && value != "bounded")
+        throw Error("config '" + name + "': adaptive=" + value + " (off, thesis or bounded)");
+      c.adaptive = parse_adaptive(value);
+    } else if (key == "adaptive_tolerance") {
+      c.adaptive_tolerance = parse_number(name, key, value);
+      if (!(*c.adaptive_tolerance >= 0))
+        throw Error("config '" + name + "': adaptive_tolerance=" + value + " must be >= 0");
+    } else if (key == "adaptive_max_stride") {
+      const double n = parse_number(name, key, value);
+      try {
+        if (n != std::floor(n) || n < 1 || n > 64) throw Error("must be a power of two 1 .. 64");
+        c.adaptive_max_stride = check_adaptive_max_stride(int(n));
+      } catch (const Error& e) {
+        throw Error("config '" + name + "': adaptive_max_stride=" + value + ": " + e.what());
+      }
+    } else if (key == "shade") {
+      if (value != "on" && value != "off" && value != "auto")
+        throw Error("config '" + name + "': shade=" + value + " (on, off or auto)");
+      c.shade = parse_shading(value);
     } else {
       throw Error("config '" + name + "': unknown key '" + key + "' (keys: " + kKnownKeys + ")");
     }

@@ -397,9 +397,9 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   const size_t pixels = size_t(settings.width) * settings.height;
   cl_int err = CL_SUCCESS;
   if (!m.stride_limits()) {  // a valid argument for the modes that never read it
-    const uint8_t one = 1;
-    m.stride_limits = cl::Buffer(m.cl.context(), CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, 1,
-                                 const_cast<uint8_t*>(&one), &err);
+    uint8_t one = 1;
+    void* host = &one;
+    m.stride_limits = cl::Buffer(m.cl.context(), CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, size_t(1), host, &err);
     cl_check(err, "clCreateBuffer", "stride limits");
   }
   if (pixels > m.image_capacity) {

@@ -24,6 +24,14 @@ std::vector<uint8_t> cell_stride_limits(const CellGrid& grid, const TransferFunc
 std::vector<uint8_t> cell_stride_limits(const Volume& volume, const TransferFunction& tf,
                                         const RenderSettings& settings, int cell_size, Dims* cells = nullptr);
 
+class EmptinessGrid;
+// Bounded adaptive sampling on the device: the limits of `grid`'s cells
+// (read back; a few ten thousand cells) under `settings`, handed to
+// `renderer` for its bounded renders (the step pipeline and the quality
+// report do this after each grid build).
+void bind_stride_limits(Renderer& renderer, const EmptinessGrid& grid, const TransferFunction& tf,
+                        const RenderSettings& settings);
+
 // Fraction of cells whose limit allows strides (for reports).
 double strided_cell_fraction(const std::vector<uint8_t>& limits);
 

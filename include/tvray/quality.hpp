@@ -29,8 +29,10 @@ enum class DataPrecision { Native, Bits16, Bits8 };
 // Keys (each at most once): step (factor of the default step, > 0), sampler
 // (image|buffer), structure (naive|octree|kdtree|macrocell|distmap, with its
 // default traversal), ert (early-termination opacity in (0, 1]), precision
-// (native|16|8). Throws tvray::Error naming the configuration and the bad key
-// or value, listing the known keys.
+// (native|16|8), adaptive (off|thesis|bounded), adaptive_tolerance (>= 0),
+// adaptive_max_stride (a power of two), shade (on|off|auto). Throws
+// tvray::Error naming the configuration and the bad key or value, listing
+// the known keys.
 struct QualityConfig {
   std::string name = "default";
   double step_factor = 1;
@@ -38,6 +40,10 @@ struct QualityConfig {
   std::optional<EssConfig> structure;   // unset: --structure auto's choice for the device
   std::optional<double> ert;            // unset: the run's threshold
   DataPrecision precision = DataPrecision::Native;
+  std::optional<AdaptiveMode> adaptive;
+  std::optional<double> adaptive_tolerance;
+  std::optional<int> adaptive_max_stride;
+  std::optional<Shading> shade;  // changes the model: such a configuration gets a reference shaded alike
 };
 QualityConfig parse_quality_config(const std::string& name);
 // --configs: a comma-separated list of names, or a JSON file holding a list
@@ -93,7 +99,7 @@ namespace tvray {
 // configuration whose PSNR against the reference reaches the target on a
 // probe (the first step, the render's camera, a small image), chosen from
 // candidates that change only what the step pipeline can render (step,
-// early termination, sampler; not the data's precision).
+// early termination, sampler, adaptive sampling; not the data's precision).
 struct QualityAutoSpec {
   double target_psnr_db = 50;
   int probe_width = 160, probe_height = 160;
@@ -102,8 +108,9 @@ struct QualityAutoSpec {
   std::vector<std::string> candidates;      // empty: quality_auto_candidates(...)
 };
 // step x 1, 1.5, 2, 3, 4 and ert 0.95, 0.99, 0.996 (just below 1 - 1/255:
-// what early termination leaves out stays under one 8-bit level); on a
-// device with images and a sampler not forced, both samplers.
+// what early termination leaves out stays under one 8-bit level), and the
+// thesis's adaptive scan at ert 0.99 and 0.996; on a device with images and
+// a sampler not forced, each with both samplers.
 std::vector<std::string> quality_auto_candidates(bool cpu, bool image_support, SamplerKind sampler);
 
 struct QualityChoice {
@@ -116,8 +123,8 @@ QualityChoice choose_quality(ClContext& cl, const VolumeSeries& series, const Tr
                              const RenderSettings& base, const Camera& camera, const QualityAutoSpec& spec);
 
 // The render settings of a configuration over `base` (step factor of the
-// default step for `dims`, early termination); its sampler and structure
-// are the caller's to apply.
+// default step for `dims`, early termination, adaptive sampling, shading);
+// its sampler, structure and precision are the caller's to apply.
 RenderSettings quality_settings(const QualityConfig& config, const RenderSettings& base, const Dims& dims);
 
 }  // namespace tvray
