@@ -1,6 +1,7 @@
 #include "tvray/bench.hpp"
 
 #include "host/core/bench_util.hpp"
+#include "tvray/image_metrics.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -201,7 +202,7 @@ json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferF
         const SkipView* skip = skipping ? &view : nullptr;
         const Image img = renderer.render(cams[c], st, &fs, skip);  // warm-up
         max_stride = fs.max_stride;
-        psnr = std::min(psnr, psnr_db(img, naive[c]));
+        psnr = std::min(psnr, compare_images(img, naive[c]).psnr);
         lane_samples += simd_count(fs, fs.pixel_samples, st.width, st.height) / double(cams.size());
         lane_visits += simd_count(fs, fs.pixel_visited, st.width, st.height) / double(cams.size());
         ray_samples_max = std::max(ray_samples_max, frame_max(fs.pixel_samples));

@@ -29,21 +29,6 @@ inline float max_abs_diff(const Image& a, const Image& b) {
   return m;
 }
 
-// Peak signal-to-noise ratio of a against b over RGB (premultiplied, peak 1),
-// in dB; infinite for equal images.
-inline double psnr_db(const Image& a, const Image& b) {
-  if (a.rgba.size() != b.rgba.size() || a.rgba.empty()) return 0;
-  double sum = 0;
-  size_t n = 0;
-  for (size_t i = 0; i < a.rgba.size(); ++i) {
-    if (i % 4 == 3) continue;
-    const double d = double(a.rgba[i]) - double(b.rgba[i]);
-    sum += d * d;
-    ++n;
-  }
-  return sum > 0 ? 10.0 * std::log10(double(n) / sum) : INFINITY;
-}
-
 inline bool bitwise_equal(const Image& a, const Image& b) {
   return a.rgba.size() == b.rgba.size() &&
          std::memcmp(a.rgba.data(), b.rgba.data(), a.rgba.size() * sizeof(float)) == 0;
