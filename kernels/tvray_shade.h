@@ -36,6 +36,9 @@ TVRAY_INLINE tvray_shade tvray_shade_from_params(const TVRAY_PRIVATE tvray_rende
   s.specular = p->specular;
   s.specular_power = p->specular_power;
 #endif
+#ifndef __OPENCL_VERSION__
+  s.lighting = 0;
+#endif
   s.nx = p->dims[0];
   s.ny = p->dims[1];
   s.nz = p->dims[2];
