@@ -863,8 +863,8 @@ TEST_CASE("quality reports each configuration's speed and error against the refe
   CHECK_THAT(f.out, Catch::Contains("ert=0.99"));
   // Bad configurations: one line naming the configuration and the key, nothing written.
   const std::string bad_json = dir + "/bad.json";
-  require_one_line_error(tvray("quality " + blobs_volume() + " --configs default,shade=on --json " + bad_json),
-                         "shade");
+  require_one_line_error(tvray("quality " + blobs_volume() + " --configs default,shading=on --json " + bad_json),
+                         "shading");
   require_one_line_error(tvray("quality " + blobs_volume() + " --configs step=zero"), "step=zero");
   require_one_line_error(tvray("quality " + blobs_volume() + " --configs default --sizes 8x8,16x16"), "--sizes");
   require_one_line_error(tvray("quality " + blobs_volume() + " --configs " + dir + "/none.json"), "none.json");
