@@ -234,10 +234,14 @@ TVRAY_INLINE int tvray_composite_adaptive(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
     ++*samples;
     TVRAY_REAL value = tvray_lattice_value(TVRAY_VOLUME_ARG, s, o, d, t_entry, k + try_stride);
     const tvray_rgba col = tvray_sample_colour(tf, s, &value);
-    const int identical = !bounded && tvray_scans_identical(s, value, col, last_value, last_col);
-    if (!bounded && !identical && try_stride > 1) { /* discarded: retreat, halve */
-      stride = try_stride >> 1;
-      continue;
+    /* bounded is a build-time constant on the device: a ternary and a nested
+     * test, not '&&' on a constant (compilers warn about that). */
+    const int identical = bounded ? 0 : tvray_scans_identical(s, value, col, last_value, last_col);
+    if (!bounded) {
+      if (!identical && try_stride > 1) { /* discarded: retreat, halve */
+        stride = try_stride >> 1;
+        continue;
+      }
     }
     status = tvray_blend_strided(
         s, value, tvray_blend_colour(TVRAY_VOLUME_ARG, s, o, d, t_entry, k + try_stride, value, col), try_stride, acc);
