@@ -146,6 +146,9 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_
   const int hit = tvray_intersect_box(v->o, v->d, v->s.box_min,
                                       tvray_make_vec3(p.box_max[0], p.box_max[1], p.box_max[2]), &t0, &t1);
   v->t_entry = fmax(t0, 0.0f);
+#ifdef TVRAY_PREINTEGRATED
+  v->s.t_exit = t1;
+#endif
   const float o[3] = {v->o.x, v->o.y, v->o.z}, d[3] = {v->d.x, v->d.y, v->d.z};
   const float cells_per_unit[3] = {p.voxels_per_unit[0] / (float)cell_size, p.voxels_per_unit[1] / (float)cell_size,
                                    p.voxels_per_unit[2] / (float)cell_size};

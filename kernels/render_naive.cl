@@ -29,6 +29,9 @@ __kernel void render_naive(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRA
   float t0, t1;
   if (tvray_intersect_box(o, d, s.box_min, tvray_make_vec3(p.box_max[0], p.box_max[1], p.box_max[2]), &t0, &t1)) {
     float t_entry = fmax(t0, 0.0f);
+#ifdef TVRAY_PREINTEGRATED
+    s.t_exit = t1;
+#endif
     if (tvray_composite_interval(TVRAY_VOLUME_ARG, tf, &s, o, d, t_entry, t_entry, t1, &k_next, &acc, &samples) ==
         TVRAY_RAY_BOUND_HIT)
       atomic_inc(bound_hits);

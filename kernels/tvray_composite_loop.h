@@ -254,6 +254,88 @@ TVRAY_INLINE int tvray_composite_adaptive(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
   }
 }
 
+/* Pre-integrated segments (kernels/tvray_preintegrate.h): the device fixes
+ * them at build time (-DTVRAY_PREINTEGRATED, the table in `tf`); the host
+ * reference defines TVRAY_PREINTEGRATED_ON(s) as the shade's run-time flag. */
+#ifndef TVRAY_PREINTEGRATED_ON
+#ifdef TVRAY_PREINTEGRATED
+#define TVRAY_PREINTEGRATED_ON(s) 1
+#else
+#define TVRAY_PREINTEGRATED_ON(s) 0
+#endif
+#endif
+#ifdef TVRAY_PREINTEGRATED
+#include "tvray_preintegrate.h"
+
+/* Counts segment k (from lattice sample k - 1 to k; TF coordinates u_front and
+ * u_back, NaN where a sample touched a NaN voxel) and blends its
+ * pre-integrated colour into acc. A NaN back makes the segment transparent,
+ * as a NaN point sample is; a NaN front takes the back's value. Lit like a
+ * sample at the segment's back (colour = premultiplied / opacity). Returns as
+ * tvray_blend_sample. */
+TVRAY_INLINE int tvray_blend_segment(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE float* table,
+                                     const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
+                                     TVRAY_REAL t_entry, int k, TVRAY_REAL u_front, TVRAY_REAL u_back,
+                                     TVRAY_PRIVATE tvray_rgba* acc, TVRAY_PRIVATE int* samples) {
+  if (*samples >= s->max_samples) return TVRAY_RAY_BOUND_HIT;
+  ++*samples;
+  if (!(u_back == u_back)) return TVRAY_RAY_OPEN;
+  tvray_rgba c = tvray_preint_lookup(table, s->tf_size, u_front == u_front ? u_front : u_back, u_back);
+  if (!(c.a > (TVRAY_REAL)0)) return TVRAY_RAY_OPEN;
+#ifdef TVRAY_LIGHTING
+  if (tvray_lighting_on(s)) {
+    tvray_rgba col = c;
+    col.r = c.r / c.a, col.g = c.g / c.a, col.b = c.b / c.a;
+    col = tvray_lit_colour(TVRAY_VOLUME_ARG, s, tvray_lattice_voxel(s, o, d, t_entry, k), d, col);
+    c.r = col.r * c.a, c.g = col.g * c.a, c.b = col.b * c.a;
+  }
+#endif
+  const TVRAY_REAL w = (TVRAY_REAL)1 - acc->a;
+  acc->r += w * c.r;
+  acc->g += w * c.g;
+  acc->b += w * c.b;
+  acc->a += w * c.a;
+  return acc->a >= s->ert_threshold ? TVRAY_RAY_TERMINATED : TVRAY_RAY_OPEN;
+}
+
+/* tvray_composite_interval with pre-integrated segments. Segment k spans
+ * [t_{k-1}, t_k]; the ray's first sample (k = 0) is a constant segment of its
+ * own value. An interval [t_begin, t_end) composites every segment that
+ * overlaps it not yet taken: from the first k >= *k_next with t_k >= t_begin
+ * (reading sample k - 1 again for its front) through the first with
+ * t_k >= t_end, the segment that leaves it, as long as t_k lies before the
+ * ray's exit (s->t_exit). A segment never composited therefore lies wholly in
+ * skipped (empty) space, where every value is one an empty cell holds, and
+ * blends exactly 0: the image is the naive one, bit for bit. `samples`
+ * counts segments, so it equals the point loop's count on the naive path. */
+TVRAY_INLINE int tvray_composite_preintegrated(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE float* table,
+                                               const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
+                                               TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
+                                               TVRAY_PRIVATE int* k_next, TVRAY_PRIVATE tvray_rgba* acc,
+                                               TVRAY_PRIVATE int* samples) {
+  int k = tvray_interval_first(t_entry, s->step, t_begin, *k_next);
+  *k_next = k;
+  if (!(tvray_lattice_t(t_entry, s->step, k) < s->t_exit)) return TVRAY_RAY_OPEN;
+  TVRAY_REAL front = (TVRAY_REAL)0;
+  if (k > 0)
+    front = tvray_tf_coord(tvray_lattice_value(TVRAY_VOLUME_ARG, s, o, d, t_entry, k - 1), s->value_origin,
+                           s->value_to_tf);
+  for (;; ++k) {
+    const TVRAY_REAL t = tvray_lattice_t(t_entry, s->step, k);
+    *k_next = k;
+    if (!(t < s->t_exit)) return TVRAY_RAY_OPEN;
+    const TVRAY_REAL back =
+        tvray_tf_coord(tvray_lattice_value(TVRAY_VOLUME_ARG, s, o, d, t_entry, k), s->value_origin, s->value_to_tf);
+    if (k == 0) front = back;
+    const int status = tvray_blend_segment(TVRAY_VOLUME_ARG, table, s, o, d, t_entry, k, front, back, acc, samples);
+    if (status == TVRAY_RAY_BOUND_HIT) return status;
+    *k_next = k + 1;
+    if (status == TVRAY_RAY_TERMINATED || !(t < t_end)) return status;
+    front = back;
+  }
+}
+#endif
+
 /* Composites lattice samples k >= *k_next with t_begin <= t_k < t_end and
  * leaves *k_next at the first sample not taken. Keeping k across calls means
  * a skipper may widen its intervals by a safety margin (a sample that lies in
@@ -268,6 +350,10 @@ TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
                                           TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
                                           TVRAY_PRIVATE int* k_next, TVRAY_PRIVATE tvray_rgba* acc,
                                           TVRAY_PRIVATE int* samples) {
+#ifdef TVRAY_PREINTEGRATED
+  if (TVRAY_PREINTEGRATED_ON(s))
+    return tvray_composite_preintegrated(TVRAY_VOLUME_ARG, tf, s, o, d, t_entry, t_begin, t_end, k_next, acc, samples);
+#endif
   if (TVRAY_ADAPTIVE_MODE(s) != TVRAY_ADAPTIVE_OFF)
     return tvray_composite_adaptive(TVRAY_VOLUME_ARG, tf, s, o, d, t_entry, t_begin, t_end, k_next, acc, samples);
   for (int k = tvray_interval_first(t_entry, s->step, t_begin, *k_next);; k += TVRAY_SAMPLE_BATCH) {

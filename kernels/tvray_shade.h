@@ -14,6 +14,12 @@ typedef struct tvray_shade {
 #endif
 #ifndef __OPENCL_VERSION__
   int lighting; /* the host reference's one loop lights samples only if set (tvray_lighting_on) */
+  int preintegrated; /* the host reference's one loop blends pre-integrated segments if set */
+#endif
+#if defined(TVRAY_PREINTEGRATED) || !defined(__OPENCL_VERSION__)
+  /* Pre-integrated segments (tvray_composite_preintegrated): the ray's exit
+   * from the box, past which no segment ends; set per ray. */
+  TVRAY_REAL t_exit;
 #endif
   int nx, ny, nz, tf_size, max_samples;
   /* Adaptive sampling (kernels/tvray_adaptive.h). The device fixes the mode
@@ -45,6 +51,10 @@ TVRAY_INLINE tvray_shade tvray_shade_from_params(const TVRAY_PRIVATE tvray_rende
 #endif
 #ifndef __OPENCL_VERSION__
   s.lighting = 0;
+  s.preintegrated = 0;
+#endif
+#if defined(TVRAY_PREINTEGRATED) || !defined(__OPENCL_VERSION__)
+  s.t_exit = 0.0f; /* the kernel sets it per ray */
 #endif
   s.nx = p->dims[0];
   s.ny = p->dims[1];

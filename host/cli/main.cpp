@@ -292,7 +292,9 @@ int run_render(RenderOptions& o) {
                 {"visited", st.visited},
                 {"adaptive", adaptive_name(o.settings.adaptive)},
                 {"adaptive_tolerance", o.settings.adaptive_tolerance},
-                {"max_stride", st.max_stride}};
+                {"max_stride", st.max_stride},
+                {"preintegrated", o.settings.preintegrated},
+                {"preintegrate_ms", st.preintegrate_ms}};
     if (!quality_config.empty()) rec["quality_config"] = quality_config;
     const BuildReport& br = pipeline.build_report();
     if (br.has_kd_stats) {
@@ -450,6 +452,9 @@ void add_sampling_options(CLI::App* cmd, RenderSettings& settings) {
       "--adaptive-max-stride",
       [&settings](int n) { as_parse_error([&] { settings.adaptive_max_stride = check_adaptive_max_stride(n); }); },
       "Largest stride in lattice steps, a power of two (default 8)");
+  cmd->add_flag("--preintegrated", settings.preintegrated,
+                "Pre-integrated transfer function: blend segments between samples from a 2-D table built on the "
+                "device, so sharp transfer functions need fewer samples (not with --adaptive)");
   cmd->add_option_function<std::string>(
       "--shade", [&settings](const std::string& v) { settings.shade = parse_shading(v); },
       "Blinn-Phong headlight shading with the TF's material: on|off|auto (auto, the default: the TF's \"Shade\", "

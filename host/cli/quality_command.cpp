@@ -15,7 +15,8 @@ using nlohmann::json;
 void QualityOptions::add(CLI::App* cmd) {
   cmd->add_option("--configs", configs,
                   "Configurations, comma separated, or a JSON file of them: 'default' or key=value joined by '+' "
-                  "(keys: step, sampler, structure, ert, precision), e.g. default,step=2,sampler=image+step=2")
+                  "(keys: step, sampler, structure, ert, precision, adaptive, adaptive_tolerance, adaptive_max_stride, shade, "
+                  "preintegrated), e.g. default,step=2,sampler=image+step=2")
       ->capture_default_str();
   cmd->add_option("--sizes", sizes, "Image size WxH")->capture_default_str();
   cmd->add_option("--orbit", orbit, "Number of cameras around the volume")->capture_default_str()->check(CLI::Range(1, 1000));

@@ -102,6 +102,7 @@ json bench_quality(ClContext& cl, const VolumeSeries& series, const TransferFunc
     s.step = base_step / factor;
     s.ert_threshold = 1.0;
     s.adaptive = AdaptiveMode::Off;
+    s.preintegrated = false;  // point samples at the fine step: the integral itself
     s.shade = lit ? Shading::On : Shading::Off;
     return s;
   };

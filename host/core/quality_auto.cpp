@@ -25,6 +25,11 @@ std::vector<std::string> quality_auto_candidates(bool cpu, bool image_support, S
   // bounded strides give the fixed step's image where a skipper already removes the empty space.
   for (const std::string& s : samplers)
     for (const char* ert : {"ert=0.99", "ert=0.996"}) out.push_back((s.empty() ? "" : s + "+") + "adaptive=thesis+" + ert);
+  // Pre-integrated segments at a longer step: where the TF has features narrower than a step's value change
+  // (docs/quality.md), the one model that reaches the target at 2-4x the step.
+  for (const std::string& s : samplers)
+    for (const char* step : {"step=2", "step=4"})
+      out.push_back((s.empty() ? "" : s + "+") + step + "+ert=0.99+preintegrated=on");
   return out;
 }
 
@@ -38,6 +43,7 @@ RenderSettings quality_settings(const QualityConfig& config, const RenderSetting
   if (config.adaptive_tolerance) s.adaptive_tolerance = *config.adaptive_tolerance;
   if (config.adaptive_max_stride) s.adaptive_max_stride = *config.adaptive_max_stride;
   if (config.shade) s.shade = *config.shade;
+  if (config.preintegrated) s.preintegrated = *config.preintegrated;
   return s;
 }
 

@@ -14,7 +14,7 @@ namespace tvray {
 namespace {
 
 const char* const kKnownKeys =
-    "step, sampler, structure, ert, precision, adaptive, adaptive_tolerance, adaptive_max_stride, shade";
+    "step, sampler, structure, ert, precision, adaptive, adaptive_tolerance, adaptive_max_stride, shade, preintegrated";
 
 double parse_number(const std::string& config, const std::string& key, const std::string& value) {
   char* end = nullptr;
@@ -87,6 +87,10 @@ QualityConfig parse_quality_config(const std::string& name) {
       } catch (const Error& e) {
         throw Error("config '" + name + "': adaptive_max_stride=" + value + ": " + e.what());
       }
+    } else if (key == "preintegrated") {
+      if (value != "on" && value != "off")
+        throw Error("config '" + name + "': preintegrated=" + value + " (on or off)");
+      c.preintegrated = value == "on";
     } else if (key == "shade") {
       if (value != "on" && value != "off" && value != "auto")
         throw Error("config '" + name + "': shade=" + value + " (on, off or auto)");

@@ -8,6 +8,8 @@
 #include "host/core/render_math.hpp"
 #include "host/core/render_setup.hpp"
 #include "tvray/adaptive.hpp"
+#include "tvray/error.hpp"
+#include "tvray/preintegration.hpp"
 #include "tvray/renderer.hpp"
 
 namespace tvray {
@@ -36,7 +38,12 @@ static inline double tvray_sample(TVRAY_VOLUME_PARAM, const tvray_shade* s, tvra
 // With the lighting code the device's shaded programs have; whether a render
 // uses it is tvray_shade::lighting (unshaded renders compute as before).
 #define TVRAY_LIGHTING
+// Likewise pre-integration: compiled in, used where tvray_shade::preintegrated is set.
+#define TVRAY_PREINTEGRATED
+#define TVRAY_PREINTEGRATED_ON(s) ((s)->preintegrated)
 #include "kernels/tvray_composite_loop.h"
+#undef TVRAY_PREINTEGRATED_ON
+#undef TVRAY_PREINTEGRATED
 #undef TVRAY_LIGHTING
 #undef TVRAY_REAL
 #undef TVRAY_VOLUME_PARAM
@@ -96,7 +103,15 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
   s.specular = tf.material.specular;
   s.specular_power = tf.material.specular_power;
   s.lighting = shading_on(settings.shade, tf.material) ? 1 : 0;
-  const float* table = tf.table.front().data();
+  // Pre-integrated: the loop reads the n x n segment table in place of the TF.
+  std::vector<std::array<float, 4>> preintegrated;
+  if (settings.preintegrated) {
+    if (settings.adaptive != AdaptiveMode::Off)
+      throw Error("--preintegrated: does not combine with --adaptive (a pre-integrated segment is one step)");
+    preintegrated = preintegrated_table(tf, settings.density, rs.opacity_exponent);
+    s.preintegrated = 1;
+  }
+  const float* table = settings.preintegrated ? preintegrated.front().data() : tf.table.front().data();
   const tvray_vec3 bmax = tvray_make_vec3(rs.box.max[0], rs.box.max[1], rs.box.max[2]);
   auto v3 = [](const Vec3d& v) { return tvray_make_vec3(v[0], v[1], v[2]); };
 
@@ -106,6 +121,7 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
   img.rgba.assign(size_t(img.width) * img.height * 4, 0.0f);
   std::vector<uint64_t> row_samples(img.height, 0), row_bound_hits(img.height, 0);
   auto render_rows = [&](int first, int stride) {
+    tvray_shade ray_shade = s;  // per thread: t_exit is set per ray
     for (int py = first; py < img.height; py += stride) {
       for (int px = 0; px < img.width; ++px) {
         tvray_vec3 o, d;
@@ -116,8 +132,9 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
         double t0, t1;
         if (tvray_intersect_box(o, d, s.box_min, bmax, &t0, &t1)) {
           double t_entry = std::fmax(t0, 0.0);
-          row_bound_hits[py] += tvray_composite_interval(&hv, table, &s, o, d, t_entry, t_entry, t1, &k_next, &acc,
-                                                         &samples) == TVRAY_RAY_BOUND_HIT;
+          ray_shade.t_exit = t1;
+          row_bound_hits[py] += tvray_composite_interval(&hv, table, &ray_shade, o, d, t_entry, t_entry, t1, &k_next,
+                                                         &acc, &samples) == TVRAY_RAY_BOUND_HIT;
         }
         float* out = &img.rgba[(size_t(py) * img.width + px) * 4];
         out[0] = float(acc.r);

@@ -12,6 +12,7 @@
 #include "kernels/tvray_skip_method.h"
 #include "tvray/error.hpp"
 #include "tvray/ess.hpp"
+#include "tvray/preintegration.hpp"
 #include "tvray/renderer.hpp"
 
 namespace tvray {
@@ -170,6 +171,11 @@ struct Renderer::Impl {
   cl::Buffer tf_buffer;
   int tf_size = 0;
   Material material;  // the transfer function's lighting
+  TransferFunction tf;  // for the pre-integrated table
+  // The pre-integrated table of `tf` (kernels/preintegrate.cl) and what it was built for.
+  cl::Buffer preint_prefix, preint_table;
+  bool preint_valid = false;
+  double preint_density = 0, preint_exponent = 0;
   cl::Buffer image_buffer, samples_buffer, counts_buffer, bound_buffer;
   size_t image_capacity = 0;
   cl::Buffer stride_limits;  // bounded adaptive sampling; one byte until set
@@ -196,11 +202,48 @@ struct Renderer::Impl {
     return {cl.is_cpu() ? 32u : 16u, cl.is_cpu() ? 4u : 8u};
   }
 
-  cl::Kernel kernel(int method, int adaptive, bool lit) {
+  // Builds the pre-integrated table on the device unless it was built for
+  // this transfer function, density and exponent; returns its ms (events).
+  double preintegrate(float density, float exponent) {
+    if (preint_valid && preint_density == density && preint_exponent == exponent) return 0;
+    const int n = tf_size;
+    const std::vector<float> prefix = preintegration_prefix(tf, density);
+    cl_int err = CL_SUCCESS;
+    preint_prefix = cl::Buffer(cl.context(), CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, prefix.size() * sizeof(float),
+                               const_cast<float*>(prefix.data()), &err);
+    cl_check(err, "clCreateBuffer", "pre-integration prefix sums");
+    const uint64_t bytes = uint64_t(n) * n * 4 * sizeof(float);
+    check_fits_device(cl.info(), bytes, "the pre-integrated table");
+    if (!preint_table()) preint_table = cl.buffer(CL_MEM_READ_WRITE, bytes, "pre-integrated table");
+    cl::Kernel k = cl.kernel("preintegrate.cl", "-cl-std=CL1.2", "preintegrate_table");
+    int arg = 0;
+    set_kernel_arg(k, arg++, tf_buffer, "tf");
+    set_kernel_arg(k, arg++, preint_prefix, "prefix sums");
+    set_kernel_arg(k, arg++, cl_int(n), "n");
+    set_kernel_arg(k, arg++, cl_float(density), "density");
+    set_kernel_arg(k, arg++, cl_float(exponent), "exponent");
+    set_kernel_arg(k, arg++, preint_table, "table");
+    const size_t side = (size_t(n) + 15) / 16 * 16;
+    cl::Event ev;
+    cl_check(cl.queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(side, side), cl::NDRange(16, 16), nullptr,
+                                             &ev),
+             "clEnqueueNDRangeKernel", "preintegrate_table");
+    cl_check(ev.wait(), "clWaitForEvents", "preintegrate_table");
+    const double ms = ClContext::event_ms(ev);
+    cl.record("preintegrate_table", ms);
+    preint_valid = true;
+    preint_density = density;
+    preint_exponent = exponent;
+    return ms;
+  }
+
+  cl::Kernel kernel(int method, int adaptive, bool lit, bool preintegrated) {
     std::string opts = "-cl-std=CL1.2 -DTVRAY_SAMPLE_BATCH=" + std::to_string(sample_batch(method != TVRAY_SKIP_NONE));
     if (adaptive != TVRAY_ADAPTIVE_OFF) opts += " -DTVRAY_ADAPTIVE=" + std::to_string(adaptive);
     // A program of its own, so unshaded renders run exactly the code they did.
     if (lit) opts += " -DTVRAY_LIGHTING";
+    // The table (n x n entries, 16 MB at 1024) is read from global memory.
+    if (preintegrated) opts += " -DTVRAY_PREINTEGRATED -DTVRAY_TF_SPACE=__global";
     // Inlined on CPUs too (GPUs get it for every program, ClContext::kernel):
     // 1.1x faster renders on PoCL (docs/performance.md).
     if (cl.is_cpu()) opts += " -DTVRAY_FORCE_INLINE";
@@ -338,6 +381,10 @@ void Renderer::set_transfer_function(const TransferFunction& tf) {
   cl_check(err, "clCreateBuffer", "transfer function");
   m.tf_size = int(tf.table.size());
   m.material = tf.material;
+  m.tf = tf;
+  m.preint_valid = false;
+  if (m.preint_table() && tf.table.size() * tf.table.size() * 16 != m.preint_table.getInfo<CL_MEM_SIZE>())
+    m.preint_table = cl::Buffer();
 }
 
 Image Renderer::render(const Camera& camera, const RenderSettings& settings, FrameStats* stats,
@@ -417,9 +464,15 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   const cl_uint zero = 0;
   cl_check(m.cl.queue().enqueueWriteBuffer(m.bound_buffer, CL_TRUE, 0, sizeof zero, &zero), "clEnqueueWriteBuffer");
 
+  double preintegrate_ms = 0;
+  if (settings.preintegrated) {
+    if (adaptive != TVRAY_ADAPTIVE_OFF)
+      throw Error("--preintegrated: does not combine with --adaptive (a pre-integrated segment is one step)");
+    preintegrate_ms = m.preintegrate(p.density, p.opacity_exponent);
+  }
   const int method = skip ? skip->method : TVRAY_SKIP_NONE;
   const bool skipping = method != TVRAY_SKIP_NONE;
-  cl::Kernel k = m.kernel(method, adaptive, lit);
+  cl::Kernel k = m.kernel(method, adaptive, lit, settings.preintegrated);
   const char* kernel_name = skipping ? "render_ess" : "render_naive";
   int arg = 0;
   cl_check(k.setArg(arg++, sizeof p, &p), "clSetKernelArg", "render params");
@@ -427,7 +480,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     cl_check(k.setArg(arg++, m.volume_image), "clSetKernelArg", "volume image");
   else
     cl_check(k.setArg(arg++, m.volume_buffer), "clSetKernelArg", "volume buffer");
-  cl_check(k.setArg(arg++, m.tf_buffer), "clSetKernelArg", "tf");
+  cl_check(k.setArg(arg++, settings.preintegrated ? m.preint_table : m.tf_buffer), "clSetKernelArg", "tf");
   cl_check(k.setArg(arg++, m.image_buffer), "clSetKernelArg", "image");
   cl_check(k.setArg(arg++, m.samples_buffer), "clSetKernelArg", "samples");
   if (skipping) set_kernel_arg(k, arg++, m.counts_buffer, "per-pixel counts");
@@ -480,6 +533,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     stats->group_h = int(ly);
     stats->sample_batch = adaptive == TVRAY_ADAPTIVE_OFF ? m.sample_batch(skipping) : 1;
     stats->max_stride = p.max_stride;
+    stats->preintegrate_ms = preintegrate_ms;
     stats->samples = 0;
     for (cl_uint n : samples) stats->samples += n;
     stats->bound_hits = bound_hits;

@@ -30,7 +30,8 @@ enum class DataPrecision { Native, Bits16, Bits8 };
 // (image|buffer), structure (naive|octree|kdtree|macrocell|distmap, with its
 // default traversal), ert (early-termination opacity in (0, 1]), precision
 // (native|16|8), adaptive (off|thesis|bounded), adaptive_tolerance (>= 0),
-// adaptive_max_stride (a power of two), shade (on|off|auto). Throws
+// adaptive_max_stride (a power of two), shade (on|off|auto), preintegrated
+// (on|off). Throws
 // tvray::Error naming the configuration and the bad key or value, listing
 // the known keys.
 struct QualityConfig {
@@ -44,6 +45,7 @@ struct QualityConfig {
   std::optional<double> adaptive_tolerance;
   std::optional<int> adaptive_max_stride;
   std::optional<Shading> shade;  // changes the model: such a configuration gets a reference shaded alike
+  std::optional<bool> preintegrated;  // segments instead of point samples (same model, integrated)
 };
 QualityConfig parse_quality_config(const std::string& name);
 // --configs: a comma-separated list of names, or a JSON file holding a list
@@ -99,7 +101,8 @@ namespace tvray {
 // configuration whose PSNR against the reference reaches the target on a
 // probe (the first step, the render's camera, a small image), chosen from
 // candidates that change only what the step pipeline can render (step,
-// early termination, sampler, adaptive sampling; not the data's precision).
+// early termination, sampler, adaptive sampling, pre-integration; not the
+// data's precision).
 struct QualityAutoSpec {
   double target_psnr_db = 50;
   int probe_width = 160, probe_height = 160;
@@ -109,8 +112,9 @@ struct QualityAutoSpec {
 };
 // step x 1, 1.5, 2, 3, 4 and ert 0.95, 0.99, 0.996 (just below 1 - 1/255:
 // what early termination leaves out stays under one 8-bit level), and the
-// thesis's adaptive scan at ert 0.99 and 0.996; on a device with images and
-// a sampler not forced, each with both samplers.
+// thesis's adaptive scan at ert 0.99 and 0.996, pre-integrated segments at
+// step x 2 and 4 (ert 0.99); on a device with images and a sampler not
+// forced, each with both samplers.
 std::vector<std::string> quality_auto_candidates(bool cpu, bool image_support, SamplerKind sampler);
 
 struct QualityChoice {

@@ -64,6 +64,11 @@ struct RenderSettings {
   double adaptive_tolerance = kDefaultAdaptiveTolerance;  // of density-scaled opacity and opacity x colour
   int adaptive_max_stride = 8;                            // a power of two
   Shading shade = Shading::Auto;  // lighting with the transfer function's Material
+  // Pre-integrated segments between neighbouring samples
+  // (kernels/tvray_preintegrate.h) instead of point samples: transfer
+  // functions with features narrower than a step's value change need fewer
+  // samples. Not with adaptive sampling (a segment is one step).
+  bool preintegrated = false;
 };
 
 // Geometry of a volume in world space: centred at the origin, longest
@@ -89,6 +94,7 @@ struct FrameStats {
   // samples its compositing loop reads at once (DeveloperOptions::sample_batch_*).
   int group_w = 0, group_h = 0, sample_batch = 0;
   int max_stride = 1;  // adaptive sampling's largest stride after the cell cap (1: fixed step)
+  double preintegrate_ms = 0;  // the pre-integrated table's build before this frame (0: kept from the last)
   // Per pixel, row 0 at the top, filled if keep_pixel_counts is set before render().
   bool keep_pixel_counts = false;
   std::vector<uint32_t> pixel_samples, pixel_visited, pixel_empty_boxes, pixel_filled_boxes;
