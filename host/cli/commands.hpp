@@ -25,6 +25,11 @@ struct DeviceOptions {
   ClContext context() const { return ClContext(selector(), developer_options()); }
 };
 
+// SIGINT/SIGTERM recorded instead of ending the process (host/cli/interrupt.cpp);
+// interrupt_signal() is the signal caught, 0 if none.
+void catch_interrupts();
+int interrupt_signal();
+
 // `tvray generate NAME ...`: writes generated data sets (raw + JSON sidecar).
 class GenerateCommand {
  public:

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -157,6 +158,7 @@ Camera make_camera(const RenderOptions& o, const Volume& first) {
 }
 
 int run_render(RenderOptions& o) {
+  catch_interrupts();  // from here a Ctrl-C finishes the frame in progress
   if (o.quality != "default" && o.quality != "auto")
     throw Error("--quality: expected default or auto, got '" + o.quality + "'");
   int w = 0, h = 0;
@@ -234,6 +236,7 @@ int run_render(RenderOptions& o) {
                  quality_config.c_str(), choice.psnr_db, qa.probe_width, qa.probe_height, qa.target_psnr_db,
                  choice.reached ? "" : ", not reached by any candidate: the most accurate taken", choice.render_ms);
   }
+  po.stop_requested = [] { return interrupt_signal() != 0; };
   StepPipeline pipeline(cl, series, todo, tf, o.settings, po);
   const EssConfig& ess_config = pipeline.structure();
   if (o.ess.view == "boxes" && ess_config.structure == Structure::Naive)
@@ -308,6 +311,13 @@ int run_render(RenderOptions& o) {
       std::fprintf(stderr, "tvray: warning: step %d: %llu rays hit the per-ray sample bound\n", t.step,
                    (unsigned long long)st.bound_hits);
     ++rendered;
+  }
+  if (pipeline.stopped()) {
+    progress.finish();
+    const int sig = interrupt_signal();
+    std::fprintf(stderr, "tvray: interrupted (%s) after frame %d of %d; rerun to resume\n",
+                 sig == SIGTERM ? "SIGTERM" : "SIGINT", kept + rendered, series.step_count());
+    return 128 + sig;
   }
   progress.update(int(todo.size()), "done");
   progress.finish();

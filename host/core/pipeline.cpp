@@ -49,6 +49,7 @@ struct StepPipeline::Impl {
   std::future<void> pending;  // the read and upload of steps[position + 1]
   size_t position = 0;        // steps[position - 1] is current once next() has run
   bool current = false, finished = true;
+  bool stopped = false;  // stop_requested ended the series with steps left
   Clock::time_point step_start;
   StepTimes times;
   BuildReport build;
@@ -161,6 +162,11 @@ struct StepPipeline::Impl {
       current = false;
       return false;
     }
+    if (options.stop_requested && options.stop_requested()) {
+      current = false;
+      stopped = true;
+      return false;  // a prefetched step is dropped; the destructor waits for its read
+    }
     const size_t p = position++;
     step_start = Clock::now();
     times = StepTimes{};
@@ -236,6 +242,8 @@ StepPipeline::StepPipeline(ClContext& cl, const VolumeSeries& series, std::vecto
 StepPipeline::~StepPipeline() = default;
 
 bool StepPipeline::next() { return impl_->advance(); }
+
+bool StepPipeline::stopped() const { return impl_->stopped; }
 
 int StepPipeline::index() const {
   if (!impl_->current) throw Error("StepPipeline: no current step (call next() first)");

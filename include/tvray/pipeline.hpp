@@ -6,6 +6,7 @@
 // works, a second host thread reads the next step's file and a second queue
 // uploads it (non-blocking, from pinned host memory on GPUs) into the other
 // of two device volumes, allocated once per series.
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -38,6 +39,11 @@ struct PipelineOptions {
   int cell_size = 8;
   bool grid = false;     // build and classify the emptiness grid even for naive (`tvray info`)
   bool prefetch = true;  // overlap the next step's read and upload with this step's work
+  // Asked before each step starts: true ends the series there, after the
+  // step before has been finished (next() returns false, stopped() says
+  // why). The CLI answers it from its SIGINT flag; the core installs no
+  // signal handler.
+  std::function<bool()> stop_requested;
 };
 
 class StepPipeline {
@@ -52,8 +58,11 @@ class StepPipeline {
   // step current: waits for its read and upload, starts the ones after it,
   // binds it to the renderer and builds the grid and the structure. false
   // when no step is left. A step whose file fails throws here, after every
-  // step before it has been processed.
+  // step before it has been processed. Also false once
+  // PipelineOptions::stop_requested says so, with steps left.
   bool next();
+  // Whether next() ended the series early because stop_requested said so.
+  bool stopped() const;
   // The current step: its series index, host voxels and the renderer's view.
   int index() const;
   const Volume& volume() const;
