@@ -4,6 +4,7 @@
 // never see a truncated image.
 #include "tvray/image_io.hpp"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -311,6 +312,44 @@ void ensure_output_folder(const std::string& path) {
   if (!f) throw Error("output folder '" + folder + "' is not writable: " + errno_text());
   std::fclose(f);
   std::remove(probe.c_str());
+}
+
+namespace {
+
+// The writer's process id in a temporary's name (".NAME.tmp-PID-N", the
+// folder probe ".tvray-write-probe-PID"); 0 for any other name.
+long writer_pid(const std::string& name) {
+  auto digits = [](const std::string& s) {
+    return !s.empty() && s.find_first_not_of("0123456789") == std::string::npos;
+  };
+  const std::string probe = ".tvray-write-probe-";
+  if (name.rfind(probe, 0) == 0) {
+    const std::string pid = name.substr(probe.size());
+    return digits(pid) && pid.size() < 10 ? std::stol(pid) : 0;
+  }
+  const size_t tmp = name.rfind(".tmp-");
+  if (name.empty() || name[0] != '.' || tmp == std::string::npos) return 0;
+  const std::string rest = name.substr(tmp + 5);
+  const size_t dash = rest.find('-');
+  if (dash == std::string::npos) return 0;
+  const std::string pid = rest.substr(0, dash);
+  return digits(pid) && digits(rest.substr(dash + 1)) && pid.size() < 10 ? std::stol(pid) : 0;
+}
+
+}  // namespace
+
+int remove_stale_temporaries(const std::string& folder) {
+  int removed = 0;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(folder, ec)) {
+    const long pid = writer_pid(entry.path().filename().string());
+    // Only a writer that is gone: a live one (this process, a concurrent
+    // run) is still writing its temporary.
+    if (pid <= 0 || pid == long(::getpid()) || ::kill(pid_t(pid), 0) == 0 || errno != ESRCH) continue;
+    std::error_code rm;
+    if (entry.is_regular_file(rm) && fs::remove(entry.path(), rm)) ++removed;
+  }
+  return removed;
 }
 
 }  // namespace tvray

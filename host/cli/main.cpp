@@ -201,6 +201,11 @@ int run_render(RenderOptions& o) {
   if (o.ess.view == "boxes" && !po.auto_structure && po.structure.structure == Structure::Naive)
     throw Error("--view boxes needs a --structure other than naive");
   ensure_output_folder(first_out);
+  // A killed run may have left the temporaries of the images it was writing.
+  const std::string out_folder = fs::path(first_out).parent_path().empty() ? "." : fs::path(first_out).parent_path().string();
+  if (const int stale = remove_stale_temporaries(out_folder))
+    std::fprintf(stderr, "tvray: removed %d temporary file(s) of an interrupted run from %s\n", stale,
+                 out_folder.c_str());
   o.settings.range = o.range == "auto" ? series.scan_range() : parse_range(o.range);
 
   std::string stats_path = o.stats.empty() ? (fs::path(first_out).parent_path() / "stats.jsonl").string() : o.stats;
@@ -306,7 +311,10 @@ int run_render(RenderOptions& o) {
       rec["filled_per_occupied"] = br.kd_stats.filled_per_occupied();
       rec["local_rebuilds"] = br.kd_stats.local_rebuilds;
     }
-    stats_out << rec.dump() << "\n" << std::flush;
+    // One write per record, so a killed run leaves whole lines only.
+    const std::string record = rec.dump() + "\n";
+    stats_out.write(record.data(), std::streamsize(record.size()));
+    stats_out.flush();
     if (st.bound_hits > 0)
       std::fprintf(stderr, "tvray: warning: step %d: %llu rays hit the per-ray sample bound\n", t.step,
                    (unsigned long long)st.bound_hits);

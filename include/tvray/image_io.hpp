@@ -31,6 +31,11 @@ void write_image(const Image& image, const std::string& path, const float backgr
 // The JSON sidecar of a .raw image: "frame_0001.raw" -> "frame_0001.json".
 std::string raw_sidecar_path(const std::string& raw_path);
 
+// Removes from `folder` the temporaries of write_image and
+// ensure_output_folder whose writing process no longer exists (a run killed
+// mid-write leaves them); returns how many. Never touches finished images.
+int remove_stale_temporaries(const std::string& folder);
+
 // Checks before a batch starts that `path`'s folder exists (creating it) and
 // is writable; throws tvray::Error naming the folder otherwise.
 void ensure_output_folder(const std::string& path);

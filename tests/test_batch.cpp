@@ -1,0 +1,258 @@
+// Batches that stop early and long ones: `tvray render` of a series killed
+// with SIGKILL at random points leaves only whole frames and a rerun renders
+// exactly the missing ones; SIGINT and SIGTERM finish the frame in progress,
+// say so and exit 128 + signal.
+#include <catch2/catch.hpp>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <set>
+#include <thread>
+
+#include "cli_test_util.hpp"
+
+namespace fs = std::filesystem;
+using namespace tvray::test;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr int kSteps = 80;
+
+// 80 steps of a 16^3 moving sphere, written once per run.
+const std::string& sphere_series() {
+  static const std::string path = [] {
+    const std::string p = tmp("sphere_16x16x16x80_uint8.raw");
+    const Run r = run_tvray("generate moving-sphere --dims 16,16,16 --steps " + std::to_string(kSteps) + " --out " + p);
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    return p;
+  }();
+  return path;
+}
+
+std::vector<std::string> render_args(const std::string& series, const std::string& dir, const std::string& stats) {
+  return {"render", series, "--size", "32x32", "--out", dir + "/frame_####.png", "--stats", stats, "--no-progress"};
+}
+
+std::string frame_name(int step) {
+  char name[32];
+  std::snprintf(name, sizeof name, "frame_%04d.png", step);
+  return name;
+}
+
+// The JSON records of a stats file; every line must be whole.
+std::vector<nlohmann::json> stats_records(const std::string& path) {
+  std::vector<nlohmann::json> records;
+  const std::string text = slurp(path);
+  INFO(path);
+  CHECK((text.empty() || text.back() == '\n'));
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    INFO("line: " << line);
+    nlohmann::json rec;
+    CHECK_NOTHROW(rec = nlohmann::json::parse(line));
+    records.push_back(rec);
+  }
+  return records;
+}
+
+// Every uninterrupted frame, rendered once per run into ref/, and how long
+// the run took to its first frame and per frame after it.
+struct Reference {
+  std::string dir;
+  std::map<std::string, std::string> frames;  // name -> bytes
+  double first_frame_s = 0, per_frame_s = 0;
+};
+
+const Reference& reference() {
+  static const Reference ref = [] {
+    Reference r;
+    r.dir = tmp("ref");
+    fs::remove_all(r.dir);
+    {  // builds the kernels into PoCL's cache first, so the timings are of runs as the kills see them
+      const std::string warm = tmp("warm-up");
+      fs::remove_all(warm);
+      const Run w = run_tvray("render " + sphere_series() + " --time 0:1 --size 32x32 --no-progress --out " + warm +
+                          "/frame_####.png");
+      INFO(w.err);
+      REQUIRE(w.status == 0);
+    }
+    const Clock::time_point start = Clock::now();
+    Child child(render_args(sphere_series(), r.dir, tmp("ref_stats.jsonl")), tmp("ref_log.txt"));
+    const std::string first = r.dir + "/" + frame_name(0);
+    while (!child.done() && !fs::exists(first)) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    const Clock::time_point first_at = Clock::now();
+    INFO(child.output());
+    REQUIRE(child.wait() == 0);
+    const Clock::time_point end = Clock::now();
+    r.first_frame_s = std::chrono::duration<double>(first_at - start).count();
+    r.per_frame_s = std::chrono::duration<double>(end - first_at).count() / (kSteps - 1);
+    for (int i = 0; i < kSteps; ++i) r.frames[frame_name(i)] = slurp(r.dir + "/" + frame_name(i));
+    REQUIRE(r.frames.size() == size_t(kSteps));
+    for (const auto& f : r.frames) REQUIRE(!f.second.empty());
+    return r;
+  }();
+  return ref;
+}
+
+// A temporary of write_image (".frame_0003.png.tmp-PID-N") or the output
+// folder's write probe (".tvray-write-probe-PID") of one of `pids`.
+bool is_temporary_of(const std::string& name, long pid) {
+  const std::string p = std::to_string(pid);
+  if (name == ".tvray-write-probe-" + p) return true;
+  const size_t at = name.find(".tmp-" + p + "-");
+  return !name.empty() && name[0] == '.' && at != std::string::npos &&
+         name.find_first_not_of("0123456789", at + 6 + p.size()) == std::string::npos;
+}
+
+bool is_temporary_of(const std::string& name, const std::set<long>& pids) {
+  for (long pid : pids)
+    if (is_temporary_of(name, pid)) return true;
+  return false;
+}
+
+struct FolderState {
+  std::set<std::string> frames;       // finished frames, each bitwise the reference's
+  std::vector<std::string> hidden;    // names starting with '.'
+};
+
+// Every visible file of `dir` must be a finished frame equal to the
+// reference's: a truncated or half-written one differs from it.
+FolderState check_folder(const std::string& dir) {
+  FolderState st;
+  const Reference& ref = reference();
+  if (!fs::exists(dir)) return st;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    const std::string name = entry.path().filename().string();
+    if (name[0] == '.') {
+      st.hidden.push_back(name);
+      continue;
+    }
+    INFO(dir << "/" << name);
+    const auto it = ref.frames.find(name);
+    REQUIRE(it != ref.frames.end());
+    CHECK(slurp(entry.path().string()) == it->second);
+    st.frames.insert(name);
+  }
+  return st;
+}
+
+}  // namespace
+
+TEST_CASE("SIGKILL at random points leaves whole frames only, and a rerun renders exactly the missing ones",
+          "[batch][kill]") {
+  const Reference& ref = reference();
+  const std::string dir = tmp("killed"), stats = tmp("killed_stats.jsonl");
+  fs::remove_all(dir);
+  fs::remove(stats);
+  // Kill points from the start up to three frames past the first one, so
+  // kills land in start-up, in rendering and in writing, and 20 kills leave
+  // frames to do.
+  std::mt19937 rng(Catch::rngSeed());
+  std::uniform_real_distribution<double> delay(0.0, ref.first_frame_s + 3 * ref.per_frame_s);
+  int kills = 0, attempts = 0, mid_write = 0;
+  std::set<std::string> frames;
+  std::set<long> killed;  // their temporaries may stay until a run gets as far as removing them
+  while (kills < 20 && attempts++ < 60) {
+    const double d = delay(rng);
+    Child child(render_args(sphere_series(), dir, stats), tmp("killed_log.txt"));
+    const Clock::time_point start = Clock::now();
+    while (!child.done() && std::chrono::duration<double>(Clock::now() - start).count() < d)
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    long pid = 0;
+    if (!child.done()) {
+      pid = child.pid();
+      killed.insert(pid);
+      child.signal(SIGKILL);
+      INFO(child.output());
+      REQUIRE(child.wait() == 128 + SIGKILL);
+      ++kills;
+    } else {
+      INFO(child.output());
+      REQUIRE(child.status() == 0);  // it finished before the kill
+    }
+    INFO("kill " << kills << " after " << d << " s");
+    const FolderState st = check_folder(dir);
+    // Frames only appear: a resumed run never removes or rewrites one.
+    for (const std::string& f : frames) CHECK(st.frames.count(f) == 1);
+    frames = st.frames;
+    // A kill inside an image write leaves that write's temporary; any
+    // other hidden file would be a mistake.
+    bool left_temporary = false;
+    for (const std::string& h : st.hidden) {
+      INFO(h);
+      CHECK(is_temporary_of(h, killed));
+      left_temporary = left_temporary || (is_temporary_of(h, pid) && h.find(".tmp-") != std::string::npos);
+    }
+    mid_write += left_temporary;
+    // The stats file holds whole records only, each for a finished frame.
+    for (const nlohmann::json& rec : stats_records(stats))
+      CHECK(st.frames.count(fs::path(rec.at("output").get<std::string>()).filename().string()) == 1);
+  }
+  REQUIRE(kills == 20);
+  std::printf("test_batch: %d kills (%d inside an image write), %zu of %d frames written before the rerun\n", kills,
+              mid_write, frames.size(), kSteps);
+  REQUIRE(frames.size() < size_t(kSteps));
+
+  // The rerun, without --force, renders exactly the missing frames.
+  std::set<std::string> missing;
+  for (int i = 0; i < kSteps; ++i)
+    if (!frames.count(frame_name(i))) missing.insert(frame_name(i));
+  const std::string rerun_stats = tmp("rerun_stats.jsonl");
+  fs::remove(rerun_stats);
+  Child rerun(render_args(sphere_series(), dir, rerun_stats), tmp("rerun_log.txt"));
+  const int status = rerun.wait();
+  const std::string log = rerun.output();
+  INFO(log);
+  REQUIRE(status == 0);
+  std::set<std::string> rendered;
+  for (const nlohmann::json& rec : stats_records(rerun_stats))
+    rendered.insert(fs::path(rec.at("output").get<std::string>()).filename().string());
+  CHECK(rendered == missing);
+  CHECK_THAT(log, Catch::Contains(std::to_string(missing.size()) + " image(s) written, " +
+                                  std::to_string(kSteps - missing.size()) + " kept"));
+  const FolderState done = check_folder(dir);
+  CHECK(done.frames.size() == size_t(kSteps));
+  CHECK(done.hidden.empty());  // the killed runs' temporaries are gone
+}
+
+TEST_CASE("SIGINT and SIGTERM finish the frame in progress, say so and exit 128 + signal; a rerun resumes",
+          "[batch][sigint]") {
+  const Reference& ref = reference();
+  const int sig = GENERATE(SIGINT, SIGTERM);
+  const std::string name = sig == SIGINT ? "SIGINT" : "SIGTERM";
+  INFO(name);
+  const std::string dir = tmp("interrupted"), stats = tmp("interrupted_stats.jsonl");
+  fs::remove_all(dir);
+  fs::remove(stats);
+  Child child(render_args(sphere_series(), dir, stats), tmp("interrupted_log.txt"));
+  // Interrupted once the first frame is written, well before the last.
+  while (!child.done() && !fs::exists(dir + "/" + frame_name(0)))
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  child.signal(sig);
+  const int status = child.wait();
+  const std::string log = child.output();
+  INFO(log);
+  CHECK(status == 128 + sig);
+  const FolderState st = check_folder(dir);
+  CHECK(st.hidden.empty());
+  CHECK(st.frames.size() >= 1);
+  CHECK(st.frames.size() < size_t(kSteps));
+  CHECK(count_lines(log) == 1);
+  CHECK(log == "tvray: interrupted (" + name + ") after frame " + std::to_string(st.frames.size()) + " of " +
+                   std::to_string(kSteps) + "; rerun to resume\n");
+  CHECK(stats_records(stats).size() == st.frames.size());  // every finished frame has its record
+
+  Child rerun(render_args(sphere_series(), dir, stats), tmp("interrupted_rerun_log.txt"));
+  CHECK(rerun.wait() == 0);
+  CHECK(check_folder(dir).frames.size() == size_t(kSteps));
+  CHECK(stats_records(stats).size() == size_t(kSteps));
+  (void)ref;
+}
