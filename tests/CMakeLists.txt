@@ -16,7 +16,7 @@ foreach(src IN LISTS TVRAY_TEST_SOURCES)
     TVRAY_BINARY="$<TARGET_FILE:tvray>"
     TVRAY_TEST_TMP="${CMAKE_BINARY_DIR}/test-tmp/${name}"
     TVRAY_TEST_FAILURES="${CMAKE_BINARY_DIR}/test-failures")
-  if(name STREQUAL "test_cli" OR name STREQUAL "test_batch")
+  if(name STREQUAL "test_cli" OR name STREQUAL "test_batch" OR name STREQUAL "test_device_limits")
     add_dependencies(${name} tvray)
   endif()
   file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/test-tmp/${name})

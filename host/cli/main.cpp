@@ -260,6 +260,8 @@ int run_render(RenderOptions& o) {
     st.keep_pixel_counts = o.ess.view != "image";
     const Camera cam = o.orbit_step != 0 ? base_camera.orbited(o.orbit_step * i) : base_camera;
     Image img = pipeline.render(cam, o.settings, &st);
+    if (rendered == 0 && !pipeline.renderer().fallback().empty())
+      std::fprintf(stderr, "tvray: note: %s\n", pipeline.renderer().fallback().c_str());
     if (o.ess.view != "image") {
       // Heat is white at the lattice samples of the box's diagonal, the same for every structure.
       const VolumeBox b = volume_box(vol.dims, vol.spacing);

@@ -102,10 +102,15 @@ void KdTree::build(const cl::Buffer& occupied, const cl::Buffer& summed, const D
     const uint64_t bytes =
         uint64_t(slots) * (l == KdLayout::Box8 ? sizeof(tvray_kd_node_box8) : sizeof(tvray_kd_node_compact2));
     const int bit = l == KdLayout::Box8 ? TVRAY_KD_LAYOUT_BOX8 : TVRAY_KD_LAYOUT_COMPACT2;
-    if ((bits & bit) && bytes > cl_.info().max_alloc)
-      throw Error("kd-tree: " + std::to_string(bytes) + " bytes of " + kd_layout_name(l) + " nodes for max depth " +
-                  std::to_string(max_depth) + " exceed the device's largest buffer (" +
-                  std::to_string(cl_.info().max_alloc) + " bytes)");
+    if ((bits & bit) && bytes > cl_.info().max_alloc) {
+      const uint64_t node = bytes / slots;
+      int fits = max_depth;
+      while (fits > 0 && uint64_t(tvray_kd_slot_count(fits)) * node > cl_.info().max_alloc) --fits;
+      throw Error("kd-tree: " + human_bytes(bytes) + " of " + kd_layout_name(l) + " nodes for max depth " +
+                  std::to_string(max_depth) + " exceed the largest allocation of device '" + cl_.info().name +
+                  "', " + human_bytes(cl_.info().max_alloc) +
+                  (fits > 0 ? " (--max-depth " + std::to_string(fits) + " fits)" : std::string()));
+    }
   }
   ensure_nodes(current_, slots, bits);
   built_ = false;

@@ -84,12 +84,25 @@ const char* cl_error_name(cl_int code) {
   }
 }
 
+bool is_out_of_memory(cl_int code) {
+  return code == CL_MEM_OBJECT_ALLOCATION_FAILURE || code == CL_OUT_OF_RESOURCES || code == CL_INVALID_IMAGE_SIZE;
+}
+
 void cl_check(cl_int code, const char* call, const std::string& detail) {
   if (code == CL_SUCCESS) return;
   std::ostringstream msg;
   msg << call << " failed: " << cl_error_name(code) << " (" << code << ")";
   if (!detail.empty()) msg << ": " << detail;
+  if (is_out_of_memory(code))
+    msg << " (the device ran out of memory or resources: a smaller --size, volume, --max-depth or a larger "
+           "--cell-size needs less)";
   throw Error(msg.str());
+}
+
+std::string human_bytes(uint64_t bytes) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%llu bytes (%.1f MiB)", (unsigned long long)bytes, bytes / 1048576.0);
+  return buf;
 }
 
 namespace {
@@ -135,6 +148,11 @@ std::vector<Found> enumerate() {
       f.info.global_mem = dev.getInfo<CL_DEVICE_GLOBAL_MEM_SIZE>();
       f.info.max_alloc = dev.getInfo<CL_DEVICE_MAX_MEM_ALLOC_SIZE>();
       f.info.image_support = dev.getInfo<CL_DEVICE_IMAGE_SUPPORT>() != 0;
+      if (f.info.image_support) {
+        f.info.image3d_max[0] = dev.getInfo<CL_DEVICE_IMAGE3D_MAX_WIDTH>();
+        f.info.image3d_max[1] = dev.getInfo<CL_DEVICE_IMAGE3D_MAX_HEIGHT>();
+        f.info.image3d_max[2] = dev.getInfo<CL_DEVICE_IMAGE3D_MAX_DEPTH>();
+      }
       f.info.compute_units = dev.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>();
       found.push_back(f);
     }
@@ -308,6 +326,15 @@ ClContext::Allocations ClContext::live_allocations() const {
 }
 
 cl::Buffer ClContext::buffer(cl_mem_flags flags, size_t bytes, const char* what) {
+  if (bytes > info_.max_alloc)
+    throw Error(std::string(what) + ": " + human_bytes(bytes) + " exceed the largest allocation of device '" +
+                info_.name + "', " + human_bytes(info_.max_alloc));
+  // A sure failure, said before the driver (which may allocate lazily)
+  // fails at some later enqueue; other processes' memory is not counted.
+  const int64_t held = live_allocations().bytes;
+  if (uint64_t(held) + bytes > info_.global_mem)
+    throw Error(std::string(what) + ": " + human_bytes(bytes) + " do not fit beside the " + human_bytes(uint64_t(held)) +
+                " tvray holds on device '" + info_.name + "' (" + human_bytes(info_.global_mem) + " of global memory)");
   cl_int err = CL_SUCCESS;
   cl::Buffer b(context_, flags, bytes, nullptr, &err);
   cl_check(err, "clCreateBuffer", what);

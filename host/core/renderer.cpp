@@ -140,12 +140,6 @@ void copy3(float dst[3], const double src[3]) {
   for (int a = 0; a < 3; ++a) dst[a] = float(src[a]);
 }
 
-std::string human_bytes(uint64_t b) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%llu bytes (%.1f MiB)", (unsigned long long)b, b / 1048576.0);
-  return buf;
-}
-
 }  // namespace
 
 void check_fits_device(const DeviceInfo& device, uint64_t bytes, const std::string& source) {
@@ -175,6 +169,7 @@ struct Renderer::Impl {
   cl::Buffer stride_limits;  // bounded adaptive sampling; one byte until set
   Dims stride_cells{0, 0, 0};
   int stride_cell_size = 0;
+  std::string fallback;  // why the last upload took the buffer sampler instead of the image one
 
   Impl(ClContext& c, SamplerKind s, VolumeLayout l) : cl(c), requested(s), layout_requested(l) {}
 
@@ -227,6 +222,7 @@ Renderer::Renderer(ClContext& cl, SamplerKind sampler, VolumeLayout layout)
 Renderer::~Renderer() = default;
 
 SamplerKind Renderer::sampler() const { return impl_->active; }
+const std::string& Renderer::fallback() const { return impl_->fallback; }
 VolumeLayout Renderer::layout() const { return impl_->layout; }
 
 double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
@@ -241,23 +237,34 @@ double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
   m.active = m.requested;
   if (m.active == SamplerKind::Auto)
     m.active = (!m.cl.is_cpu() && m.cl.info().image_support) ? SamplerKind::Image : SamplerKind::Buffer;
+  // A volume the device cannot hold as a 3-D image is rendered by the
+  // buffer sampler (the same image to within the samplers' difference,
+  // docs/quality.md), and fallback() says why.
+  m.fallback.clear();
+  const auto fall_back = [&](const std::string& why) {
+    m.fallback = volume.source + ": " + why + ": rendering with the buffer sampler";
+    m.active = SamplerKind::Buffer;
+    m.volume_image = cl::Image3D();
+  };
   if (m.active == SamplerKind::Image) {
-    size_t mw = m.cl.device().getInfo<CL_DEVICE_IMAGE3D_MAX_WIDTH>();
-    size_t mh = m.cl.device().getInfo<CL_DEVICE_IMAGE3D_MAX_HEIGHT>();
-    size_t md = m.cl.device().getInfo<CL_DEVICE_IMAGE3D_MAX_DEPTH>();
-    if (volume.dims.x > mw || volume.dims.y > mh || volume.dims.z > md) {
-      if (m.requested == SamplerKind::Image)
-        throw Error(volume.source + ": " + to_string(volume.dims) + " exceeds the device's 3-D image limit " +
-                    std::to_string(mw) + "x" + std::to_string(mh) + "x" + std::to_string(md) +
-                    " (use --sampler buffer)");
-      m.active = SamplerKind::Buffer;
-    }
+    const DeviceInfo& d = m.cl.info();
+    const ClContext::Allocations live = m.cl.live_allocations();
+    if (volume.dims.x > d.image3d_max[0] || volume.dims.y > d.image3d_max[1] || volume.dims.z > d.image3d_max[2])
+      fall_back(to_string(volume.dims) + " voxels exceed the 3-D image limit " + std::to_string(d.image3d_max[0]) +
+                "x" + std::to_string(d.image3d_max[1]) + "x" + std::to_string(d.image3d_max[2]) + " of device '" +
+                d.name + "'");
+    else if (!(m.volume_image() && m.have_volume && m.dims.x == volume.dims.x && m.dims.y == volume.dims.y &&
+               m.dims.z == volume.dims.z && m.type == volume.type) &&
+             uint64_t(live.bytes) + voxel_bytes > d.global_mem)
+      fall_back("its 3-D image copy of " + human_bytes(voxel_bytes) + " does not fit beside the " +
+                human_bytes(uint64_t(live.bytes)) + " tvray holds on device '" + d.name + "' (" +
+                human_bytes(d.global_mem) + " of global memory)");
   }
-  const VolumeLayout layout = m.active == SamplerKind::Image ? VolumeLayout::Linear : m.layout_requested;
+  VolumeLayout layout = m.active == SamplerKind::Image ? VolumeLayout::Linear : m.layout_requested;
   if (on_device && layout == VolumeLayout::Bricked && volume.bytes.size() != voxel_bytes)
     throw Error(volume.source + ": the bricked layout needs the step's voxels on the host");
   // Allocations are kept while a series keeps its dims and type.
-  const bool same_shape = m.have_volume && m.dims.x == volume.dims.x && m.dims.y == volume.dims.y &&
+  bool same_shape = m.have_volume && m.dims.x == volume.dims.x && m.dims.y == volume.dims.y &&
                           m.dims.z == volume.dims.z && m.type == volume.type && m.layout == layout;
 
   cl_int err = CL_SUCCESS;
@@ -275,22 +282,38 @@ double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
       if (volume.type == VoxelType::Int16) format.image_channel_data_type = CL_SNORM_INT16;
       m.volume_image = cl::Image3D(m.cl.context(), CL_MEM_READ_ONLY, format, volume.dims.x, volume.dims.y,
                                    volume.dims.z, 0, 0, nullptr, &err);
-      cl_check(err, "clCreateImage", volume.source + " (" + human_bytes(voxel_bytes) + ")");
-      m.cl.track(m.volume_image, voxel_bytes);
+      if (!is_out_of_memory(err)) {
+        cl_check(err, "clCreateImage", volume.source + " (" + human_bytes(voxel_bytes) + ")");
+        m.cl.track(m.volume_image, voxel_bytes);
+      }
     }
-    if (on_device) {  // a device-side copy: the step crossed the bus once
+    // Drivers may allocate lazily, so the first copy can be where memory runs out.
+    if (err == CL_SUCCESS && on_device) {  // a device-side copy: the step crossed the bus once
       err = m.cl.queue().enqueueCopyBufferToImage(*on_device, m.volume_image, 0, {0, 0, 0},
                                                   {volume.dims.x, volume.dims.y, volume.dims.z}, nullptr, &ev);
-      cl_check(err, "clEnqueueCopyBufferToImage", volume.source);
-      cl_check(ev.wait(), "clWaitForEvents", volume.source);
-    } else {
+      if (!is_out_of_memory(err)) cl_check(err, "clEnqueueCopyBufferToImage", volume.source);
+      if (err == CL_SUCCESS) err = ev.wait();
+      if (!is_out_of_memory(err)) cl_check(err, "clWaitForEvents", volume.source);
+    } else if (err == CL_SUCCESS) {
       err = m.cl.queue().enqueueWriteImage(m.volume_image, CL_TRUE, {0, 0, 0},
                                            {volume.dims.x, volume.dims.y, volume.dims.z}, 0, 0,
                                            const_cast<uint8_t*>(volume.bytes.data()), nullptr, &ev);
-      cl_check(err, "clEnqueueWriteImage", volume.source);
+      if (!is_out_of_memory(err)) cl_check(err, "clEnqueueWriteImage", volume.source);
     }
-    ms = ClContext::event_ms(ev);
-    m.volume_buffer = cl::Buffer();
+    if (err == CL_SUCCESS) {
+      ms = ClContext::event_ms(ev);
+      m.volume_buffer = cl::Buffer();
+    } else {
+      fall_back(std::string("the device could not allocate its 3-D image of ") + human_bytes(voxel_bytes) + " (" +
+                cl_error_name(err) + ")");
+      layout = m.layout = m.layout_requested;
+      same_shape = false;
+      if (on_device && layout == VolumeLayout::Bricked && volume.bytes.size() != voxel_bytes)
+        throw Error(volume.source + ": the bricked layout needs the step's voxels on the host");
+    }
+  }
+  if (m.active == SamplerKind::Image) {
+    // uploaded above
   } else if (on_device && layout == VolumeLayout::Linear) {
     m.volume_buffer = *on_device;  // shared, not copied
   } else {
@@ -302,8 +325,7 @@ double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
     const uint8_t* data = bricked.empty() ? volume.bytes.data() : bricked.data();
     const size_t size = bricked.empty() ? bytes : bricked.size();
     if (!same_shape || !m.owns_buffer) {
-      m.volume_buffer = cl::Buffer(m.cl.context(), CL_MEM_READ_ONLY, size, nullptr, &err);
-      cl_check(err, "clCreateBuffer", volume.source + " (" + human_bytes(size) + ")");
+      m.volume_buffer = m.cl.buffer(CL_MEM_READ_ONLY, size, (volume.source + " (" + human_bytes(size) + ")").c_str());
     }
     err = m.cl.queue().enqueueWriteBuffer(m.volume_buffer, CL_TRUE, 0, size, data, nullptr, &ev);
     cl_check(err, "clEnqueueWriteBuffer", volume.source);
@@ -320,10 +342,9 @@ void Renderer::set_stride_limits(const std::vector<uint8_t>& limits, const Dims&
   Impl& m = *impl_;
   if (limits.size() != cells.count() || limits.empty() || cell_size < 1)
     throw Error("stride limits: " + std::to_string(limits.size()) + " limits for " + to_string(cells) + " cells");
-  cl_int err = CL_SUCCESS;
-  m.stride_limits = cl::Buffer(m.cl.context(), CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, limits.size(),
-                               const_cast<uint8_t*>(limits.data()), &err);
-  cl_check(err, "clCreateBuffer", "stride limits");
+  m.stride_limits = m.cl.buffer(CL_MEM_READ_ONLY, limits.size(), "stride limits");
+  cl_check(m.cl.queue().enqueueWriteBuffer(m.stride_limits, CL_TRUE, 0, limits.size(), limits.data()),
+           "clEnqueueWriteBuffer", "stride limits");
   m.stride_cells = cells;
   m.stride_cell_size = cell_size;
 }
@@ -331,11 +352,10 @@ void Renderer::set_stride_limits(const std::vector<uint8_t>& limits, const Dims&
 void Renderer::set_transfer_function(const TransferFunction& tf) {
   Impl& m = *impl_;
   if (tf.table.empty()) throw Error("transfer function '" + tf.name + "' has an empty table");
-  cl_int err = CL_SUCCESS;
   const size_t bytes = tf.table.size() * sizeof(tf.table[0]);
-  m.tf_buffer = cl::Buffer(m.cl.context(), CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes,
-                           const_cast<std::array<float, 4>*>(tf.table.data()), &err);
-  cl_check(err, "clCreateBuffer", "transfer function");
+  m.tf_buffer = m.cl.buffer(CL_MEM_READ_ONLY, bytes, "transfer function");
+  cl_check(m.cl.queue().enqueueWriteBuffer(m.tf_buffer, CL_TRUE, 0, bytes, tf.table.data()), "clEnqueueWriteBuffer",
+           "transfer function");
   m.tf_size = int(tf.table.size());
   m.material = tf.material;
 }
@@ -397,22 +417,25 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   const size_t pixels = size_t(settings.width) * settings.height;
   cl_int err = CL_SUCCESS;
   if (!m.stride_limits()) {  // a valid argument for the modes that never read it
-    uint8_t one = 1;
-    void* host = &one;
-    m.stride_limits = cl::Buffer(m.cl.context(), CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, size_t(1), host, &err);
-    cl_check(err, "clCreateBuffer", "stride limits");
+    const uint8_t one = 1;
+    m.stride_limits = m.cl.buffer(CL_MEM_READ_ONLY, 1, "stride limits");
+    cl_check(m.cl.queue().enqueueWriteBuffer(m.stride_limits, CL_TRUE, 0, 1, &one), "clEnqueueWriteBuffer",
+             "stride limits");
   }
   if (pixels > m.image_capacity) {
-    m.image_buffer = cl::Buffer(m.cl.context(), CL_MEM_WRITE_ONLY, pixels * 4 * sizeof(float), nullptr, &err);
-    cl_check(err, "clCreateBuffer", "image");
-    m.samples_buffer = cl::Buffer(m.cl.context(), CL_MEM_WRITE_ONLY, pixels * sizeof(cl_uint), nullptr, &err);
-    cl_check(err, "clCreateBuffer", "samples");
+    // The per-pixel counts are the largest of the image's buffers.
+    const uint64_t largest = uint64_t(pixels) * 4 * sizeof(cl_uint);
+    if (largest > m.cl.info().max_alloc)
+      throw Error("--size " + std::to_string(settings.width) + "x" + std::to_string(settings.height) + ": the image's " +
+                  "per-pixel buffers need " + human_bytes(largest) + " each but device '" + m.cl.info().name +
+                  "' allows at most " + human_bytes(m.cl.info().max_alloc) + " in one allocation");
+    m.image_buffer = m.cl.buffer(CL_MEM_WRITE_ONLY, pixels * 4 * sizeof(float), "image");
+    m.samples_buffer = m.cl.buffer(CL_MEM_WRITE_ONLY, pixels * sizeof(cl_uint), "samples");
     m.counts_buffer = m.cl.buffer(CL_MEM_WRITE_ONLY, pixels * 4 * sizeof(cl_uint), "per-pixel counts");
     m.image_capacity = pixels;
   }
   if (!m.bound_buffer()) {
-    m.bound_buffer = cl::Buffer(m.cl.context(), CL_MEM_READ_WRITE, sizeof(cl_uint), nullptr, &err);
-    cl_check(err, "clCreateBuffer", "bound counter");
+    m.bound_buffer = m.cl.buffer(CL_MEM_READ_WRITE, sizeof(cl_uint), "bound counter");
   }
   const cl_uint zero = 0;
   cl_check(m.cl.queue().enqueueWriteBuffer(m.bound_buffer, CL_TRUE, 0, sizeof zero, &zero), "clEnqueueWriteBuffer");

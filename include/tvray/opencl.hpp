@@ -13,12 +13,21 @@ namespace tvray {
 
 const char* cl_error_name(cl_int code);  // "CL_OUT_OF_RESOURCES"
 // Throws tvray::Error("<call> failed: <NAME> (<code>)[: detail]") if code != CL_SUCCESS.
+// Out of device memory or resources: CL_MEM_OBJECT_ALLOCATION_FAILURE and
+// CL_OUT_OF_RESOURCES (drivers that allocate lazily report these at an
+// enqueue), and CL_INVALID_IMAGE_SIZE of an image too large to create.
+bool is_out_of_memory(cl_int code);
+// Throws tvray::Error("<call> failed: <NAME> (<code>)[: detail]") if code != CL_SUCCESS;
+// running out of device memory says so.
 void cl_check(cl_int code, const char* call, const std::string& detail = {});
+// "1048576 bytes (1.0 MiB)": the sizes in device-limit errors.
+std::string human_bytes(uint64_t bytes);
 
 struct DeviceInfo {
   int index = 0;                  // global index over all platforms, as `tvray devices` lists it
   std::string platform, name, vendor, version, type;
   uint64_t global_mem = 0, max_alloc = 0;
+  size_t image3d_max[3] = {0, 0, 0};  // CL_DEVICE_IMAGE3D_MAX_WIDTH, _HEIGHT, _DEPTH
   bool image_support = false;
   uint32_t compute_units = 0;
 };
@@ -69,6 +78,9 @@ class ClContext {
 
   // A kernel of program(file, options), and a buffer; failures name `what`.
   cl::Kernel kernel(const std::string& file, const std::string& options, const char* name);
+  // buffer() refuses, naming `what` and the sizes, an allocation larger
+  // than the device's largest one or one that would take the memory tvray
+  // holds on the device (live_allocations()) past its global memory.
   cl::Buffer buffer(cl_mem_flags flags, size_t bytes, const char* what);
   // Memory objects made by buffer() or handed to track() that the driver has
   // not released yet, and their bytes: what a long series must keep flat.

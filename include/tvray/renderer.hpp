@@ -104,6 +104,11 @@ class Renderer {
   Renderer(ClContext& cl, SamplerKind sampler = SamplerKind::Auto, VolumeLayout layout = VolumeLayout::Linear);
   ~Renderer();
   SamplerKind sampler() const;
+  // Why the last upload rendered with the buffer sampler although the image
+  // one was asked for (or chosen by auto): the volume exceeds the device's
+  // 3-D image limits, its image copy does not fit the device's memory, or
+  // the device failed to allocate it. "" when it did not fall back.
+  const std::string& fallback() const;
   VolumeLayout layout() const;  // the layout in use (Linear for images)
   // Uploads a step (replaces the previous one); returns upload ms (events).
   // With `on_device` (the step's voxels already on this device, linear, as
