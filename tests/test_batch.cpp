@@ -1,7 +1,7 @@
 // Batches that stop early and long ones: `tvray render` of a series killed
 // with SIGKILL at random points leaves only whole frames and a rerun renders
 // exactly the missing ones; SIGINT and SIGTERM finish the frame in progress,
-// say so and exit 128 + signal.
+// say so and exit 128 + signal; 1000 steps keep host and device memory flat.
 #include <catch2/catch.hpp>
 
 #include <chrono>
@@ -23,6 +23,9 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 constexpr int kSteps = 80;
+// Host memory a 1000-step run may grow by after its 10th step: allocator
+// noise. A leak of one 32x32 float image per step would be 16 MB.
+constexpr long kRssToleranceKib = 1024;
 
 // 80 steps of a 16^3 moving sphere, written once per run.
 const std::string& sphere_series() {
@@ -255,4 +258,43 @@ TEST_CASE("SIGINT and SIGTERM finish the frame in progress, say so and exit 128 
   CHECK(check_folder(dir).frames.size() == size_t(kSteps));
   CHECK(stats_records(stats).size() == size_t(kSteps));
   (void)ref;
+}
+
+TEST_CASE("1000 steps keep host RSS and device allocations flat", "[batch][memory]") {
+  const std::string series = tmp("sphere_16x16x16x1000_uint8.raw");
+  {
+    const Run r = run_tvray("generate moving-sphere --dims 16,16,16 --steps 1000 --out " + series);
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+  }
+  const std::string dir = tmp("long"), stats = tmp("long_stats.jsonl");
+  fs::remove_all(dir);
+  fs::remove(stats);
+  const Run r = run_tvray("render " + series + " --size 32x32 --out " + dir + "/frame_####.png --stats " + stats +
+                      " --no-progress");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const std::vector<nlohmann::json> records = stats_records(stats);
+  REQUIRE(records.size() == 1000);
+  // From step 10 on (the first steps allocate what the series keeps), every
+  // device allocation is made once per series: objects and bytes stay
+  // exactly equal. Host memory may move by allocator noise only.
+  const nlohmann::json& at10 = records[10];
+  const nlohmann::json& last = records.back();
+  const int64_t objects = at10.at("device_objects"), bytes = at10.at("device_bytes");
+  CHECK(objects > 0);
+  long rss_max = 0;
+  for (size_t i = 10; i < records.size(); ++i) {
+    INFO("step " << i);
+    CHECK(records[i].at("device_objects").get<int64_t>() == objects);
+    CHECK(records[i].at("device_bytes").get<int64_t>() == bytes);
+    rss_max = std::max(rss_max, records[i].at("host_rss_kib").get<long>());
+  }
+  const long rss10 = at10.at("host_rss_kib"), rss_end = last.at("host_rss_kib");
+  CHECK(rss10 > 0);
+  CHECK(rss_max - rss10 <= kRssToleranceKib);
+  std::printf("test_batch: 1000 steps: device %lld objects, %lld bytes at step 10 and %lld, %lld at step 999; "
+              "host RSS %ld KiB at step 10, %ld at step 999, at most %ld (tolerance %ld KiB)\n",
+              (long long)objects, (long long)bytes, (long long)last.at("device_objects").get<int64_t>(),
+              (long long)last.at("device_bytes").get<int64_t>(), rss10, rss_end, rss_max, kRssToleranceKib);
 }

@@ -157,6 +157,16 @@ Camera make_camera(const RenderOptions& o, const Volume& first) {
   return cam;
 }
 
+// This process's resident memory in KiB (/proc/self/status VmRSS; -1 where
+// there is none), for the stats a long series is checked with.
+long host_rss_kib() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+
 int run_render(RenderOptions& o) {
   catch_interrupts();  // from here a Ctrl-C finishes the frame in progress
   if (o.quality != "default" && o.quality != "auto")
@@ -303,6 +313,12 @@ int run_render(RenderOptions& o) {
                 {"adaptive", adaptive_name(o.settings.adaptive)},
                 {"adaptive_tolerance", o.settings.adaptive_tolerance},
                 {"max_stride", st.max_stride}};
+    // What a long series must keep flat: tvray's live device memory objects
+    // and bytes, and the process's resident memory.
+    const ClContext::Allocations live = cl.live_allocations();
+    rec["device_objects"] = live.objects;
+    rec["device_bytes"] = live.bytes;
+    rec["host_rss_kib"] = host_rss_kib();
     if (!quality_config.empty()) rec["quality_config"] = quality_config;
     const BuildReport& br = pipeline.build_report();
     if (br.has_kd_stats) {
