@@ -155,32 +155,53 @@ TEST_CASE("SIGKILL at random points leaves whole frames only, and a rerun render
   const std::string dir = tmp("killed"), stats = tmp("killed_stats.jsonl");
   fs::remove_all(dir);
   fs::remove(stats);
-  // Kill points from the start up to three frames past the first one, so
-  // kills land in start-up, in rendering and in writing, and 20 kills leave
-  // frames to do.
+  // Kill points follow the run's own progress, not the clock alone (a
+  // shared machine's start-up time varies by seconds): a third of the
+  // kills at a random time before the run's first frame, the others a
+  // random fraction of a frame's time after its first or second frame; a
+  // kill comes at the latest when the frame after that appears. So kills
+  // land in start-up, rendering and writing, and 20 of them finish at most
+  // 60 of the 80 frames.
   std::mt19937 rng(Catch::rngSeed());
-  std::uniform_real_distribution<double> delay(0.0, ref.first_frame_s + 3 * ref.per_frame_s);
-  int kills = 0, attempts = 0, mid_write = 0;
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::uniform_int_distribution<int> frames_before(1, 2);
+  int kills = 0, in_start_up = 0, mid_write = 0;
   std::set<std::string> frames;
   std::set<long> killed;  // their temporaries may stay until a run gets as far as removing them
-  while (kills < 20 && attempts++ < 60) {
-    const double d = delay(rng);
+  while (kills < 20) {
+    std::vector<std::string> todo;  // in the order the run renders them
+    for (int i = 0; i < kSteps; ++i)
+      if (!frames.count(frame_name(i))) todo.push_back(dir + "/" + frame_name(i));
+    REQUIRE(todo.size() >= 3);
+    const bool start_up = unit(rng) < 1.0 / 3;
+    const int k = start_up ? 0 : frames_before(rng);
+    const double window = unit(rng) * (start_up ? ref.first_frame_s : ref.per_frame_s);
     Child child(render_args(sphere_series(), dir, stats), tmp("killed_log.txt"));
     const Clock::time_point start = Clock::now();
-    while (!child.done() && std::chrono::duration<double>(Clock::now() - start).count() < d)
-      std::this_thread::sleep_for(std::chrono::microseconds(200));
-    long pid = 0;
-    if (!child.done()) {
-      pid = child.pid();
-      killed.insert(pid);
-      child.signal(SIGKILL);
+    const auto seconds_since = [](Clock::time_point t) {
+      return std::chrono::duration<double>(Clock::now() - t).count();
+    };
+    while (k > 0 && !child.done() && !fs::exists(todo[size_t(k) - 1])) {
+      REQUIRE(seconds_since(start) < 120);  // a hang fails, it does not wait forever
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
+    }
+    const Clock::time_point window_start = Clock::now();
+    while (!child.done() && seconds_since(window_start) < window && !fs::exists(todo[size_t(k)]))
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
+    if (child.done()) {  // 80 frames outlast every kill point
+      INFO(child.output());
+      FAIL("tvray ended before the kill, status " << child.status());
+    }
+    const long pid = child.pid();
+    killed.insert(pid);
+    child.signal(SIGKILL);
+    {
       INFO(child.output());
       REQUIRE(child.wait() == 128 + SIGKILL);
-      ++kills;
-    } else {
-      INFO(child.output());
-      REQUIRE(child.status() == 0);  // it finished before the kill
     }
+    ++kills;
+    in_start_up += !fs::exists(todo[0]);
+    const double d = seconds_since(start);
     INFO("kill " << kills << " after " << d << " s");
     const FolderState st = check_folder(dir);
     // Frames only appear: a resumed run never removes or rewrites one.
@@ -199,9 +220,9 @@ TEST_CASE("SIGKILL at random points leaves whole frames only, and a rerun render
     for (const nlohmann::json& rec : stats_records(stats))
       CHECK(st.frames.count(fs::path(rec.at("output").get<std::string>()).filename().string()) == 1);
   }
-  REQUIRE(kills == 20);
-  std::printf("test_batch: %d kills (%d inside an image write), %zu of %d frames written before the rerun\n", kills,
-              mid_write, frames.size(), kSteps);
+  std::printf("test_batch: %d kills (%d before the run's first frame, %d inside an image write), %zu of %d frames "
+              "written before the rerun; uninterrupted: %.3f s to the first frame, %.4f s a frame\n",
+              kills, in_start_up, mid_write, frames.size(), kSteps, ref.first_frame_s, ref.per_frame_s);
   REQUIRE(frames.size() < size_t(kSteps));
 
   // The rerun, without --force, renders exactly the missing frames.
@@ -219,8 +240,9 @@ TEST_CASE("SIGKILL at random points leaves whole frames only, and a rerun render
   for (const nlohmann::json& rec : stats_records(rerun_stats))
     rendered.insert(fs::path(rec.at("output").get<std::string>()).filename().string());
   CHECK(rendered == missing);
-  CHECK_THAT(log, Catch::Contains(std::to_string(missing.size()) + " image(s) written, " +
-                                  std::to_string(kSteps - missing.size()) + " kept"));
+  CHECK_THAT(log, Catch::Contains(std::to_string(missing.size()) + " image(s) written" +
+                                  (frames.empty() ? std::string(", e.g.")
+                                                  : ", " + std::to_string(frames.size()) + " kept")));
   const FolderState done = check_folder(dir);
   CHECK(done.frames.size() == size_t(kSteps));
   CHECK(done.hidden.empty());  // the killed runs' temporaries are gone
