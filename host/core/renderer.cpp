@@ -265,7 +265,7 @@ double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
     throw Error(volume.source + ": the bricked layout needs the step's voxels on the host");
   // Allocations are kept while a series keeps its dims and type.
   bool same_shape = m.have_volume && m.dims.x == volume.dims.x && m.dims.y == volume.dims.y &&
-                          m.dims.z == volume.dims.z && m.type == volume.type && m.layout == layout;
+                    m.dims.z == volume.dims.z && m.type == volume.type && m.layout == layout;
 
   cl_int err = CL_SUCCESS;
   cl::Event ev;
