@@ -4,6 +4,8 @@
 // said on stderr. PoCL's limits are set low with POCL_MEMORY_LIMIT=1 (1 GiB
 // of global memory, 256 MiB at most in one allocation); its 3-D image
 // limit is 2048 a side. Large inputs are sparse files: no disk is spent.
+// Global memory itself is capped with the developer flag --device-memory,
+// at sizes POCL_MEMORY_LIMIT's whole GiB cannot reach cheaply.
 #include <catch2/catch.hpp>
 
 #include <filesystem>
@@ -136,4 +138,50 @@ TEST_CASE("a volume beyond the device's 3-D image limits renders through the buf
   const std::string pixels = slurp(tmp("buffer.raw"));
   CHECK(pixels.size() == 32 * 16 * 16);
   CHECK(slurp(tmp("fallback.raw")) == pixels);
+}
+
+namespace {
+
+// A 64^3 uint8 ramp along x: 262144 bytes.
+std::string ramp_64() {
+  const std::string path = tmp("ramp_64x64x64_uint8.raw");
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  for (int i = 0; i < 64 * 64 * 64; ++i) out.put(char((i % 64) * 4));
+  return path;
+}
+
+}  // namespace
+
+TEST_CASE("an image copy that does not fit beside the step's buffer: the buffer sampler, said", "[limits]") {
+  const std::string volume = ramp_64();
+  for (const char* f : {"copy.raw", "copy.json", "copy.jsonl", "copy_buffer.raw", "copy_buffer.json", "cb.jsonl"})
+    fs::remove(tmp(f));
+  const std::string common = "render " + volume + " --size 32x32 --structure naive --device-memory 400000 ";
+  // The step's 262144 bytes and the transfer function's table leave no room for a second 262144.
+  const Run image = run_tvray(common + "--sampler image --out " + tmp("copy.raw") + " --stats " + tmp("copy.jsonl"));
+  INFO(image.err);
+  REQUIRE(image.status == 0);
+  CHECK_THAT(image.err, Catch::Contains("tvray: note: " + volume + ": its 3-D image copy of 262144 bytes") &&
+                            Catch::Contains("400000 bytes (0.4 MiB) of global memory): rendering with the buffer "
+                                            "sampler\n"));
+  CHECK(count_lines(image.err) == 2);
+  const Run buffer =
+      run_tvray(common + "--sampler buffer --out " + tmp("copy_buffer.raw") + " --stats " + tmp("cb.jsonl"));
+  INFO(buffer.err);
+  REQUIRE(buffer.status == 0);
+  CHECK(count_lines(buffer.err) == 1);
+  CHECK(slurp(tmp("copy.raw")) == slurp(tmp("copy_buffer.raw")));
+}
+
+TEST_CASE("an allocation past global memory beside what tvray holds: one line with the sizes", "[limits]") {
+  const std::string volume = ramp_64();
+  const std::string dir = tmp("past_global");
+  fs::remove_all(dir);
+  // 262144 bytes of step, the transfer function's table and the stride limits held: the 64x64 image's
+  // 65536 bytes do not fit.
+  const Run r = run_tvray("render " + volume + " --size 64x64 --structure naive --sampler buffer --device-memory 320000 "
+                          "--stats " + tmp("s.jsonl") + " --out " + dir + "/f.png");
+  require_one_line_error(r, "image: 65536 bytes");
+  CHECK_THAT(r.err, Catch::Contains("do not fit beside the ") && Catch::Contains("320000 bytes (0.3 MiB) of global memory"));
+  require_no_images(dir);
 }

@@ -28,6 +28,11 @@ void DeviceOptions::add(CLI::App* cmd, bool developer_flags) {
       ->group(group);
   cmd->add_option("--dump-binaries", developer.dump_binaries, "Write each program binary (NVIDIA: PTX) into DIR")
       ->group(group);
+  cmd->add_option("--device-memory", developer.memory_limit,
+                  "Believe the device has at most BYTES of global memory, none allocatable in larger pieces "
+                  "(tests the device-limit errors and fallbacks)")
+      ->check(CLI::PositiveNumber)
+      ->group(group);
   cmd->add_option("--kernel-dir", developer.kernel_dir,
                   "Build kernels from DIR instead of the embedded copies (default $TVRAY_KERNEL_DIR)")
       ->group(group);

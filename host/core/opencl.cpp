@@ -195,6 +195,10 @@ ClContext::ClContext(const std::string& selector, const DeveloperOptions& develo
     if (!chosen) throw Error("no OpenCL device matches '" + selector + "' (see `tvray devices`)");
   }
   info_ = chosen->info;
+  if (developer_.memory_limit > 0) {
+    info_.global_mem = std::min<uint64_t>(info_.global_mem, developer_.memory_limit);
+    info_.max_alloc = std::min(info_.max_alloc, info_.global_mem);
+  }
   device_ = chosen->device;
   is_cpu_ = info_.type == "CPU";
   cl_int err = CL_SUCCESS;

@@ -54,6 +54,11 @@ struct DeveloperOptions {
   // kd-tree summed build: construct_depth_group for depths with at most this
   // many live nodes; -1: the default (KdTree).
   long kd_group_nodes = -1;
+  // Believe the device has at most this many bytes of global memory (and
+  // no larger allocation); 0: the device's own. The device-limit paths at
+  // test sizes, where PoCL's POCL_MEMORY_LIMIT counts whole GiB. Read
+  // when the ClContext is made.
+  uint64_t memory_limit = 0;
 };
 
 class ClContext {
