@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -156,7 +157,18 @@ Camera make_camera(const RenderOptions& o, const Volume& first) {
   return cam;
 }
 
+// This process's resident memory in KiB (/proc/self/status VmRSS; -1 where
+// there is none), for the stats a long series is checked with.
+long host_rss_kib() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+
 int run_render(RenderOptions& o) {
+  catch_interrupts();  // from here a Ctrl-C finishes the frame in progress
   if (o.quality != "default" && o.quality != "auto")
     throw Error("--quality: expected default or auto, got '" + o.quality + "'");
   int w = 0, h = 0;
@@ -199,6 +211,11 @@ int run_render(RenderOptions& o) {
   if (o.ess.view == "boxes" && !po.auto_structure && po.structure.structure == Structure::Naive)
     throw Error("--view boxes needs a --structure other than naive");
   ensure_output_folder(first_out);
+  // A killed run may have left the temporaries of the images it was writing.
+  const std::string out_folder = fs::path(first_out).parent_path().empty() ? "." : fs::path(first_out).parent_path().string();
+  if (const int stale = remove_stale_temporaries(out_folder))
+    std::fprintf(stderr, "tvray: removed %d temporary file(s) of an interrupted run from %s\n", stale,
+                 out_folder.c_str());
   o.settings.range = o.range == "auto" ? series.scan_range() : parse_range(o.range);
 
   std::string stats_path = o.stats.empty() ? (fs::path(first_out).parent_path() / "stats.jsonl").string() : o.stats;
@@ -234,6 +251,7 @@ int run_render(RenderOptions& o) {
                  quality_config.c_str(), choice.psnr_db, qa.probe_width, qa.probe_height, qa.target_psnr_db,
                  choice.reached ? "" : ", not reached by any candidate: the most accurate taken", choice.render_ms);
   }
+  po.stop_requested = [] { return interrupt_signal() != 0; };
   StepPipeline pipeline(cl, series, todo, tf, o.settings, po);
   const EssConfig& ess_config = pipeline.structure();
   if (o.ess.view == "boxes" && ess_config.structure == Structure::Naive)
@@ -252,6 +270,8 @@ int run_render(RenderOptions& o) {
     st.keep_pixel_counts = o.ess.view != "image";
     const Camera cam = o.orbit_step != 0 ? base_camera.orbited(o.orbit_step * i) : base_camera;
     Image img = pipeline.render(cam, o.settings, &st);
+    if (rendered == 0 && !pipeline.renderer().fallback().empty())
+      std::fprintf(stderr, "tvray: note: %s\n", pipeline.renderer().fallback().c_str());
     if (o.ess.view != "image") {
       // Heat is white at the lattice samples of the box's diagonal, the same for every structure.
       const VolumeBox b = volume_box(vol.dims, vol.spacing);
@@ -295,6 +315,12 @@ int run_render(RenderOptions& o) {
                 {"max_stride", st.max_stride},
                 {"preintegrated", o.settings.preintegrated},
                 {"preintegrate_ms", st.preintegrate_ms}};
+    // What a long series must keep flat: tvray's live device memory objects
+    // and bytes, and the process's resident memory.
+    const ClContext::Allocations live = cl.live_allocations();
+    rec["device_objects"] = live.objects;
+    rec["device_bytes"] = live.bytes;
+    rec["host_rss_kib"] = host_rss_kib();
     if (!quality_config.empty()) rec["quality_config"] = quality_config;
     const BuildReport& br = pipeline.build_report();
     if (br.has_kd_stats) {
@@ -305,11 +331,21 @@ int run_render(RenderOptions& o) {
       rec["filled_per_occupied"] = br.kd_stats.filled_per_occupied();
       rec["local_rebuilds"] = br.kd_stats.local_rebuilds;
     }
-    stats_out << rec.dump() << "\n" << std::flush;
+    // One write per record, so a killed run leaves whole lines only.
+    const std::string record = rec.dump() + "\n";
+    stats_out.write(record.data(), std::streamsize(record.size()));
+    stats_out.flush();
     if (st.bound_hits > 0)
       std::fprintf(stderr, "tvray: warning: step %d: %llu rays hit the per-ray sample bound\n", t.step,
                    (unsigned long long)st.bound_hits);
     ++rendered;
+  }
+  if (pipeline.stopped()) {
+    progress.finish();
+    const int sig = interrupt_signal();
+    std::fprintf(stderr, "tvray: interrupted (%s) after frame %d of %d; rerun to resume\n",
+                 sig == SIGTERM ? "SIGTERM" : "SIGINT", kept + rendered, series.step_count());
+    return 128 + sig;
   }
   progress.update(int(todo.size()), "done");
   progress.finish();
