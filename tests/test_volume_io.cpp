@@ -832,3 +832,26 @@ TEST_CASE("error messages are one line naming the file", "[volume][errors]") {
     REQUIRE(threw);
   }
 }
+
+// What a new user met with a corrupted NRRD: the quoted 'spacings' field put a
+// carriage return and raw bytes into the message. They come out escaped now.
+TEST_CASE("error messages escape control and non-UTF-8 bytes of quoted fields and file names", "[volume][errors]") {
+  std::string hdr = tmp("corrupt_spacings.nrrd");
+  write_text(hdr, std::string("NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nspacings: 1\r2 \xff\x1b[31m\x07\n"
+                              "encoding: raw\n\n") + std::string(8, '\0'));
+  REQUIRE_THROWS_WITH(VolumeSeries::open(spec_of(hdr)),
+                      Contains("corrupt_spacings.nrrd: malformed NRRD 'spacings': '1\\r2 \\xff\\x1b[31m\\x07'"));
+
+  // A file name with a line break and a byte that is not UTF-8 (Linux allows both).
+  std::string odd = tmp("odd\nname\xfe.raw");
+  write_file(odd, std::vector<uint8_t>(7, 0));
+  try {
+    VolumeSeries::open(spec_of(odd));
+    FAIL("a raw file without dims opened");
+  } catch (const tvray::Error& e) {
+    const std::string m = e.what();
+    REQUIRE_THAT(m, Contains("odd\\nname\\xfe.raw: unknown dims"));
+    for (char c : m) REQUIRE(static_cast<unsigned char>(c) >= 0x20);
+    REQUIRE(m.find('\xfe') == std::string::npos);
+  }
+}

@@ -148,12 +148,6 @@ void generate_input(const SuiteRun& run, const fs::path& dir, const std::string&
     throw Error(run.input + ": the run's generate wrote other files than its input");
 }
 
-std::string one_line(std::string text) {
-  for (char& c : text)
-    if (c == '\n' || c == '\r') c = ' ';
-  return text;
-}
-
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -220,8 +214,8 @@ int run_bench_suite(const SuiteOptions& o, const BenchRunner& run_one) {
       ++ok;
     } catch (const std::exception& e) {
       runs[i]["status"] = "failed";
-      runs[i]["error"] = one_line(e.what());
-      std::fprintf(stderr, "tvray bench --suite: run %s failed: %s\n", run.name.c_str(), one_line(e.what()).c_str());
+      runs[i]["error"] = printable_text(e.what());
+      std::fprintf(stderr, "tvray bench --suite: run %s failed: %s\n", printable_text(run.name).c_str(), printable_text(e.what()).c_str());
       ++failed;
     }
     previous_s = seconds_since(start);

@@ -750,7 +750,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) return app.exit(e);  // --help
     // One line, like every other error (CLI11's own adds a second).
-    std::fprintf(stderr, "tvray: error: %s (see --help)\n", e.what());
+    std::fprintf(stderr, "tvray: error: %s (see --help)\n", printable_text(e.what()).c_str());
     return e.get_exit_code();
   }
   try {
@@ -772,7 +772,8 @@ int main(int argc, char** argv) {
     if (generate_cmd.parsed()) return generate_cmd.run();
     if (quality->parsed()) return run_quality_command(qo);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "tvray: error: %s\n", e.what());
+    // tvray::Error is escaped already; others (filesystem, JSON) may quote raw paths.
+    std::fprintf(stderr, "tvray: error: %s\n", printable_text(e.what()).c_str());
     return 1;
   }
   return 1;

@@ -46,12 +46,6 @@ std::string fmt(double v) {
 }
 std::string fmt(const Vec3d& v) { return "[" + fmt(v[0]) + ", " + fmt(v[1]) + ", " + fmt(v[2]) + "]"; }
 
-std::string one_line(std::string s) {
-  for (char& c : s)
-    if (c == '\n' || c == '\r') c = ' ';
-  return s;
-}
-
 // What makes a camera unusable, and the JSON key to blame; empty if fine.
 struct Problem {
   std::string key, what;
@@ -81,7 +75,7 @@ class Reader {
   Reader(const json& doc, const std::string& context) : doc_(doc), context_(context) {}
 
   [[noreturn]] void fail(const std::string& key, const std::string& what) const {
-    throw Error(one_line("camera '" + context_ + "': key \"" + key + "\": " + what));
+    throw Error("camera '" + context_ + "': key \"" + key + "\": " + what);
   }
 
   bool has(const char* key) const { return doc_.contains(key); }
@@ -155,9 +149,9 @@ Camera Camera::from_json_text(const std::string& text, const std::string& contex
   try {
     doc = json::parse(text);
   } catch (const json::parse_error& e) {
-    throw Error(one_line("camera '" + context + "': malformed JSON: " + e.what()));
+    throw Error("camera '" + context + "': malformed JSON: " + e.what());
   } catch (const json::exception& e) {  // e.g. a number too large for a double
-    throw Error(one_line("camera '" + context + "': invalid JSON: " + e.what()));
+    throw Error("camera '" + context + "': invalid JSON: " + e.what());
   }
   if (!doc.is_object()) throw Error("camera '" + context + "': expected a JSON object");
   const Reader r(doc, context);

@@ -54,15 +54,8 @@ struct OpacityNode {
   double x, a, midpoint, sharpness;
 };
 
-// Keeps every message on one line even if a parser echoes input.
-std::string one_line(std::string s) {
-  for (char& c : s)
-    if (c == '\n' || c == '\r') c = ' ';
-  return s;
-}
-
 [[noreturn]] void fail(const std::string& context, const std::string& problem) {
-  throw Error(one_line("transfer function '" + context + "': " + problem));
+  throw Error("transfer function '" + context + "': " + problem);
 }
 
 std::string fmt(double v) {

@@ -258,7 +258,7 @@ VoxelType parse_voxel_type(const std::string& name, const std::string& context) 
   for (const auto& [n, t] : names)
     if (key == n) return t;
   if (key.empty()) fail(context + ": missing voxel type (supported: uint8, uint16, int16, float32)");
-  fail(context + ": unsupported voxel type '" + one_line(name) + "' (supported: uint8, uint16, int16, float32)");
+  fail(context + ": unsupported voxel type '" + name + "' (supported: uint8, uint16, int16, float32)");
 }
 
 std::string to_string(const Dims& d) {
@@ -270,9 +270,9 @@ Dims parse_dims(const std::string& text, const std::string& context) {
   uint64_t v[3] = {0, 0, 0};
   bool ok = parts.size() == 3;
   for (size_t i = 0; ok && i < 3; ++i) ok = parse_u64(trim(parts[i]), v[i]);
-  if (!ok) fail(context + ": dims '" + one_line(text) + "' must be three integers X,Y,Z or XxYxZ");
+  if (!ok) fail(context + ": dims '" + text + "' must be three integers X,Y,Z or XxYxZ");
   if (v[0] > UINT32_MAX || v[1] > UINT32_MAX || v[2] > UINT32_MAX)
-    fail(context + ": dims '" + one_line(text) + "' exceed the limit of 2^40 voxels");
+    fail(context + ": dims '" + text + "' exceed the limit of 2^40 voxels");
   Dims d{uint32_t(v[0]), uint32_t(v[1]), uint32_t(v[2])};
   check_dims(d, context);
   return d;
@@ -287,9 +287,9 @@ std::array<int, 3> parse_time_range(const std::string& text) {
     ok = parse_i64(parts[i], v) && v >= INT_MIN && v <= INT_MAX;
     if (ok) t[i] = int(v);
   }
-  if (!ok) fail("--time '" + one_line(text) + "': expected FIRST:LAST[:STRIDE] with integers");
+  if (!ok) fail("--time '" + text + "': expected FIRST:LAST[:STRIDE] with integers");
   if (t[0] < 0 || t[1] < t[0] || t[2] < 1)
-    fail("--time '" + one_line(text) + "': need 0 <= FIRST <= LAST and STRIDE >= 1");
+    fail("--time '" + text + "': need 0 <= FIRST <= LAST and STRIDE >= 1");
   return t;
 }
 

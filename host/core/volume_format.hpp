@@ -33,8 +33,8 @@ constexpr bool kHostBigEndian = false;
 
 // ---- text ---------------------------------------------------------------------
 
-// Messages must stay on one line even when they quote zlib, JSON or file text.
-std::string one_line(std::string s);
+// Quoted text (header fields, zlib and JSON messages, file names) needs no
+// escaping here: tvray::Error passes the whole message through printable_text.
 std::string lower(std::string s);
 std::string trim(const std::string& s);
 std::vector<std::string> split_ws(const std::string& s);

@@ -102,20 +102,6 @@ int nifti_order(const std::vector<uint8_t>& h) {
   return 0;
 }
 
-std::string printable(const uint8_t* p, size_t n) {
-  std::string s;
-  char buf[8];
-  for (size_t i = 0; i < n; ++i) {
-    if (p[i] >= 0x20 && p[i] < 0x7f && p[i] != '\\') {
-      s += char(p[i]);
-    } else {
-      std::snprintf(buf, sizeof buf, "\\x%02x", p[i]);
-      s += buf;
-    }
-  }
-  return s;
-}
-
 const char* nifti_datatype_name(int code) {
   switch (code) {
     case 0: return "unknown";
@@ -156,7 +142,7 @@ NiftiHeader read_nifti_header(const std::string& path) {
   if (h.size() < kNiftiHeaderSize) {
     if (H.gzip && !zerr.empty())
       fail(path + ": truncated gzip stream: the NIfTI header inflates to only " + std::to_string(h.size()) + " of " +
-           std::to_string(kNiftiHeaderSize) + " bytes (" + one_line(zerr) + ")");
+           std::to_string(kNiftiHeaderSize) + " bytes (" + zerr + ")");
     fail(path + ": truncated NIfTI header: the " + (H.gzip ? "inflated " : "") + "file has " +
          std::to_string(h.size()) + " bytes, the header needs " + std::to_string(kNiftiHeaderSize));
   }
@@ -172,7 +158,7 @@ NiftiHeader read_nifti_header(const std::string& path) {
 
   bool pair = std::memcmp(h.data() + 344, "ni1\0", 4) == 0;
   if (!pair && std::memcmp(h.data() + 344, "n+1\0", 4) != 0)
-    fail(path + ": bad NIfTI magic '" + printable(h.data() + 344, 4) +
+    fail(path + ": bad NIfTI magic '" + std::string(reinterpret_cast<const char*>(h.data() + 344), 4) +
          "' at byte 344 (expected \"n+1\" for a .nii file or \"ni1\" for a .hdr/.img pair; Analyze 7.5 is not supported)");
 
   int dim0 = hv.i16(40);

@@ -82,7 +82,7 @@ FileLayout describe_nrrd(const std::string& path, const SeriesSpec& spec) {
     if (line[0] == '#') continue;
     size_t colon = line.find(':');
     if (colon == std::string::npos || colon == 0)
-      fail(path + ": malformed NRRD header line " + std::to_string(line_no) + ": '" + one_line(line) + "'");
+      fail(path + ": malformed NRRD header line " + std::to_string(line_no) + ": '" + line + "'");
     if (colon + 1 < line.size() && line[colon + 1] == '=') continue;  // key:=value pairs carry no layout
     std::string key = lower(trim(line.substr(0, colon)));
     if (key == "datafile") key = "data file";

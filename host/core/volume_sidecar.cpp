@@ -46,7 +46,7 @@ Sidecar read_sidecar(const std::string& path) {
   try {
     j = nlohmann::json::parse(text.str());
   } catch (const nlohmann::json::exception& e) {
-    fail(path + ": malformed JSON sidecar (" + one_line(e.what()) + ")");
+    fail(path + ": malformed JSON sidecar (" + e.what() + ")");
   }
   if (!j.is_object()) fail(path + ": malformed JSON sidecar (expected an object with dims, dtype, spacing, time_steps)");
 

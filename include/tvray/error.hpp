@@ -5,11 +5,16 @@
 #include <stdexcept>
 #include <string>
 
+#include "tvray/printable_text.hpp"
+
 namespace tvray {
 
 class Error : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  // Every message passes printable_text, so a quoted header field, file name
+  // or library message can never break the line or print raw bytes.
+  explicit Error(const std::string& message) : std::runtime_error(printable_text(message)) {}
+  explicit Error(const char* message) : std::runtime_error(printable_text(message)) {}
 };
 
 }  // namespace tvray
