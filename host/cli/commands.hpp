@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "host/cli/option_values.hpp"
 #include "tvray/ess.hpp"
 #include "tvray/image_io.hpp"
 #include "tvray/renderer.hpp"
@@ -41,10 +42,6 @@ class GenerateCommand {
   bool list_ = false;
 };
 
-// "a,b,,c" -> {"a", "b", "c"}: the comma lists of the command line.
-std::vector<std::string> split_list(const std::string& text);
-// --sizes "512x512,1024x768": each 1..16384 a side, at least one; throws tvray::Error.
-std::vector<std::pair<int, int>> parse_sizes(const std::string& list);
 
 // The options that pick an empty-space skipping configuration (render, bench).
 struct EssOptions {

@@ -144,28 +144,6 @@ Image debug_view(const FrameStats& st, int width, int height, const std::string&
   return img;
 }
 
-std::vector<std::pair<int, int>> parse_sizes(const std::string& list) {
-  std::vector<std::pair<int, int>> sizes;
-  for (const std::string& size : split_list(list)) {
-    int w = 0, h = 0;
-    char tail = 0;
-    if (std::sscanf(size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w <= 0 || h <= 0 || w > 16384 || h > 16384)
-      throw Error("--sizes: expected WxH entries with 1..16384, got '" + size + "'");
-    sizes.push_back({w, h});
-  }
-  if (sizes.empty()) throw Error("--sizes: no image size given");
-  return sizes;
-}
-
-std::vector<std::string> split_list(const std::string& text) {
-  std::vector<std::string> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
 namespace {
 
 const auto split = split_list;

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 #include <algorithm>
 #include <iostream>
 #include <limits>
@@ -159,12 +160,7 @@ Camera make_camera(const RenderOptions& o, const Volume& first) {
 int run_render(RenderOptions& o) {
   if (o.quality != "default" && o.quality != "auto")
     throw Error("--quality: expected default or auto, got '" + o.quality + "'");
-  int w = 0, h = 0;
-  char tail = 0;
-  if (std::sscanf(o.size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w <= 0 || h <= 0 || w > 16384 || h > 16384)
-    throw Error("--size: expected WxH with 1..16384, got '" + o.size + "'");
-  o.settings.width = w;
-  o.settings.height = h;
+  std::tie(o.settings.width, o.settings.height) = parse_image_size(o.size, "--size");
   float background[3];
   {
     auto bg = SeriesOptions::parse_vec3(o.background, "--background");
