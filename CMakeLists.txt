@@ -3,6 +3,8 @@ project(tvray VERSION 0.1.0 LANGUAGES CXX)
 
 option(TVRAY_WITH_OIIO "Write PNG/EXR through OpenImageIO (off: raw RGBA float + JSON only)" ON)
 option(TVRAY_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(TVRAY_SANITIZE "ASan + UBSan build; the test suite is then only the host-side tests" OFF)
+option(TVRAY_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only; see scripts/fuzz.sh)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
@@ -65,4 +67,7 @@ set_target_properties(tvray PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_D
 if(TVRAY_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(TVRAY_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -6,6 +6,7 @@
 // right. Row 0 of the image is the top (see tvray_camera_ray).
 #include "tvray/camera.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -34,7 +35,16 @@ double dot(const Vec3d& a, const Vec3d& b) { return a[0] * b[0] + a[1] * b[1] + 
 Vec3d cross(const Vec3d& a, const Vec3d& b) {
   return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
 }
-double norm(const Vec3d& a) { return std::sqrt(dot(a, a)); }
+// The length, also where the squares overflow (components past 1e154) or
+// underflow (below 1e-154); the usual case is computed as it always was.
+double norm(const Vec3d& a) {
+  const double n = std::sqrt(dot(a, a));
+  if (std::isfinite(n) && n > 1e-150) return n;
+  const double m = std::max({std::fabs(a[0]), std::fabs(a[1]), std::fabs(a[2])});
+  if (!(m > 0) || !std::isfinite(m)) return m;
+  const Vec3d u{a[0] / m, a[1] / m, a[2] / m};
+  return m * std::sqrt(dot(u, u));
+}
 
 bool finite(const Vec3d& a) { return std::isfinite(a[0]) && std::isfinite(a[1]) && std::isfinite(a[2]); }
 
@@ -57,9 +67,16 @@ Problem check(const Camera& cam) {
   if (!finite(cam.up)) return {"up", "up " + fmt(cam.up) + " is not finite"};
   const Vec3d view = sub(cam.target, cam.eye);
   const double dist = norm(view);
+  if (!std::isfinite(dist))
+    return {"eye", "eye " + fmt(cam.eye) + " is too far from target " + fmt(cam.target) + " for double precision"};
   if (!(dist > 0)) return {"eye", "eye equals target " + fmt(cam.target)};
   const double up_len = norm(cam.up);
+  if (!std::isfinite(up_len)) return {"up", "up " + fmt(cam.up) + " is too long for double precision"};
   if (!(up_len > 0)) return {"up", "up is the zero vector"};
+  // Lengths near the smallest doubles have no finite reciprocal.
+  if (!finite(scale(view, 1 / dist)))
+    return {"eye", "eye " + fmt(cam.eye) + " is too close to target " + fmt(cam.target) + " for double precision"};
+  if (!finite(scale(cam.up, 1 / up_len))) return {"up", "up " + fmt(cam.up) + " is too short for double precision"};
   if (norm(cross(scale(view, 1 / dist), scale(cam.up, 1 / up_len))) < kParallelTolerance)
     return {"up", "up " + fmt(cam.up) + " is parallel to the view direction " + fmt(view)};
   if (!(cam.parallel_scale >= 0) || !std::isfinite(cam.parallel_scale))
@@ -237,7 +254,8 @@ CameraFrame camera_frame(const Camera& cam, int width, int height) {
   const Vec3d view = sub(cam.target, cam.eye);
   const double dist = norm(view);
   const Vec3d forward = scale(view, 1 / dist);
-  const Vec3d c = cross(forward, cam.up);
+  Vec3d c = cross(forward, cam.up);
+  if (!finite(c)) c = cross(forward, scale(cam.up, 1 / norm(cam.up)));  // up past 1e308 overflows the product
   const Vec3d right = scale(c, 1 / norm(c));
   const Vec3d up = cross(right, forward);  // unit: right and forward are orthonormal
 
@@ -246,7 +264,8 @@ CameraFrame camera_frame(const Camera& cam, int width, int height) {
   const double tan_half = std::tan(0.5 * cam.fov_deg * kDegree);
   double half_h = tan_half;
   if (cam.orthographic) half_h = cam.parallel_scale > 0 ? cam.parallel_scale : dist * tan_half;
-  const double half_w = half_h * double(width) / double(height);
+  double half_w = half_h * double(width) / double(height);
+  if (!std::isfinite(half_w)) half_w = half_h * (double(width) / double(height));  // the product overflowed first
 
   CameraFrame f;
   f.eye = cam.eye;
@@ -254,6 +273,11 @@ CameraFrame camera_frame(const Camera& cam, int width, int height) {
   f.right = scale(right, half_w);
   f.up = scale(up, half_h);
   f.orthographic = cam.orthographic;
+  // A huge parallel_scale, or an automatic one at a huge distance, times the aspect ratio.
+  if (!finite(f.right) || !finite(f.up))
+    throw Error("camera: the " + std::string(cam.orthographic ? "orthographic" : "perspective") + " view of " +
+                std::to_string(width) + "x" + std::to_string(height) + " pixels is too wide for double precision " +
+                "(half width " + fmt(half_w) + ", half height " + fmt(half_h) + ")");
   return f;
 }
 

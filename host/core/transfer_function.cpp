@@ -347,7 +347,10 @@ TransferFunction build(const std::string& name, const std::string& color_space, 
     lo = std::min(lo, points.front());
     hi = std::max(hi, points[points.size() - 4]);
   }
-  auto unit = [&](double x) { return (x - lo) / (hi - lo); };
+  // hi - lo of finite positions can overflow (-1e308 .. 1e308: the last
+  // position became inf/inf = NaN and the lookup read past the nodes); then in halves.
+  const bool halve = !std::isfinite(hi - lo);
+  auto unit = [&](double x) { return halve ? (0.5 * x - 0.5 * lo) / (0.5 * hi - 0.5 * lo) : (x - lo) / (hi - lo); };
 
   std::vector<ColorNode> colors;
   for (size_t p = 0; p < rgb.size(); p += 4) colors.push_back({unit(rgb[p]), rgb[p + 1], rgb[p + 2], rgb[p + 3]});

@@ -47,9 +47,8 @@ class StepReader {
       : step_(step), total_(step_bytes), file_(open_read(step.file)) {
     seek(file_.get(), step.offset, step.file);
     if (step.gzip) {
-      zs_ = z_stream{};
       if (inflateInit2(&zs_, 15 + 32) != Z_OK) fail(step.file + ": cannot initialise zlib");
-      zlib_ready_ = true;
+      inflate_.ready = true;
       in_.resize(1 << 18);
       std::vector<uint8_t> junk(1 << 16);
       for (uint64_t left = step.gzip_skip; left > 0;) {
@@ -58,9 +57,6 @@ class StepReader {
         left -= n;
       }
     }
-  }
-  ~StepReader() {
-    if (zlib_ready_) inflateEnd(&zs_);
   }
   StepReader(const StepReader&) = delete;
   StepReader& operator=(const StepReader&) = delete;
@@ -151,8 +147,17 @@ class StepReader {
   const VolumeSeries::Step& step_;
   uint64_t total_ = 0, done_ = 0, inflated_ = 0;
   FilePtr file_;
-  z_stream zs_{};
-  bool zlib_ready_ = false, eof_ = false, stream_end_ = false;
+  // Owns zlib's state apart from the reader, so that it is freed also when the
+  // constructor throws: a corrupt stream within gzip_skip leaked it (fuzz_nifti).
+  struct InflateState {
+    z_stream zs{};
+    bool ready = false;
+    ~InflateState() {
+      if (ready) inflateEnd(&zs);
+    }
+  } inflate_;
+  z_stream& zs_ = inflate_.zs;
+  bool eof_ = false, stream_end_ = false;
   std::vector<uint8_t> in_;
 };
 

@@ -144,7 +144,15 @@ struct FileLayout {
 
 // Each format's reader, chosen by describe_file in volume.cpp.
 
-// volume_raw.cpp: --dims/--type, then the sidecar (`sidecar_path`, or NAME.json
+// volume_raw.cpp: NAME_XxYxZ_TYPE or NAME_XxYxZxT_TYPE (the Open SciVis naming)
+// in the stem of `path`; fails on a matching name whose numbers are out of range.
+struct NameInfo {
+  bool matched = false;
+  uint64_t x = 0, y = 0, z = 0, t = 1;
+  std::string type;
+};
+NameInfo parse_scivis_name(const std::string& path);
+// --dims/--type, then the sidecar (`sidecar_path`, or NAME.json
 // if empty), then the Open SciVis file name.
 FileLayout describe_raw(const std::string& path, const SeriesSpec& spec, std::string sidecar_path);
 

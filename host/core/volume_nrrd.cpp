@@ -2,6 +2,7 @@
 // encoding, 3-D volumes or 4-D time series with time as the last axis.
 #include "host/core/volume_format.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <climits>
 #include <cmath>
@@ -25,14 +26,29 @@ std::vector<double> parse_space_directions(const std::string& value, const std::
     if (value[i] == '(') {
       size_t close = value.find(')', i);
       if (close == std::string::npos) fail(path + ": malformed NRRD 'space directions': missing ')'");
-      double sum = 0;
+      std::vector<double> comps;
       for (const std::string& c : split_any(value.substr(i + 1, close - i - 1), ",")) {
         double v;
         if (!parse_double(c, v) || !std::isfinite(v))
           fail(path + ": malformed NRRD 'space directions': '" + value + "'");
-        sum += v * v;
+        comps.push_back(v);
       }
-      out.push_back(std::sqrt(sum));
+      double sum = 0;
+      for (double v : comps) sum += v * v;
+      double length = std::sqrt(sum);
+      if (!std::isfinite(length) || length < 1e-150) {
+        // Scaled by the largest component where the squares overflow (1e200
+        // gave an infinite spacing) or underflow (a tiny vector, length 0).
+        double big = 0;
+        for (double v : comps) big = std::max(big, std::fabs(v));
+        sum = 0;
+        if (big > 0)
+          for (double v : comps) sum += (v / big) * (v / big);
+        length = big * std::sqrt(sum);
+      }
+      if (!std::isfinite(length))
+        fail(path + ": NRRD 'space directions' has a vector too long for double precision: '" + value + "'");
+      out.push_back(length);
       i = close + 1;
     } else {
       size_t end = i;

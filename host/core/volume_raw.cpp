@@ -10,15 +10,6 @@
 namespace tvray::detail {
 namespace fs = std::filesystem;
 
-namespace {
-
-// NAME_XxYxZ_TYPE or NAME_XxYxZxT_TYPE (the Open SciVis naming).
-struct NameInfo {
-  bool matched = false;
-  uint64_t x = 0, y = 0, z = 0, t = 1;
-  std::string type;
-};
-
 NameInfo parse_scivis_name(const std::string& path) {
   static const std::regex re(R"(^.*_([0-9]+)x([0-9]+)x([0-9]+)(?:x([0-9]+))?_([A-Za-z0-9]+)$)");
   NameInfo info;
@@ -35,8 +26,6 @@ NameInfo parse_scivis_name(const std::string& path) {
   info.matched = true;
   return info;
 }
-
-}  // namespace
 
 FileLayout describe_raw(const std::string& path, const SeriesSpec& spec, std::string sidecar_path) {
   uint64_t size = file_size_of(path);

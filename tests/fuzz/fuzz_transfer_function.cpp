@@ -1,0 +1,26 @@
+// ParaView transfer-function JSON: every accepted table is full-sized, each
+// entry finite in [0, 1], and max_alpha over the whole range is its largest alpha.
+#include <cmath>
+
+#include "tests/fuzz/fuzz_util.hpp"
+#include "tvray/transfer_function.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  using namespace tvray::fuzz;
+  const std::string text(reinterpret_cast<const char*>(data), size);
+  expect_clean([&] {
+    const tvray::TransferFunction tf = tvray::TransferFunction::from_paraview_json_text(text, "fuzz");
+    if (tf.table.size() != size_t(tvray::TransferFunction::kTableSize)) broken("table size");
+    float top = 0;
+    for (const auto& e : tf.table)
+      for (float c : e) {
+        if (!(c >= 0 && c <= 1)) broken("entry outside [0, 1]");
+        top = std::max(top, e[3]);
+      }
+    if (tf.max_alpha(0, 1) != top) broken("max_alpha(0, 1) is not the largest alpha");
+    const tvray::Material& m = tf.material;
+    for (double k : {m.ambient, m.diffuse, m.specular, m.specular_power})
+      if (!std::isfinite(k) || k < 0) broken("material coefficient negative or not finite");
+  });
+  return 0;
+}
