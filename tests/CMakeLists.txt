@@ -8,6 +8,21 @@ target_link_libraries(tvray_test_main PUBLIC Catch2::Catch2 tvray_core)
 # kernel cache so that parallel ctest runs do not race on it.
 file(GLOB TVRAY_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 list(REMOVE_ITEM TVRAY_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)
+# Under ASan only the host-side tests (loaders, transfer functions, cameras,
+# option parsing, the double reference renderer): PoCL compiles kernels with
+# its own LLVM in the process and is neither instrumented nor leak-free, and
+# the device tests would take hours. The test main then lists no device.
+set(TVRAY_HOST_TESTS test_volume_io test_nifti test_transfer_function test_camera test_option_values
+  test_printable_text test_fuzz_regressions test_emptiness test_render)
+set(TVRAY_SANITIZE_FILTER_test_render "~[device]~[layout]")  # the math and the double reference renderer
+if(TVRAY_SANITIZE)
+  list(TRANSFORM TVRAY_HOST_TESTS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ OUTPUT_VARIABLE host_sources)
+  list(TRANSFORM host_sources APPEND .cpp)
+  set(TVRAY_TEST_SOURCES ${host_sources})
+  target_compile_definitions(tvray_test_main PRIVATE TVRAY_TEST_NO_DEVICE=1)
+  add_custom_target(host_tests)  # what scripts/sanitize.sh builds
+  add_dependencies(host_tests ${TVRAY_HOST_TESTS})
+endif()
 foreach(src IN LISTS TVRAY_TEST_SOURCES)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src} $<TARGET_OBJECTS:tvray_test_main>)
@@ -19,15 +34,19 @@ foreach(src IN LISTS TVRAY_TEST_SOURCES)
   if(name STREQUAL "test_cli")
     add_dependencies(${name} tvray)
   endif()
-  file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/test-tmp/${name})
-  add_test(NAME ${name} COMMAND ${name})
-  set_tests_properties(${name} PROPERTIES
-    ENVIRONMENT "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache/${name}"
-    TIMEOUT 1500)
-endforeach()
   if(name STREQUAL "test_fuzz_regressions")
     target_compile_definitions(${name} PRIVATE TVRAY_FUZZ_REGRESSIONS="${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions")
   endif()
   if(name STREQUAL "test_option_values")
     target_sources(${name} PRIVATE ${CMAKE_SOURCE_DIR}/host/cli/option_values.cpp)
   endif()
+  file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/test-tmp/${name})
+  if(TVRAY_SANITIZE AND DEFINED TVRAY_SANITIZE_FILTER_${name})
+    add_test(NAME ${name} COMMAND ${name} "${TVRAY_SANITIZE_FILTER_${name}}")
+  else()
+    add_test(NAME ${name} COMMAND ${name})
+  endif()
+  set_tests_properties(${name} PROPERTIES
+    ENVIRONMENT "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache/${name}"
+    TIMEOUT 1500)
+endforeach()

@@ -2,8 +2,6 @@
 // fuzz targets' checks, tests/fuzz/), each with what it must give now.
 #include <catch2/catch.hpp>
 #include <cmath>
-#include <fstream>
-#include <sstream>
 #include <string>
 
 #include "tvray/camera.hpp"
@@ -17,14 +15,6 @@ using Catch::Contains;
 namespace {
 
 std::string regression(const std::string& name) { return std::string(TVRAY_FUZZ_REGRESSIONS) + "/" + name; }
-
-std::string text_of(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  REQUIRE(in);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 bool finite(const Vec3d& v) { return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]); }
 

@@ -11,6 +11,10 @@ int main(int argc, char** argv) {
   Catch::Session session;
   int rc = session.applyCommandLine(argc, argv);
   if (rc != 0) return rc;
+#ifdef TVRAY_TEST_NO_DEVICE
+  std::printf("tvray tests: host-side only (sanitizer build), no OpenCL device listed; seed %u\n",
+              session.configData().rngSeed);
+#else
   try {
     auto devices = tvray::list_devices();
     std::printf("tvray tests: %zu OpenCL device(s); first: %s / %s; seed %u\n", devices.size(),
@@ -19,5 +23,6 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     std::printf("tvray tests: no OpenCL device (%s)\n", e.what());
   }
+#endif
   return session.run();
 }
