@@ -3,6 +3,8 @@ project(tvray VERSION 0.1.0 LANGUAGES CXX)
 
 option(TVRAY_WITH_OIIO "Write PNG/EXR through OpenImageIO (off: raw RGBA float + JSON only)" ON)
 option(TVRAY_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(TVRAY_SANITIZE "ASan + UBSan build; the test suite is then only the host-side tests" OFF)
+option(TVRAY_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only; see scripts/fuzz.sh)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
@@ -10,6 +12,13 @@ endif()
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# Every target, the library included: a bad read in a loader must be caught
+# where it happens, not only in the tests' own code.
+if(TVRAY_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(OpenCL REQUIRED)
 find_package(nlohmann_json REQUIRED)
@@ -65,4 +74,7 @@ set_target_properties(tvray PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_D
 if(TVRAY_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(TVRAY_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

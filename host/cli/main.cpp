@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 #include <algorithm>
 #include <iostream>
 #include <limits>
@@ -171,12 +172,7 @@ int run_render(RenderOptions& o) {
   catch_interrupts();  // from here a Ctrl-C finishes the frame in progress
   if (o.quality != "default" && o.quality != "auto")
     throw Error("--quality: expected default or auto, got '" + o.quality + "'");
-  int w = 0, h = 0;
-  char tail = 0;
-  if (std::sscanf(o.size.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w <= 0 || h <= 0 || w > 16384 || h > 16384)
-    throw Error("--size: expected WxH with 1..16384, got '" + o.size + "'");
-  o.settings.width = w;
-  o.settings.height = h;
+  std::tie(o.settings.width, o.settings.height) = parse_image_size(o.size, "--size");
   float background[3];
   {
     auto bg = SeriesOptions::parse_vec3(o.background, "--background");
@@ -791,7 +787,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) return app.exit(e);  // --help
     // One line, like every other error (CLI11's own adds a second).
-    std::fprintf(stderr, "tvray: error: %s (see --help)\n", e.what());
+    std::fprintf(stderr, "tvray: error: %s (see --help)\n", printable_text(e.what()).c_str());
     return e.get_exit_code();
   }
   try {
@@ -813,7 +809,8 @@ int main(int argc, char** argv) {
     if (generate_cmd.parsed()) return generate_cmd.run();
     if (quality->parsed()) return run_quality_command(qo);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "tvray: error: %s\n", e.what());
+    // tvray::Error is escaped already; others (filesystem, JSON) may quote raw paths.
+    std::fprintf(stderr, "tvray: error: %s\n", printable_text(e.what()).c_str());
     return 1;
   }
   return 1;

@@ -33,8 +33,8 @@ constexpr bool kHostBigEndian = false;
 
 // ---- text ---------------------------------------------------------------------
 
-// Messages must stay on one line even when they quote zlib, JSON or file text.
-std::string one_line(std::string s);
+// Quoted text (header fields, zlib and JSON messages, file names) needs no
+// escaping here: tvray::Error passes the whole message through printable_text.
 std::string lower(std::string s);
 std::string trim(const std::string& s);
 std::vector<std::string> split_ws(const std::string& s);
@@ -144,7 +144,15 @@ struct FileLayout {
 
 // Each format's reader, chosen by describe_file in volume.cpp.
 
-// volume_raw.cpp: --dims/--type, then the sidecar (`sidecar_path`, or NAME.json
+// volume_raw.cpp: NAME_XxYxZ_TYPE or NAME_XxYxZxT_TYPE (the Open SciVis naming)
+// in the stem of `path`; fails on a matching name whose numbers are out of range.
+struct NameInfo {
+  bool matched = false;
+  uint64_t x = 0, y = 0, z = 0, t = 1;
+  std::string type;
+};
+NameInfo parse_scivis_name(const std::string& path);
+// --dims/--type, then the sidecar (`sidecar_path`, or NAME.json
 // if empty), then the Open SciVis file name.
 FileLayout describe_raw(const std::string& path, const SeriesSpec& spec, std::string sidecar_path);
 
