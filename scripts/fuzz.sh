@@ -13,8 +13,19 @@ cd "$(dirname "$0")/.."
 seconds=${1:-600}
 shift || true
 runs=${FUZZ_RUNS:-1000000}
-if ! echo 'extern "C" int LLVMFuzzerTestOneInput(const char*, unsigned long) { return 0; }' |
-    clang++ -x c++ -fsanitize=fuzzer - -o /dev/null 2>/dev/null; then
+have_libfuzzer() {
+  echo 'extern "C" int LLVMFuzzerTestOneInput(const char*, unsigned long) { return 0; }' |
+    clang++ -x c++ -fsanitize=fuzzer - -o /dev/null 2>/dev/null
+}
+if ! have_libfuzzer; then  # install what it needs, as scripts/deps.sh does for the build
+  bash scripts/deps.sh
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  echo "fuzz.sh: installing clang libclang-rt-14-dev" >&2
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends clang libclang-rt-14-dev >/dev/null ||
+    { $SUDO apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q \
+        --no-install-recommends clang libclang-rt-14-dev >/dev/null; }
+fi
+if ! have_libfuzzer; then
   echo "fuzz.sh: clang++ with libFuzzer is needed (Debian 12: apt-get install clang libclang-rt-14-dev)" >&2
   exit 1
 fi
