@@ -49,11 +49,16 @@ std::string frame_name(int step) {
   return name;
 }
 
-// The JSON records of a stats file; every line must be whole.
-std::vector<nlohmann::json> stats_records(const std::string& path) {
+// The JSON records of a stats file; every line must be whole. With
+// `torn_tail_allowed` (a run was just killed) the file may end in a part of a
+// record without its newline: the kernel can stop a write() between pages on
+// SIGKILL. The next run cuts it off, so a torn record inside the file (one
+// that a later run appended to) still fails.
+std::vector<nlohmann::json> stats_records(const std::string& path, bool torn_tail_allowed = false) {
   std::vector<nlohmann::json> records;
-  const std::string text = slurp(path);
+  std::string text = slurp(path);
   INFO(path);
+  if (torn_tail_allowed && !text.empty() && text.back() != '\n') text.erase(text.find_last_of('\n') + 1);
   CHECK((text.empty() || text.back() == '\n'));
   std::istringstream in(text);
   std::string line;
@@ -217,7 +222,7 @@ TEST_CASE("SIGKILL at random points leaves whole frames only, and a rerun render
     }
     mid_write += left_temporary;
     // The stats file holds whole records only, each for a finished frame.
-    for (const nlohmann::json& rec : stats_records(stats))
+    for (const nlohmann::json& rec : stats_records(stats, true))
       CHECK(st.frames.count(fs::path(rec.at("output").get<std::string>()).filename().string()) == 1);
   }
   std::printf("test_batch: %d kills (%d before the run's first frame, %d inside an image write), %zu of %d frames "
@@ -280,6 +285,38 @@ TEST_CASE("SIGINT and SIGTERM finish the frame in progress, say so and exit 128 
   CHECK(check_folder(dir).frames.size() == size_t(kSteps));
   CHECK(stats_records(stats).size() == size_t(kSteps));
   (void)ref;
+}
+
+TEST_CASE("A run cuts off the torn last record of a killed run's stats file before it appends", "[batch][stats]") {
+  const std::string dir = tmp("torn"), stats = tmp("torn_stats.jsonl");
+  fs::remove_all(dir);
+  const std::string whole = "{\"output\":\"earlier\"}\n", torn = "{\"adaptive\":\"off\",\"build_phases\":{\"classify";
+  {
+    std::ofstream f(stats, std::ios::binary | std::ios::trunc);
+    f << whole << torn;
+  }
+  const Run r = run_tvray("render " + sphere_series() + " --time 0:1 --size 32x32 --no-progress --out " + dir +
+                          "/frame_####.png --stats " + stats);
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  CHECK(r.err.rfind("tvray: removed the unfinished last line (" + std::to_string(torn.size()) +
+                        " bytes) of an interrupted run from " + stats + "\n",
+                    0) == 0);
+  const std::vector<nlohmann::json> records = stats_records(stats);
+  REQUIRE(records.size() == 3);
+  CHECK(records[0].at("output") == "earlier");
+  CHECK(slurp(stats).compare(0, whole.size(), whole) == 0);
+  // A file of one torn line only is emptied, then appended to.
+  {
+    std::ofstream f(stats, std::ios::binary | std::ios::trunc);
+    f << torn;
+  }
+  fs::remove_all(dir);
+  const Run again = run_tvray("render " + sphere_series() + " --time 0:0 --size 32x32 --no-progress --out " + dir +
+                              "/frame_####.png --stats " + stats);
+  INFO(again.err);
+  REQUIRE(again.status == 0);
+  CHECK(stats_records(stats).size() == 1);
 }
 
 TEST_CASE("1000 steps keep host RSS and device allocations flat", "[batch][memory]") {

@@ -24,6 +24,7 @@
 #include "tvray/opencl.hpp"
 #include "tvray/error.hpp"
 #include "host/cli/commands.hpp"
+#include "host/cli/stats_log.hpp"
 #include "tvray/image_io.hpp"
 #include "tvray/bench.hpp"
 #include "tvray/pipeline.hpp"
@@ -215,12 +216,10 @@ int run_render(RenderOptions& o) {
   o.settings.range = o.range == "auto" ? series.scan_range() : parse_range(o.range);
 
   std::string stats_path = o.stats.empty() ? (fs::path(first_out).parent_path() / "stats.jsonl").string() : o.stats;
-  std::ofstream stats_file;
-  if (stats_path != "-") {
-    stats_file.open(stats_path, std::ios::app);
-    if (!stats_file) throw Error(stats_path + ": cannot open the stats file for writing");
-  }
-  std::ostream& stats_out = stats_path == "-" ? std::cout : stats_file;
+  StatsLog stats_log(stats_path);
+  if (stats_log.dropped_bytes() > 0)
+    std::fprintf(stderr, "tvray: removed the unfinished last line (%ld bytes) of an interrupted run from %s\n",
+                 stats_log.dropped_bytes(), stats_path.c_str());
 
   // A rerun resumes where it stopped: steps whose image exists are kept.
   std::vector<int> todo;
@@ -327,10 +326,7 @@ int run_render(RenderOptions& o) {
       rec["filled_per_occupied"] = br.kd_stats.filled_per_occupied();
       rec["local_rebuilds"] = br.kd_stats.local_rebuilds;
     }
-    // One write per record, so a killed run leaves whole lines only.
-    const std::string record = rec.dump() + "\n";
-    stats_out.write(record.data(), std::streamsize(record.size()));
-    stats_out.flush();
+    stats_log.append(rec.dump());
     if (st.bound_hits > 0)
       std::fprintf(stderr, "tvray: warning: step %d: %llu rays hit the per-ray sample bound\n", t.step,
                    (unsigned long long)st.bound_hits);
