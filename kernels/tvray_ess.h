@@ -152,28 +152,48 @@ TVRAY_INLINE int tvray_ess_box_bound(const TVRAY_PRIVATE int* cells) {
 
 /* ---- macrocell grid ------------------------------------------------------*/
 
+/* Where the ray leaves cell c of a grid of n cells along axis a through a
+ * face that is not on the root box; +inf if none. The same planes and the
+ * same arithmetic as tvray_box_exit, so a DDA that keeps these per axis meets
+ * exactly the boxes and parameters that recomputing them per cell would. */
+TVRAY_INLINE float tvray_cell_exit(const TVRAY_PRIVATE tvray_cell_ray* r, int a, int c, int n) {
+  if (r->d[a] > 0.0f && c + 1 < n) return tvray_plane_t(r, a, (float)(c + 1));
+  if (r->d[a] < 0.0f && c > 0) return tvray_plane_t(r, a, (float)c);
+  return INFINITY;
+}
+
 /* Macrocell-grid 3-D DDA (Amanatides & Woo, as Open VKL walks its macrocells):
- * cell by cell; the next cell's exits come from integer planes, not from
- * accumulated increments. cells_occ: one uchar per cell, x fastest. */
+ * cell by cell; each axis keeps the parameter of its next exit plane,
+ * computed from the integer plane when the ray enters a new cell on that
+ * axis (never by accumulated increments), and the cell's index moves with
+ * it. cells_occ: one uchar per cell, x fastest. */
 TVRAY_INLINE int tvray_macrocell_dda(const TVRAY_GLOBAL tvray_u8* cells_occ, const TVRAY_PRIVATE int* cells,
                                      const TVRAY_PRIVATE tvray_cell_ray* r, float t_lo, float t_hi,
                                      TVRAY_PRIVATE tvray_u32* visited, TVRAY_ESS_VISITOR_PARAMS) {
   float t = t_lo;
   if (!(t_hi > t_lo)) return TVRAY_ESS_DONE;
   int c[3];
-  for (int a = 0; a < 3; ++a) c[a] = tvray_locate_cell(r, a, t, cells[a]);
+  float exit_t[3];
+  for (int a = 0; a < 3; ++a) {
+    c[a] = tvray_locate_cell(r, a, t, cells[a]);
+    exit_t[a] = tvray_cell_exit(r, a, c[a], cells[a]);
+  }
+  /* int offsets: a grid has far fewer than 2^31 cells (a cell is 4^3 voxels or more) */
+  const int stride[3] = {1, cells[0], cells[0] * cells[1]};
+  int idx = (c[2] * cells[1] + c[1]) * cells[0] + c[0];
   for (int guard = tvray_ess_box_bound(cells); t < t_hi; --guard) {
     if (guard <= 0) return TVRAY_ESS_BOUND_HIT;
     ++*visited;
-    int lo[3] = {c[0], c[1], c[2]}, hi[3] = {c[0] + 1, c[1] + 1, c[2] + 1};
-    const float te = fmin(tvray_box_exit(r, lo, hi, cells), t_hi);
+    const float te = fmin(fmin(fmin(exit_t[0], exit_t[1]), exit_t[2]), t_hi);
     if (!(te > t)) return TVRAY_ESS_BOUND_HIT;
-    const size_t idx = ((size_t)c[2] * (size_t)cells[1] + (size_t)c[1]) * (size_t)cells[0] + (size_t)c[0];
     if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, te, cells_occ[idx] != 0)) return TVRAY_ESS_STOPPED;
-    for (int a = 0; a < 3; ++a) { /* step every axis whose face the ray leaves through at te */
-      if (r->d[a] > 0.0f && hi[a] < cells[a] && tvray_plane_t(r, a, (float)hi[a]) == te) ++c[a];
-      if (r->d[a] < 0.0f && lo[a] > 0 && tvray_plane_t(r, a, (float)lo[a]) == te) --c[a];
-    }
+    for (int a = 0; a < 3; ++a) /* step every axis whose face the ray leaves through at te */
+      if (exit_t[a] == te) {
+        const int dir = r->d[a] > 0.0f ? 1 : -1;
+        c[a] += dir;
+        idx += dir * stride[a];
+        exit_t[a] = tvray_cell_exit(r, a, c[a], cells[a]);
+      }
     t = te;
   }
   return TVRAY_ESS_DONE;
