@@ -21,6 +21,8 @@ Conventions converted exactly:
   - transfer function: tvray's own lookup table (`tvray tf`), its entry i at
     value lo + i / (n - 1) * (hi - lo), given to VTK point for point, so both
     interpolate the same piecewise-linear function;
+  - shading: off in both (VTK's volume property shades nothing by default;
+    tvray would light the CT presets, whose material says Shade);
   - early ray termination: VTK's fixed-point caster stops a ray once the
     remaining opacity drops below 0xff / 0x7fff, i.e. at opacity 0.9922; tvray
     runs with --ert 0.9922 here.
@@ -202,7 +204,8 @@ def tvray_image(tvray, volume, tf, value_range, cam_file, size, step, unit, ert,
     out = os.path.join(workdir, f"tvray_{structure}.raw")
     cmd = [tvray, "render", volume, "--tf", tf, "--range", f"{value_range[0]}:{value_range[1]}", "--camera", cam_file,
            "--size", f"{size[0]}x{size[1]}", "--step", repr(step), "--opacity-unit", repr(unit), "--ert", repr(ert),
-           "--structure", structure, "--out", out, "--force", "--no-progress", "--stats", os.path.join(workdir, "s.jsonl")]
+           "--structure", structure, "--out", out, "--force", "--no-progress", "--stats", os.path.join(workdir, "s.jsonl"),
+           "--shade", "off"]
     if traversal:
         cmd += ["--traversal", traversal]
     p = subprocess.run(cmd, capture_output=True, text=True)
@@ -274,7 +277,7 @@ def main():
                  "--repeat", str(a.frames), "--step", repr(step), "--opacity-unit", repr(unit),
                  "--ert", repr(VTK_ERT), "--structures", a.structures, "--max-depths", "18",
                  "--node-layouts", "compact2", "--slab-searches", "summed", "--mixed-leaves", "dda",
-                 "--build-repeat", "1"]
+                 "--build-repeat", "1", "--shade", "off"]
     tv_rounds, vtk_rounds = {}, {m: [] for m in mappers}
     tv_last = None
     for r in range(a.rounds):
