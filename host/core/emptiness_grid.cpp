@@ -142,6 +142,16 @@ void EmptinessGrid::compute_summed() {
   times_.summed_ms += launch(cl_, sz, cl::NDRange(cells_.x, cells_.y), "summed_table_z");
 }
 
+uint64_t EmptinessGrid::occupied_cells() const {
+  if (!classified_) throw Error("EmptinessGrid::occupied_cells called before classify");
+  const size_t n = cells_.count();
+  if (n == 0) return 0;
+  cl_uint last = 0;
+  cl_check(cl_.queue().enqueueReadBuffer(summed_, CL_TRUE, (n - 1) * sizeof(cl_uint), sizeof(cl_uint), &last),
+           "clEnqueueReadBuffer", "summed table");
+  return last;
+}
+
 EmptinessGrid::HostCopy EmptinessGrid::read_back() const {
   if (!built_) throw Error("EmptinessGrid::read_back called before build");
   HostCopy h;

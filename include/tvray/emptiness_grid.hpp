@@ -53,6 +53,9 @@ class EmptinessGrid {
   const cl::Buffer& occupied_buffer() const { return occupied_; }  // uchar per cell
   const cl::Buffer& summed_buffer() const { return summed_; }  // uint32 per cell, inclusive
   const EmptinessTimes& times() const { return times_; }
+  // Occupied cells under the last classify()/unite(): the summed table's last
+  // entry (one 4-byte read). What a step is predicted to cost (step_split.hpp).
+  uint64_t occupied_cells() const;
 
   struct HostCopy {
     std::vector<float> min, max;
