@@ -31,7 +31,11 @@ foreach(src IN LISTS TVRAY_TEST_SOURCES)
     TVRAY_BINARY="$<TARGET_FILE:tvray>"
     TVRAY_TEST_TMP="${CMAKE_BINARY_DIR}/test-tmp/${name}"
     TVRAY_TEST_FAILURES="${CMAKE_BINARY_DIR}/test-failures")
-  if(name STREQUAL "test_cli" OR name STREQUAL "test_batch" OR name STREQUAL "test_device_limits")
+  if(name STREQUAL "test_ranks" AND TVRAY_WITH_MPI)
+    target_compile_definitions(${name} PRIVATE TVRAY_TEST_WITH_MPI=1)
+  endif()
+  if(name STREQUAL "test_cli" OR name STREQUAL "test_batch" OR name STREQUAL "test_device_limits" OR
+     name STREQUAL "test_ranks")
     add_dependencies(${name} tvray)
   endif()
   if(name STREQUAL "test_fuzz_regressions")

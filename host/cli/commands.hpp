@@ -26,6 +26,16 @@ struct DeviceOptions {
   ClContext context() const { return ClContext(selector(), developer_options()); }
 };
 
+// `tvray render --ranks N` (host/cli/rank_launch.cpp): runs mpirun -n N
+// with this program and `args`; returns mpirun's exit status.
+int run_ranks(int ranks, const std::vector<std::string>& args);
+// `args` without `name VALUE` and `name=VALUE`.
+std::vector<std::string> without_option(const std::vector<std::string>& args, const std::string& name);
+
+// `tvray bench SERIES --ranks 1,2,...` (host/cli/ranks_bench.cpp): wall time
+// of `tvray render RENDER_ARGS [--ranks N]` per rank count, and efficiency.
+nlohmann::json run_ranks_bench(const std::vector<std::string>& render_args, const std::vector<int>& ranks, int repeat);
+
 // SIGINT/SIGTERM recorded instead of ending the process (host/cli/interrupt.cpp);
 // interrupt_signal() is the signal caught, 0 if none.
 void catch_interrupts();

@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <csignal>
+#include <cstdlib>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -24,7 +25,9 @@
 #include "tvray/opencl.hpp"
 #include "tvray/error.hpp"
 #include "host/cli/commands.hpp"
+#include "host/cli/rank_group.hpp"
 #include "host/cli/stats_log.hpp"
+#include "tvray/step_split.hpp"
 #include "tvray/image_io.hpp"
 #include "tvray/bench.hpp"
 #include "tvray/pipeline.hpp"
@@ -133,6 +136,8 @@ struct RenderOptions {
   double quality_target = 50;
   RenderSettings settings;
   EssOptions ess;
+  int ranks = 1;                  // --ranks: start mpirun with this many ranks
+  std::vector<std::string> args;  // the command line, for --ranks to pass on
 };
 
 // Orbit distance at which the volume's bounding sphere fills the view.
@@ -169,10 +174,38 @@ long host_rss_kib() {
   return -1;
 }
 
+// The device a rank of a multi-rank run takes unless --device or
+// $TVRAY_DEVICE names one: its rank on the host modulo the host's GPUs
+// (none: the default device, PoCL on a CPU).
+std::string rank_device(const DeviceOptions& d, const RankGroup& world) {
+  const std::string given = d.selector();
+  if (!given.empty() || !world.distributed()) return given;
+  std::vector<int> gpus;
+  for (const DeviceInfo& info : list_devices())
+    if (info.type.find("GPU") != std::string::npos) gpus.push_back(info.index);
+  if (gpus.empty()) return given;
+  return std::to_string(gpus[size_t(world.local_rank()) % gpus.size()]);
+}
+
 int run_render(RenderOptions& o) {
+  RankGroup& world = RankGroup::world();
+  if (o.ranks > 1 && !world.distributed()) return run_ranks(o.ranks, without_option(o.args, "--ranks"));
+  const bool root = world.rank() == 0;
+  if (world.distributed()) {
+    // PoCL's kernel cache is not safe for processes that compile into it at
+    // once (a rank's build fails renaming its temporaries): one per rank on
+    // the host, set before OpenCL starts. Other drivers ignore it.
+    const char* given = std::getenv("POCL_CACHE_DIR");
+    const char* home = std::getenv("HOME");
+    const std::string base = given ? given : std::string(home ? home : "/tmp") + "/.cache/pocl/kcache";
+    ::setenv("POCL_CACHE_DIR", (base + "/rank-" + std::to_string(world.local_rank())).c_str(), 1);
+  }
   catch_interrupts();  // from here a Ctrl-C finishes the frame in progress
   if (o.quality != "default" && o.quality != "auto")
     throw Error("--quality: expected default or auto, got '" + o.quality + "'");
+  if (world.distributed() && o.quality == "auto")
+    throw Error("--quality auto: not with several ranks (each would probe on its own); run it once with one rank "
+                "and pass the settings it picked");
   std::tie(o.settings.width, o.settings.height) = parse_image_size(o.size, "--size");
   float background[3];
   {
@@ -210,27 +243,71 @@ int run_render(RenderOptions& o) {
   ensure_output_folder(first_out);
   // A killed run may have left the temporaries of the images it was writing.
   const std::string out_folder = fs::path(first_out).parent_path().empty() ? "." : fs::path(first_out).parent_path().string();
-  if (const int stale = remove_stale_temporaries(out_folder))
-    std::fprintf(stderr, "tvray: removed %d temporary file(s) of an interrupted run from %s\n", stale,
-                 out_folder.c_str());
+  if (root)
+    if (const int stale = remove_stale_temporaries(out_folder))
+      std::fprintf(stderr, "tvray: removed %d temporary file(s) of an interrupted run from %s\n", stale,
+                   out_folder.c_str());
   o.settings.range = o.range == "auto" ? series.scan_range() : parse_range(o.range);
 
+  // Rank 0 writes the stats file; with several ranks each writes a part of
+  // its own, which rank 0 merges in step order at the end.
   std::string stats_path = o.stats.empty() ? (fs::path(first_out).parent_path() / "stats.jsonl").string() : o.stats;
-  StatsLog stats_log(stats_path);
-  if (stats_log.dropped_bytes() > 0)
-    std::fprintf(stderr, "tvray: removed the unfinished last line (%ld bytes) of an interrupted run from %s\n",
-                 stats_log.dropped_bytes(), stats_path.c_str());
+  const std::string part_base = stats_path == "-" ? (fs::path(out_folder) / ".tvray-stats.jsonl").string() : stats_path;
+  std::unique_ptr<StatsLog> main_log;
+  if (root) {
+    main_log = std::make_unique<StatsLog>(stats_path);
+    if (main_log->dropped_bytes() > 0)
+      std::fprintf(stderr, "tvray: removed the unfinished last line (%ld bytes) of an interrupted run from %s\n",
+                   main_log->dropped_bytes(), stats_path.c_str());
+    if (const int merged = merge_rank_parts(part_base, *main_log))
+      std::fprintf(stderr, "tvray: merged %d stats record(s) that the ranks of an interrupted run left into %s\n",
+                   merged, stats_path.c_str());
+  }
 
   // A rerun resumes where it stopped: steps whose image exists are kept.
-  std::vector<int> todo;
+  // Rank 0 decides, and splits what is left into contiguous ranges of
+  // about equal predicted cost, one per rank.
+  std::vector<int> todo, plan;
   int kept = 0;
-  for (int i = 0; i < series.step_count(); ++i) {
-    if (!o.force && fs::exists(expand_output_pattern(o.out, series.time_index(i), is_series)))
-      ++kept;
-    else
-      todo.push_back(i);
+  if (root) {
+    for (int i = 0; i < series.step_count(); ++i) {
+      if (!o.force && fs::exists(expand_output_pattern(o.out, series.time_index(i), is_series)))
+        ++kept;
+      else
+        todo.push_back(i);
+    }
+    plan = todo;
+    if (world.distributed()) {
+      std::vector<int> time_indices;
+      for (int i : todo) time_indices.push_back(series.time_index(i));
+      std::string basis;
+      const std::vector<StepRange> ranges =
+          split_steps(predicted_step_costs(time_indices, stats_path == "-" ? "" : stats_path, &basis), world.size());
+      std::string sizes;
+      for (const StepRange& r : ranges) {
+        plan.push_back(int(r.begin));
+        plan.push_back(int(r.end));
+        sizes += (sizes.empty() ? "" : "+") + std::to_string(r.size());
+      }
+      plan.push_back(kept);
+      std::fprintf(stderr, "tvray: %d ranks over %zu step(s), split by %s: %s\n", world.size(), todo.size(),
+                   basis.c_str(), sizes.c_str());
+    }
   }
-  ClContext cl = o.device.context();
+  const size_t total_todo = [&] {
+    if (!world.distributed()) return todo.size();
+    world.broadcast(plan);
+    // plan: the steps to render, a [begin, end) pair per rank, the kept count
+    const size_t n = plan.size() - 2 * size_t(world.size()) - 1;
+    const size_t begin = size_t(plan[n + 2 * size_t(world.rank())]), end = size_t(plan[n + 2 * size_t(world.rank()) + 1]);
+    kept = plan.back();
+    todo.assign(plan.begin() + long(begin), plan.begin() + long(end));
+    return n;
+  }();
+  std::unique_ptr<StatsLog> part_log;
+  if (world.distributed()) part_log = std::make_unique<StatsLog>(rank_part_path(part_base, world.rank()));
+  StatsLog& stats_log = part_log ? *part_log : *main_log;
+  ClContext cl(rank_device(o.device, world), o.device.developer_options());
   std::string quality_config;
   if (o.quality == "auto" && !todo.empty()) {
     // Model only what the scene needs: the cheapest candidate within the target on a probe of the first step.
@@ -252,13 +329,24 @@ int run_render(RenderOptions& o) {
   if (o.ess.view == "boxes" && ess_config.structure == Structure::Naive)
     throw Error("--view boxes needs a skipping structure (--structure auto chose naive)");
 
-  Progress progress(int(todo.size()), !o.no_progress);
+  Progress progress(int(total_todo), !o.no_progress && root);
   bool warned = false;
-  int rendered = 0;
-  while (pipeline.next()) {
+  int rendered = 0, others_rendered = 0;  // this rank's frames, and (rank 0) the other ranks'
+  std::string last_frame;
+  const auto other_frame = [&](int) {
+    ++others_rendered;
+    progress.update(rendered + others_rendered, last_frame);
+  };
+  int current_step = -1;  // the time index a failing rank names: the one next() reads or the one rendered
+  try {
+  for (;;) {
+    current_step = size_t(rendered) < todo.size() ? series.time_index(todo[size_t(rendered)]) : -1;
+    if (!pipeline.next()) break;
     const int i = pipeline.index();
+    current_step = series.time_index(i);
     const std::string out = expand_output_pattern(o.out, series.time_index(i), is_series);
-    progress.update(rendered, fs::path(out).filename().string());
+    last_frame = fs::path(out).filename().string();
+    progress.update(rendered + others_rendered, last_frame);
     const Volume& vol = pipeline.volume();
     warn_nonfinite(vol, warned);
     FrameStats st;
@@ -326,22 +414,48 @@ int run_render(RenderOptions& o) {
       rec["filled_per_occupied"] = br.kd_stats.filled_per_occupied();
       rec["local_rebuilds"] = br.kd_stats.local_rebuilds;
     }
+    if (pipeline.skipping()) rec["occupied_cells"] = pipeline.skipping()->grid().occupied_cells();
+    if (world.distributed()) rec["rank"] = world.rank();
     stats_log.append(rec.dump());
     if (st.bound_hits > 0)
       std::fprintf(stderr, "tvray: warning: step %d: %llu rays hit the per-ray sample bound\n", t.step,
                    (unsigned long long)st.bound_hits);
     ++rendered;
+    if (root)
+      world.poll(other_frame);
+    else
+      world.report_frame();
   }
-  if (pipeline.stopped()) {
+  } catch (const std::exception& e) {
+    if (!world.distributed()) throw;
+    // One rank's failure ends the whole job: frames already written are whole.
+    std::fprintf(stderr, "tvray: rank %d: %s%s\n", world.rank(),
+                 current_step >= 0 ? ("step " + std::to_string(current_step) + ": ").c_str() : "",
+                 printable_text(e.what()).c_str());
+    world.abort(1);
+  }
+  const int sig = pipeline.stopped() ? interrupt_signal() : 0;
+  int status = sig ? 128 + sig : 0;
+  if (world.distributed()) {
+    if (!root) {
+      world.report_done(status);
+      return status;
+    }
+    status = std::max(status, world.wait_done(other_frame));
+    part_log.reset();
+    merge_rank_parts(part_base, *main_log);
+  }
+  const int written = rendered + others_rendered;
+  if (status != 0) {
     progress.finish();
-    const int sig = interrupt_signal();
     std::fprintf(stderr, "tvray: interrupted (%s) after frame %d of %d; rerun to resume\n",
-                 sig == SIGTERM ? "SIGTERM" : "SIGINT", kept + rendered, series.step_count());
-    return 128 + sig;
+                 sig == SIGTERM || status == 128 + SIGTERM ? "SIGTERM" : "SIGINT", kept + written,
+                 series.step_count());
+    return status;
   }
-  progress.update(int(todo.size()), "done");
+  progress.update(int(total_todo), "done");
   progress.finish();
-  std::fprintf(stderr, "tvray: %d image(s) written%s, e.g. %s; stats in %s\n", rendered,
+  std::fprintf(stderr, "tvray: %d image(s) written%s, e.g. %s; stats in %s\n", written,
                kept ? (", " + std::to_string(kept) + " kept (use --force to redo)").c_str() : "", first_out.c_str(),
                stats_path.c_str());
   return 0;
@@ -495,6 +609,7 @@ struct BenchOptions {
   EssBenchOptions ess;
   std::string tf, range = "auto", sizes = "512x512", samplers = "buffer,image", json_path;
   std::string layouts = "linear,bricked";
+  std::string ranks;  // --ranks 1,2,4: the series over MPI ranks (run_ranks_bench)
   int repeat = 5, orbit = 4;
   RenderSettings settings;  // step, ERT, per-ray sample bound (size and range come from --sizes, --range)
 };
@@ -552,6 +667,9 @@ void add_bench_options(CLI::App* cmd, BenchOptions& o, bool input_required) {
   cmd->add_option("--samplers", o.samplers, "Samplers, comma separated (image skipped without image support)")
       ->capture_default_str();
   cmd->add_option("--layouts", o.layouts, "Buffer layouts, comma separated: linear,bricked")->capture_default_str();
+  cmd->add_option("--ranks", o.ranks,
+                  "Series over MPI ranks: wall time of `tvray render --ranks N` for each count (e.g. 1,2,4), "
+                  "medians of --repeat runs, and parallel efficiency; with --time, --sizes (the first), --tf, --range");
   add_sampling_options(cmd, o.settings);
   cmd->add_option("--max-samples", o.settings.max_samples,
                   "Per-ray sample bound (default: the box diagonal's samples; rays it stops are counted)")
@@ -698,6 +816,11 @@ int main(int argc, char** argv) {
   render->add_option("--stats", ro.stats, "JSON-lines stats file, '-' for stdout (default OUTDIR/stats.jsonl)");
   render->add_flag("--force", ro.force, "Overwrite existing images (default: keep them, so reruns resume)");
   render->add_flag("--no-progress", ro.no_progress, "No progress bar on stderr");
+  render->add_option("--ranks", ro.ranks,
+                     "Render over N MPI ranks: starts mpirun -n N with this command (each rank takes a contiguous "
+                     "range of steps and its own device)")
+      ->check(CLI::Range(1, 4096));
+  for (int a = 1; a < argc; ++a) ro.args.push_back(argv[a]);
   render->footer(
       "Example:\n"
       "  tvray render data/generated/blobs_96x96x96x8_uint8.raw --tf blobs --size 512x512 \\\n"
@@ -798,6 +921,23 @@ int main(int argc, char** argv) {
         return run_bench_suite(suite, run_suite_entry);
       }
       if (bo.series.input.empty()) throw Error("bench: give an INPUT volume, or --suite FILE");
+      if (!bo.ranks.empty()) {
+        std::vector<int> counts;
+        for (const std::string& c : split_list(bo.ranks)) {
+          if (c.empty() || c.size() > 4 || c.find_first_not_of("0123456789") != std::string::npos || std::stoi(c) < 1)
+            throw Error("--ranks: expected rank counts 1..9999 such as 1,2,4, got '" + bo.ranks + "'");
+          counts.push_back(std::stoi(c));
+        }
+        std::vector<std::string> args = {"render", bo.series.input, "--size", split_list(bo.sizes).at(0),
+                                         "--range", bo.range};
+        for (const auto& [flag, value] : std::vector<std::pair<std::string, std::string>>{
+                 {"--dims", bo.series.dims}, {"--type", bo.series.type}, {"--spacing", bo.series.spacing},
+                 {"--time", bo.series.time}, {"--tf", bo.tf}})
+          if (!value.empty()) args.insert(args.end(), {flag, value});
+        const json doc = run_ranks_bench(args, counts, bench->count("--repeat") ? bo.repeat : 1);
+        if (!bo.json_path.empty()) write_json_atomically(doc, bo.json_path);
+        return 0;
+      }
       const json doc = run_bench(bo, wants_baseline(bench));
       if (!bo.json_path.empty()) write_json_atomically(doc, bo.json_path);
       return 0;
@@ -806,6 +946,11 @@ int main(int argc, char** argv) {
     if (quality->parsed()) return run_quality_command(qo);
   } catch (const std::exception& e) {
     // tvray::Error is escaped already; others (filesystem, JSON) may quote raw paths.
+    if (RankGroup::world().distributed()) {
+      // A rank that returned would leave rank 0 waiting for it: end the job.
+      std::fprintf(stderr, "tvray: rank %d: error: %s\n", RankGroup::world().rank(), printable_text(e.what()).c_str());
+      RankGroup::world().abort(1);
+    }
     std::fprintf(stderr, "tvray: error: %s\n", printable_text(e.what()).c_str());
     return 1;
   }

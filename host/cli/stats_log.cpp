@@ -5,8 +5,12 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <algorithm>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <vector>
 
 #include "tvray/error.hpp"
@@ -89,6 +93,49 @@ void StatsLog::append(const std::string& line) {
     if (n <= 0) throw Error(path_ + ": cannot write the stats record: " + errno_text());
     done += size_t(n);
   }
+}
+
+std::string rank_part_path(const std::string& base, int rank) { return base + ".rank-" + std::to_string(rank); }
+
+int merge_rank_parts(const std::string& base, StatsLog& log) {
+  namespace fs = std::filesystem;
+  const fs::path b(base);
+  const fs::path folder = b.parent_path().empty() ? fs::path(".") : b.parent_path();
+  const std::string prefix = b.filename().string() + ".rank-";
+  std::vector<fs::path> parts;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(folder, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) == 0 && name.size() > prefix.size() &&
+        name.find_first_not_of("0123456789", prefix.size()) == std::string::npos)
+      parts.push_back(entry.path());
+  }
+  std::sort(parts.begin(), parts.end());
+  struct Record {
+    long step;
+    size_t order;
+    std::string line;
+  };
+  std::vector<Record> records;
+  for (const fs::path& part : parts) {
+    std::ifstream in(part, std::ios::binary);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    text.erase(text.find_last_of('\n') + 1);  // a killed rank's torn last line
+    size_t at = 0;
+    while (at < text.size()) {
+      const size_t end = text.find('\n', at);
+      std::string line = text.substr(at, end - at);
+      at = end + 1;
+      const nlohmann::json rec = nlohmann::json::parse(line, nullptr, false);
+      if (rec.is_discarded() || !rec.is_object()) continue;
+      const long step = rec.contains("step") && rec["step"].is_number_integer() ? rec["step"].get<long>() : -1;
+      records.push_back({step, records.size(), std::move(line)});
+    }
+  }
+  std::stable_sort(records.begin(), records.end(), [](const Record& a, const Record& b) { return a.step < b.step; });
+  for (const Record& r : records) log.append(r.line);
+  for (const fs::path& part : parts) fs::remove(part, ec);
+  return int(records.size());
 }
 
 }  // namespace tvray

@@ -29,6 +29,14 @@ class StatsLog {
   long dropped_ = 0;
 };
 
+// The stats part a rank of a multi-rank run writes: `base`.rank-R.
+std::string rank_part_path(const std::string& base, int rank);
+// Appends the whole records of every `base`.rank-* part to `log` in step
+// order (a record's "step"; ties keep their order) and removes the parts;
+// returns the records moved. Rank 0 runs it after the ranks are done, and
+// before a run starts for the parts a failed run left.
+int merge_rank_parts(const std::string& base, StatsLog& log);
+
 // Cuts `path` back to just after its last newline; returns the bytes removed
 // (0 when the file ends with a newline, is empty or does not exist).
 long truncate_torn_last_line(const std::string& path);

@@ -1,0 +1,64 @@
+// `tvray render --ranks N`: runs `mpirun -n N` with this same program and the
+// same arguments less --ranks, and waits for it.
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
+#include "host/cli/commands.hpp"
+#include "host/cli/rank_group.hpp"
+#include "tvray/error.hpp"
+
+extern char** environ;
+
+namespace tvray {
+
+std::vector<std::string> without_option(const std::vector<std::string>& args, const std::string& name) {
+  std::vector<std::string> out;
+  for (size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == name) {
+      ++i;  // and its value
+      continue;
+    }
+    if (args[i].rfind(name + "=", 0) == 0) continue;
+    out.push_back(args[i]);
+  }
+  return out;
+}
+
+int run_ranks(int ranks, const std::vector<std::string>& args) {
+  if (!RankGroup::built_with_mpi())
+    throw Error("--ranks: this tvray was built without MPI (install libopenmpi-dev and rebuild; -DTVRAY_WITH_MPI=ON)");
+  std::error_code ec;
+  const std::string self = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+  if (ec || self.empty()) throw Error("--ranks: cannot find this program's own path (/proc/self/exe)");
+  // One host: more ranks than cores are allowed (PoCL ranks share the CPU),
+  // and no pinning, so each rank's PoCL threads may use every core.
+  std::vector<std::string> cmd = {"mpirun", "-n", std::to_string(ranks), "--oversubscribe", "--bind-to", "none"};
+  if (::geteuid() == 0) cmd.push_back("--allow-run-as-root");
+  cmd.push_back(self);
+  cmd.insert(cmd.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : cmd) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = ::posix_spawnp(&pid, "mpirun", nullptr, nullptr, argv.data(), environ);
+  if (rc == ENOENT) throw Error("--ranks: mpirun not found (install openmpi-bin, or run mpirun -n N tvray render ...)");
+  if (rc != 0) throw Error(std::string("--ranks: cannot start mpirun: ") + std::strerror(rc));
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR) throw Error(std::string("--ranks: waiting for mpirun: ") + std::strerror(errno));
+  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  if (code != 0)
+    std::fprintf(stderr,
+                 "tvray: the %d-rank run failed (mpirun exit status %d); every frame written is whole: rerun to "
+                 "render the rest\n",
+                 ranks, code);
+  return code;
+}
+
+}  // namespace tvray
