@@ -9,6 +9,7 @@
 #include <chrono>
 #include <dirent.h>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -55,16 +56,20 @@ std::string render_args(const std::string& series, const std::string& dir, const
          "/f_####.raw --stats " + dir + ".jsonl " + extra;
 }
 
+// The frames one process renders into a fresh `dir` with `args(dir, "")`.
+std::map<std::string, std::string> single_process_frames(
+    const std::string& dir, const std::function<std::string(const std::string&, const std::string&)>& args) {
+  fs::remove_all(dir);
+  fs::remove(dir + ".jsonl");
+  const Run r = run_tvray(args(dir, ""));
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  return frames_in(dir);
+}
+
 const std::map<std::string, std::string>& single_frames() {
-  static const std::map<std::string, std::string> frames = [] {
-    const std::string dir = tmp("single");
-    fs::remove_all(dir);
-    fs::remove(dir + ".jsonl");
-    const Run r = run_tvray(render_args(blob_series(), dir, ""));
-    INFO(r.err);
-    REQUIRE(r.status == 0);
-    return frames_in(dir);
-  }();
+  static const std::map<std::string, std::string> frames = single_process_frames(
+      tmp("single"), [](const std::string& dir, const std::string& extra) { return render_args(blob_series(), dir, extra); });
   return frames;
 }
 
@@ -195,15 +200,7 @@ TEST_CASE("a failing rank ends the run naming the rank and the step; frames stay
     return "render " + series + " --time 0:11 --range 0:255 --structure kdtree --size 40x40 --no-progress --out " +
            dir + "/f_####.raw --stats " + dir + ".jsonl " + extra;
   };
-  const std::string ref_dir = tmp("nrrd_single");
-  fs::remove_all(ref_dir);
-  fs::remove(ref_dir + ".jsonl");
-  {
-    const Run r = run_tvray(args(ref_dir, ""));
-    INFO(r.err);
-    REQUIRE(r.status == 0);
-  }
-  const auto reference = frames_in(ref_dir);
+  const auto reference = single_process_frames(tmp("nrrd_single"), args);
   REQUIRE(reference.size() == 12);
 
   const std::string broken = tmp("nrrd_9.nrrd");
@@ -243,15 +240,7 @@ TEST_CASE("a rank killed mid-run: non-zero exit naming it, whole frames only, an
     return "render " + series + " --time 0:59 --size 128x128 --no-progress --out " + dir + "/f_####.raw --stats " +
            dir + ".jsonl " + extra;
   };
-  const std::string ref_dir = tmp("long_single");
-  fs::remove_all(ref_dir);
-  fs::remove(ref_dir + ".jsonl");
-  {
-    const Run r = run_tvray(args(ref_dir, ""));
-    INFO(r.err);
-    REQUIRE(r.status == 0);
-  }
-  const auto reference = frames_in(ref_dir);
+  const auto reference = single_process_frames(tmp("long_single"), args);
   REQUIRE(reference.size() == 60);
 
   const std::string dir = tmp("killed");

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -16,6 +17,18 @@
 extern char** environ;
 
 namespace tvray {
+
+namespace {
+
+volatile sig_atomic_t g_mpirun_pid = 0;
+
+// SIGINT or SIGTERM to this launcher goes on to mpirun, which hands it to the
+// ranks: they finish their frames and stop, as one process would.
+void forward_to_mpirun(int sig) {
+  if (g_mpirun_pid > 0) ::kill(pid_t(g_mpirun_pid), sig);
+}
+
+}  // namespace
 
 std::vector<std::string> without_option(const std::vector<std::string>& args, const std::string& name) {
   std::vector<std::string> out;
@@ -49,6 +62,12 @@ int run_ranks(int ranks, const std::vector<std::string>& args) {
   const int rc = ::posix_spawnp(&pid, "mpirun", nullptr, nullptr, argv.data(), environ);
   if (rc == ENOENT) throw Error("--ranks: mpirun not found (install openmpi-bin, or run mpirun -n N tvray render ...)");
   if (rc != 0) throw Error(std::string("--ranks: cannot start mpirun: ") + std::strerror(rc));
+  g_mpirun_pid = pid;
+  struct sigaction sa {};
+  sa.sa_handler = forward_to_mpirun;
+  sigemptyset(&sa.sa_mask);
+  ::sigaction(SIGINT, &sa, nullptr);
+  ::sigaction(SIGTERM, &sa, nullptr);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0)
     if (errno != EINTR) throw Error(std::string("--ranks: waiting for mpirun: ") + std::strerror(errno));
