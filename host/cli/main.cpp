@@ -247,7 +247,18 @@ int run_render(RenderOptions& o) {
     if (const int stale = remove_stale_temporaries(out_folder))
       std::fprintf(stderr, "tvray: removed %d temporary file(s) of an interrupted run from %s\n", stale,
                    out_folder.c_str());
-  o.settings.range = o.range == "auto" ? series.scan_range() : parse_range(o.range);
+  if (o.range != "auto") {
+    o.settings.range = parse_range(o.range);
+  } else {
+    // Every step is read for the range: by rank 0 alone, which tells the others.
+    std::vector<double> range;
+    if (root) {
+      const ValueRange r = series.scan_range();
+      range = {r.lo, r.hi};
+    }
+    world.broadcast(range);
+    o.settings.range = ValueRange{range.at(0), range.at(1)};
+  }
 
   // Rank 0 writes the stats file; with several ranks each writes a part of
   // its own, which rank 0 merges in step order at the end.

@@ -25,6 +25,7 @@ class RankGroup {
 
   // Rank 0's `values` replace every other rank's.
   void broadcast(std::vector<int>& values);
+  void broadcast(std::vector<double>& values);
   // A rank other than 0: one frame finished (rank 0's progress bar counts it).
   void report_frame();
   // A rank other than 0: this rank is done, with exit status `status`.

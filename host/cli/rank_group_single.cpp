@@ -11,6 +11,7 @@ RankGroup& RankGroup::world() {
 }
 bool RankGroup::built_with_mpi() { return false; }
 void RankGroup::broadcast(std::vector<int>&) {}
+void RankGroup::broadcast(std::vector<double>&) {}
 void RankGroup::report_frame() {}
 void RankGroup::report_done(int) {}
 void RankGroup::poll(const std::function<void(int)>&) {}

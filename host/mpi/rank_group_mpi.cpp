@@ -51,6 +51,14 @@ void RankGroup::broadcast(std::vector<int>& values) {
   if (n > 0) MPI_Bcast(values.data(), n, MPI_INT, 0, MPI_COMM_WORLD);
 }
 
+void RankGroup::broadcast(std::vector<double>& values) {
+  if (!initialised_) return;
+  int n = int(values.size());
+  MPI_Bcast(&n, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  values.resize(size_t(n));
+  if (n > 0) MPI_Bcast(values.data(), n, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+}
+
 void RankGroup::report_frame() {
   if (!initialised_ || rank_ == 0) return;
   int one = 1;
