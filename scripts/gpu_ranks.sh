@@ -5,7 +5,8 @@
 # device machines have no Open MPI: scripts/gpu_mpi_carry.sh copies this
 # machine's into .gpu/mpi, which travels with the build.
 #   single GPU (ranks share it):  BUILD=.gpu/build bash scripts/gpu_ranks.sh
-#   issue 27's multi-GPU figure:  BUILD=.gpu/build DIMS=529 STEPS=80 RANKS=1,2,4,8 bash scripts/gpu_ranks.sh
+#   issue 27's multi-GPU figure:  BUILD=.gpu/build DIMS=529 STEPS=80 RANKS=1,2,4,8 REPEAT=1 bash scripts/gpu_ranks.sh
+#   (47 GB of steps: a bench run per rank count after a warm-up; REPEAT=1 keeps it near 8 minutes)
 # Not yet run on a device machine (none could be started when it was written).
 source "$(dirname "$0")/gpu_env.sh"
 M=$PWD/.gpu/mpi
@@ -13,7 +14,7 @@ export OPAL_PREFIX=$M/usr PMIX_INSTALL_PREFIX=$M/usr/lib/x86_64-linux-gnu/pmix2 
 export LD_LIBRARY_PATH=$M/lib:$LD_LIBRARY_PATH
 export OMPI_MCA_btl=self,vader OMPI_MCA_pml=ob1 OMPI_MCA_mtl=^ofi,psm2 OMPI_MCA_osc=^ucx
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
-DIMS=${DIMS:-192} STEPS=${STEPS:-24} SIZE=${SIZE:-1024x1024} RANKS=${RANKS:-1,2}
+DIMS=${DIMS:-192} STEPS=${STEPS:-24} SIZE=${SIZE:-1024x1024} RANKS=${RANKS:-1,2} REPEAT=${REPEAT:-2}
 last=$((STEPS - 1))
 N=${RANKS##*,}
 D=$(mktemp -d)
@@ -28,6 +29,6 @@ D=$(mktemp -d)
   echo "frames equal to one process's: $same of $STEPS"
   grep -o '"device":"[^"]*"' "$D/many/stats.jsonl" | sort | uniq -c
   grep -o '"rank":[0-9]*' "$D/many/stats.jsonl" | sort | uniq -c
-  "$T" bench "$D/l2_%02d.raw" --time "0:$last" --sizes "$SIZE" --ranks "$RANKS" --repeat 2 --json "$OUT/ranks.json"
+  "$T" bench "$D/l2_%02d.raw" --time "0:$last" --sizes "$SIZE" --ranks "$RANKS" --repeat "$REPEAT" --json "$OUT/ranks.json"
 } > "$OUT/ranks.txt" 2>&1
 rm -rf "$D"
