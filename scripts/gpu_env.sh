@@ -13,6 +13,9 @@ OUT=$(mktemp -d)
 trap 'exit 124' TERM
 trap 'tar czf "$RESULTS/results.tgz" -C "$OUT" .' EXIT
 export LD_LIBRARY_PATH="$PWD/.gpu/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+# A build with MPI (the default where Open MPI is installed) needs its
+# libraries: scripts/gpu_mpi_carry.sh puts them into .gpu/mpi/lib.
+if [ -d "$PWD/.gpu/mpi/lib" ]; then export LD_LIBRARY_PATH="$PWD/.gpu/mpi/lib:$LD_LIBRARY_PATH"; fi
 icd=$(mktemp -d)
 echo "${NVIDIA_OPENCL:-/usr/lib/libnvidia-opencl.so.1}" > "$icd/nvidia.icd"
 export OCL_ICD_VENDORS="$icd"
