@@ -29,6 +29,11 @@ struct DeviceOptions {
 // `tvray render --ranks N` (host/cli/rank_launch.cpp): runs mpirun -n N
 // with this program and `args`; returns mpirun's exit status.
 int run_ranks(int ranks, const std::vector<std::string>& args);
+// This program's own path; throws tvray::Error naming `what`.
+std::string self_path(const std::string& what);
+// Runs cmd[0] (searched in PATH) with `cmd` as its argv and waits for it;
+// `started` sees its pid first. Returns the exit status (128 + signal).
+int run_program(const std::vector<std::string>& cmd, const std::string& what, void (*started)(long pid) = nullptr);
 // `args` without `name VALUE` and `name=VALUE`.
 std::vector<std::string> without_option(const std::vector<std::string>& args, const std::string& name);
 

@@ -2,8 +2,6 @@
 // series with each rank count (`tvray render --ranks N`, one process for 1),
 // medians of --repeat runs after one warm-up run, and the parallel efficiency T(b) b / (N T(N))
 // against the smallest count b.
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -13,39 +11,11 @@
 #include <fstream>
 
 #include "host/cli/commands.hpp"
+#include "host/core/bench_util.hpp"
 #include "tvray/error.hpp"
-
-extern char** environ;
 
 namespace tvray {
 
-namespace {
-
-int run_self(const std::vector<std::string>& args) {
-  std::error_code ec;
-  const std::string self = std::filesystem::read_symlink("/proc/self/exe", ec).string();
-  if (ec) throw Error("bench --ranks: cannot find this program's own path (/proc/self/exe)");
-  std::vector<std::string> cmd = {self};
-  cmd.insert(cmd.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& a : cmd) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  if (::posix_spawn(&pid, self.c_str(), nullptr, nullptr, argv.data(), environ) != 0)
-    throw Error("bench --ranks: cannot start " + self);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0)
-    if (errno != EINTR) throw Error("bench --ranks: lost the render process");
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-}  // namespace
 
 nlohmann::json run_ranks_bench(const std::vector<std::string>& render_args, const std::vector<int>& ranks, int repeat) {
   if (ranks.empty()) throw Error("bench --ranks: give one or more rank counts, e.g. 1,2,4");
@@ -70,7 +40,8 @@ nlohmann::json run_ranks_bench(const std::vector<std::string>& render_args, cons
       args.insert(args.end(), {"--out", (dir / "f_####.raw").string(), "--stats", (dir / "stats.jsonl").string()});
       if (n > 1) args.insert(args.end(), {"--ranks", std::to_string(n)});
       const auto t0 = std::chrono::steady_clock::now();
-      const int status = run_self(args);
+      args.insert(args.begin(), self_path("bench --ranks"));
+      const int status = run_program(args, "bench --ranks");
       if (r >= 0) walls.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       if (status != 0) {
         std::filesystem::remove_all(dir);

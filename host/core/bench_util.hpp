@@ -1,5 +1,5 @@
 #pragma once
-// Small measures the benchmarks share (host/core/bench.cpp, bench_series.cpp).
+// Small measures the benchmarks share (host/core/bench.cpp, bench_series.cpp, host/cli/ranks_bench.cpp).
 #include <algorithm>
 #include <cmath>
 #include <cstdint>

@@ -21,6 +21,15 @@ bool under_mpi_launcher() {
   return false;
 }
 
+// Rank 0's vector, its size first, to every rank.
+template <typename T>
+void broadcast_from_root(std::vector<T>& values, MPI_Datatype type) {
+  int n = int(values.size());
+  MPI_Bcast(&n, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  values.resize(size_t(n));
+  if (n > 0) MPI_Bcast(values.data(), n, type, 0, MPI_COMM_WORLD);
+}
+
 }  // namespace
 
 RankGroup& RankGroup::world() {
@@ -44,19 +53,11 @@ RankGroup& RankGroup::world() {
 bool RankGroup::built_with_mpi() { return true; }
 
 void RankGroup::broadcast(std::vector<int>& values) {
-  if (!initialised_) return;
-  int n = int(values.size());
-  MPI_Bcast(&n, 1, MPI_INT, 0, MPI_COMM_WORLD);
-  values.resize(size_t(n));
-  if (n > 0) MPI_Bcast(values.data(), n, MPI_INT, 0, MPI_COMM_WORLD);
+  if (initialised_) broadcast_from_root(values, MPI_INT);
 }
 
 void RankGroup::broadcast(std::vector<double>& values) {
-  if (!initialised_) return;
-  int n = int(values.size());
-  MPI_Bcast(&n, 1, MPI_INT, 0, MPI_COMM_WORLD);
-  values.resize(size_t(n));
-  if (n > 0) MPI_Bcast(values.data(), n, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+  if (initialised_) broadcast_from_root(values, MPI_DOUBLE);
 }
 
 void RankGroup::report_frame() {
