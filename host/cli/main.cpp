@@ -350,93 +350,93 @@ int run_render(RenderOptions& o) {
   };
   int current_step = -1;  // the time index a failing rank names: the one next() reads or the one rendered
   try {
-  for (;;) {
-    current_step = size_t(rendered) < todo.size() ? series.time_index(todo[size_t(rendered)]) : -1;
-    if (!pipeline.next()) break;
-    const int i = pipeline.index();
-    current_step = series.time_index(i);
-    const std::string out = expand_output_pattern(o.out, series.time_index(i), is_series);
-    last_frame = fs::path(out).filename().string();
-    progress.update(rendered + others_rendered, last_frame);
-    const Volume& vol = pipeline.volume();
-    warn_nonfinite(vol, warned);
-    FrameStats st;
-    st.keep_pixel_counts = o.ess.view != "image";
-    const Camera cam = o.orbit_step != 0 ? base_camera.orbited(o.orbit_step * i) : base_camera;
-    Image img = pipeline.render(cam, o.settings, &st);
-    if (rendered == 0 && !pipeline.renderer().fallback().empty())
-      std::fprintf(stderr, "tvray: note: %s\n", pipeline.renderer().fallback().c_str());
-    if (o.ess.view != "image") {
-      // Heat is white at the lattice samples of the box's diagonal, the same for every structure.
-      const VolumeBox b = volume_box(vol.dims, vol.spacing);
-      double diag = 0;
-      for (int a = 0; a < 3; ++a) diag += (b.max[a] - b.min[a]) * (b.max[a] - b.min[a]);
-      const double step = o.settings.step > 0 ? o.settings.step : default_step(vol.dims);
-      img = debug_view(st, img.width, img.height, o.ess.view, std::sqrt(diag) / step);
+    for (;;) {
+      current_step = size_t(rendered) < todo.size() ? series.time_index(todo[size_t(rendered)]) : -1;
+      if (!pipeline.next()) break;
+      const int i = pipeline.index();
+      current_step = series.time_index(i);
+      const std::string out = expand_output_pattern(o.out, series.time_index(i), is_series);
+      last_frame = fs::path(out).filename().string();
+      progress.update(rendered + others_rendered, last_frame);
+      const Volume& vol = pipeline.volume();
+      warn_nonfinite(vol, warned);
+      FrameStats st;
+      st.keep_pixel_counts = o.ess.view != "image";
+      const Camera cam = o.orbit_step != 0 ? base_camera.orbited(o.orbit_step * i) : base_camera;
+      Image img = pipeline.render(cam, o.settings, &st);
+      if (rendered == 0 && !pipeline.renderer().fallback().empty())
+        std::fprintf(stderr, "tvray: note: %s\n", pipeline.renderer().fallback().c_str());
+      if (o.ess.view != "image") {
+        // Heat is white at the lattice samples of the box's diagonal, the same for every structure.
+        const VolumeBox b = volume_box(vol.dims, vol.spacing);
+        double diag = 0;
+        for (int a = 0; a < 3; ++a) diag += (b.max[a] - b.min[a]) * (b.max[a] - b.min[a]);
+        const double step = o.settings.step > 0 ? o.settings.step : default_step(vol.dims);
+        img = debug_view(st, img.width, img.height, o.ess.view, std::sqrt(diag) / step);
+      }
+      write_image(img, out, background);
+      const StepTimes& t = pipeline.finish_step();
+      json phases = json::object();
+      for (const auto& ph : pipeline.build_report().phases) phases[ph.first] = ph.second;
+      json rec = {{"step", t.step},
+                  {"input", series.step_file(i)},
+                  {"output", out},
+                  {"device", cl.info().name},
+                  {"platform", cl.info().platform},
+                  {"sampler", sampler_name(pipeline.renderer().sampler())},
+                  {"layout", layout_name(pipeline.renderer().layout())},
+                  {"width", img.width},
+                  {"height", img.height},
+                  {"structure", ess_config.label()},
+                  {"structure_choice", po.auto_structure ? "auto" : "given"},
+                  {"traversal", traversal_name(ess_config.traversal)},
+                  {"shading", shading_on(o.settings.shade, tf.material)},
+                  {"read_ms", t.read_ms},
+                  {"upload_ms", t.upload_ms},
+                  {"grid_ms", t.grid_ms},
+                  {"build_ms", t.build_ms},
+                  {"render_ms", t.render_ms},
+                  {"readback_ms", t.readback_ms},
+                  {"wall_ms", t.wall_ms},
+                  {"wait_ms", t.wait_ms},
+                  {"upload_hidden_fraction", t.upload_hidden_fraction},
+                  {"build_phases", phases},
+                  {"samples", st.samples},
+                  {"bound_hits", st.bound_hits},
+                  {"visited", st.visited},
+                  {"adaptive", adaptive_name(o.settings.adaptive)},
+                  {"adaptive_tolerance", o.settings.adaptive_tolerance},
+                  {"max_stride", st.max_stride},
+                  {"preintegrated", o.settings.preintegrated},
+                  {"preintegrate_ms", st.preintegrate_ms}};
+      // What a long series must keep flat: tvray's live device memory objects
+      // and bytes, and the process's resident memory.
+      const ClContext::Allocations live = cl.live_allocations();
+      rec["device_objects"] = live.objects;
+      rec["device_bytes"] = live.bytes;
+      rec["host_rss_kib"] = host_rss_kib();
+      if (!quality_config.empty()) rec["quality_config"] = quality_config;
+      const BuildReport& br = pipeline.build_report();
+      if (br.has_kd_stats) {
+        rec["update"] = ess_config.update.name();
+        rec["update_action"] = br.update_action;
+        if (!br.update_reason.empty()) rec["update_reason"] = br.update_reason;
+        rec["empty_leaf_violations"] = br.kd_stats.violations;
+        rec["filled_per_occupied"] = br.kd_stats.filled_per_occupied();
+        rec["local_rebuilds"] = br.kd_stats.local_rebuilds;
+      }
+      if (pipeline.skipping()) rec["occupied_cells"] = pipeline.skipping()->grid().occupied_cells();
+      if (world.distributed()) rec["rank"] = world.rank();
+      stats_log.append(rec.dump());
+      if (st.bound_hits > 0)
+        std::fprintf(stderr, "tvray: warning: step %d: %llu rays hit the per-ray sample bound\n", t.step,
+                     (unsigned long long)st.bound_hits);
+      ++rendered;
+      if (root)
+        world.poll(other_frame);
+      else
+        world.report_frame();
     }
-    write_image(img, out, background);
-    const StepTimes& t = pipeline.finish_step();
-    json phases = json::object();
-    for (const auto& ph : pipeline.build_report().phases) phases[ph.first] = ph.second;
-    json rec = {{"step", t.step},
-                {"input", series.step_file(i)},
-                {"output", out},
-                {"device", cl.info().name},
-                {"platform", cl.info().platform},
-                {"sampler", sampler_name(pipeline.renderer().sampler())},
-                {"layout", layout_name(pipeline.renderer().layout())},
-                {"width", img.width},
-                {"height", img.height},
-                {"structure", ess_config.label()},
-                {"structure_choice", po.auto_structure ? "auto" : "given"},
-                {"traversal", traversal_name(ess_config.traversal)},
-                {"shading", shading_on(o.settings.shade, tf.material)},
-                {"read_ms", t.read_ms},
-                {"upload_ms", t.upload_ms},
-                {"grid_ms", t.grid_ms},
-                {"build_ms", t.build_ms},
-                {"render_ms", t.render_ms},
-                {"readback_ms", t.readback_ms},
-                {"wall_ms", t.wall_ms},
-                {"wait_ms", t.wait_ms},
-                {"upload_hidden_fraction", t.upload_hidden_fraction},
-                {"build_phases", phases},
-                {"samples", st.samples},
-                {"bound_hits", st.bound_hits},
-                {"visited", st.visited},
-                {"adaptive", adaptive_name(o.settings.adaptive)},
-                {"adaptive_tolerance", o.settings.adaptive_tolerance},
-                {"max_stride", st.max_stride},
-                {"preintegrated", o.settings.preintegrated},
-                {"preintegrate_ms", st.preintegrate_ms}};
-    // What a long series must keep flat: tvray's live device memory objects
-    // and bytes, and the process's resident memory.
-    const ClContext::Allocations live = cl.live_allocations();
-    rec["device_objects"] = live.objects;
-    rec["device_bytes"] = live.bytes;
-    rec["host_rss_kib"] = host_rss_kib();
-    if (!quality_config.empty()) rec["quality_config"] = quality_config;
-    const BuildReport& br = pipeline.build_report();
-    if (br.has_kd_stats) {
-      rec["update"] = ess_config.update.name();
-      rec["update_action"] = br.update_action;
-      if (!br.update_reason.empty()) rec["update_reason"] = br.update_reason;
-      rec["empty_leaf_violations"] = br.kd_stats.violations;
-      rec["filled_per_occupied"] = br.kd_stats.filled_per_occupied();
-      rec["local_rebuilds"] = br.kd_stats.local_rebuilds;
-    }
-    if (pipeline.skipping()) rec["occupied_cells"] = pipeline.skipping()->grid().occupied_cells();
-    if (world.distributed()) rec["rank"] = world.rank();
-    stats_log.append(rec.dump());
-    if (st.bound_hits > 0)
-      std::fprintf(stderr, "tvray: warning: step %d: %llu rays hit the per-ray sample bound\n", t.step,
-                   (unsigned long long)st.bound_hits);
-    ++rendered;
-    if (root)
-      world.poll(other_frame);
-    else
-      world.report_frame();
-  }
   } catch (const std::exception& e) {
     if (!world.distributed()) throw;
     // One rank's failure ends the whole job: frames already written are whole.
