@@ -16,6 +16,17 @@
 #define TVRAY_SAMPLE_BATCH 1
 #endif
 
+/* -DTVRAY_FINITE_SAMPLES (the host sets it for integer voxels with a finite
+ * value origin and to_tf): every sample and its TF coordinate is a number
+ * (finite d = sample - origin times finite to_tf is never NaN), so the NaN
+ * guards of the hot loop are compiled out: 12 % fewer instructions per naive
+ * sample on PoCL (docs/performance.md). */
+#ifdef TVRAY_FINITE_SAMPLES
+#define TVRAY_IS_NUMBER(x) 1
+#else
+#define TVRAY_IS_NUMBER(x) ((x) == (x))
+#endif
+
 enum { TVRAY_RAY_OPEN = 0, TVRAY_RAY_TERMINATED = 1, TVRAY_RAY_BOUND_HIT = 2 };
 
 /* Adaptive sampling (kernels/tvray_adaptive.h): the device fixes the mode at
@@ -56,7 +67,7 @@ TVRAY_INLINE tvray_vec3 tvray_lattice_voxel(const TVRAY_PRIVATE tvray_shade* s, 
 TVRAY_INLINE tvray_rgba tvray_sample_colour(const TVRAY_TF_SPACE float* tf, const TVRAY_PRIVATE tvray_shade* s,
                                             TVRAY_PRIVATE TVRAY_REAL* value) {
   *value = tvray_tf_coord(*value, s->value_origin, s->value_to_tf);
-  return tvray_tf_lookup(tf, s->tf_size, *value == *value ? *value : (TVRAY_REAL)0);
+  return tvray_tf_lookup(tf, s->tf_size, TVRAY_IS_NUMBER(*value) ? *value : (TVRAY_REAL)0);
 }
 
 /* The colour lattice sample k is blended with: with -DTVRAY_LIGHTING and the
@@ -81,7 +92,7 @@ TVRAY_INLINE int tvray_blend_sample(const TVRAY_PRIVATE tvray_shade* s, TVRAY_RE
                                     TVRAY_PRIVATE tvray_rgba* acc, TVRAY_PRIVATE int* samples) {
   if (*samples >= s->max_samples) return TVRAY_RAY_BOUND_HIT;
   ++*samples;
-  if (!(value == value)) return TVRAY_RAY_OPEN; /* non-finite voxels are transparent */
+  if (!TVRAY_IS_NUMBER(value)) return TVRAY_RAY_OPEN; /* non-finite voxels are transparent */
   TVRAY_REAL alpha = tvray_correct_opacity(col.a, s->density, s->opacity_exponent);
   if (alpha > (TVRAY_REAL)0) {
     tvray_composite(acc, col, alpha);

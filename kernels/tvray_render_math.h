@@ -132,13 +132,20 @@ TVRAY_INLINE tvray_vec3 tvray_voxel_coord(tvray_vec3 p, tvray_vec3 box_min, tvra
 }
 
 
+/* The unclamped trilinear stencil along one axis: voxel centres at i + 1/2,
+ * so coordinate c blends voxels i and i + 1 with weight w on i + 1. */
+TVRAY_INLINE void tvray_stencil_axis(TVRAY_REAL c, TVRAY_PRIVATE int* i, TVRAY_PRIVATE TVRAY_REAL* w) {
+  const TVRAY_REAL f = c - (TVRAY_REAL)0.5;
+  *i = tvray_ifloor(f);
+  *w = f - (TVRAY_REAL)*i;
+}
+
 /* Trilinear stencil along one axis with clamp-to-edge: the two voxel indices
  * and the weight of the upper one. */
 TVRAY_INLINE void tvray_trilinear_axis(TVRAY_REAL c, int n, TVRAY_PRIVATE int* i0, TVRAY_PRIVATE int* i1,
                                        TVRAY_PRIVATE TVRAY_REAL* w) {
-  TVRAY_REAL f = c - (TVRAY_REAL)0.5;
-  int i = tvray_ifloor(f);
-  *w = f - (TVRAY_REAL)i;
+  int i;
+  tvray_stencil_axis(c, &i, w);
   *i0 = i < 0 ? 0 : (i > n - 1 ? n - 1 : i);
   *i1 = i + 1 < 0 ? 0 : (i + 1 > n - 1 ? n - 1 : i + 1);
 }
@@ -221,6 +228,9 @@ TVRAY_INLINE TVRAY_REAL tvray_correct_opacity(TVRAY_REAL alpha, TVRAY_REAL densi
  * scalings by 2 that round as the direct form would without the overflow. */
 TVRAY_INLINE TVRAY_REAL tvray_tf_coord(TVRAY_REAL sample, TVRAY_REAL origin, TVRAY_REAL to_tf) {
   const TVRAY_REAL d = sample - origin;
+#ifdef TVRAY_FINITE_SAMPLES
+  return d * to_tf; /* the samples are finite (tvray_composite_loop.h): so is d */
+#endif
   return isfinite(d) ? d * to_tf
                      : (sample * (TVRAY_REAL)0.5 - origin * (TVRAY_REAL)0.5) * (to_tf * (TVRAY_REAL)2);
 }

@@ -4,7 +4,8 @@
  *                         as OpenCL's linear filter defines them).
  *   otherwise (buffer):   manual trilinear reads from a buffer of TVRAY_VOXEL_T
  *                         (uchar, ushort, short or float), the data kept at its
- *                         own width, linear or (TVRAY_BRICKED) in 8^3 bricks.
+ *                         own width, linear, (TVRAY_BRICKED) in 8^3 bricks or
+ *                         (TVRAY_PADDED) inside a one-voxel border.
  *                         Faster than images on PoCL (measured).
  * Both return the raw sampler value; value_scale/value_offset in the shade map
  * it to the transfer function's range (the image path returns unorm/snorm
@@ -22,19 +23,20 @@ TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade*
 
 #else
 
-#include "tvray_layout.h"
-
 #ifndef TVRAY_VOXEL_T
 #error "define TVRAY_VOXEL_T (uchar, ushort, short or float) for the buffer sampler"
 #endif
-/* Voxel offsets in 32 bits on CPUs where the volume has fewer than 2^32
- * voxels (the host sets TVRAY_VOXEL_INDEX32): PoCL's vectorised 64-bit index
- * products were a large part of every sample (docs/performance.md). */
+/* Voxel offsets in 32 bits on CPUs where the volume (padded: with its border)
+ * has fewer than 2^32 voxels (the host sets TVRAY_VOXEL_INDEX32): PoCL's
+ * vectorised 64-bit index products were a large part of every sample
+ * (docs/performance.md). */
 #ifdef TVRAY_VOXEL_INDEX32
 typedef uint tvray_voxel_index;
+#define TVRAY_PADDED_INDEX uint
 #else
 typedef size_t tvray_voxel_index;
 #endif
+#include "tvray_layout.h"
 /* 1 for float voxels, whose neighbours may differ by more than FLT_MAX
  * (tvray_trilerp); the host sets it with TVRAY_VOXEL_T=float. */
 #ifndef TVRAY_FLOAT_VOXELS
@@ -43,6 +45,47 @@ typedef size_t tvray_voxel_index;
 #define TVRAY_VOLUME_PARAM __global const TVRAY_VOXEL_T* restrict volume
 #define TVRAY_VOLUME_ARG volume
 
+#ifdef TVRAY_PADDED
+/* The padded layout (tvray_layout.h): the coordinate is clamped instead of
+ * the two indices, and the stencil is read at fixed offsets from one base.
+ * The value is the clamped linear layout's bit for bit: outside [1/2, n - 1/2]
+ * an axis's two stencil voxels there are the same edge voxel, and
+ * lerp(a, a, w) = a for any w. Float voxels clamp to the box [0, n], so the
+ * stencil may start in the border (lower index -1 or upper index n, copies
+ * of the edge). Integer voxels clamp to [1/2, n - 1/2]: then c - 1/2 >= 0 and
+ * truncation is floor (no compare); at the lower clamp the weight is 0 and
+ * lerp(a, b, 0) = a + 0 (b - a) = a exactly because b - a is finite, which
+ * float voxels (inf, NaN) do not promise; at the upper clamp the weight is 0
+ * on the border copy. tests/test_render.cpp checks all layouts bitwise. */
+TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade* s, tvray_vec3 c) {
+  int x0, y0, z0;
+  float wx, wy, wz;
+#if TVRAY_FLOAT_VOXELS
+  tvray_stencil_axis(fmin(fmax(c.x, 0.0f), (float)s->nx), &x0, &wx);
+  tvray_stencil_axis(fmin(fmax(c.y, 0.0f), (float)s->ny), &y0, &wy);
+  tvray_stencil_axis(fmin(fmax(c.z, 0.0f), (float)s->nz), &z0, &wz);
+#else
+  const float fx = fmin(fmax(c.x, 0.5f), (float)s->nx - 0.5f) - 0.5f;
+  const float fy = fmin(fmax(c.y, 0.5f), (float)s->ny - 0.5f) - 0.5f;
+  const float fz = fmin(fmax(c.z, 0.5f), (float)s->nz - 0.5f) - 0.5f;
+  x0 = (int)fx, y0 = (int)fy, z0 = (int)fz;
+  wx = fx - (float)x0, wy = fy - (float)y0, wz = fz - (float)z0;
+#endif
+  const tvray_voxel_index sy = (tvray_voxel_index)(s->nx + 2),
+                          sz = (tvray_voxel_index)(s->nx + 2) * (tvray_voxel_index)(s->ny + 2);
+  __global const TVRAY_VOXEL_T* p = volume + tvray_padded_offset(x0, y0, z0, s->nx, s->ny);
+  float v[8];
+  v[0] = (float)p[0];
+  v[1] = (float)p[1];
+  v[2] = (float)p[sy];
+  v[3] = (float)p[sy + 1];
+  v[4] = (float)p[sz];
+  v[5] = (float)p[sz + 1];
+  v[6] = (float)p[sy + sz];
+  v[7] = (float)p[sy + sz + 1];
+  return tvray_trilerp(v, wx, wy, wz, TVRAY_FLOAT_VOXELS);
+}
+#else
 TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade* s, tvray_vec3 c) {
   int x0, x1, y0, y1, z0, z1;
   float wx, wy, wz;
@@ -77,5 +120,6 @@ TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade*
 #endif
   return tvray_trilerp(v, wx, wy, wz, TVRAY_FLOAT_VOXELS);
 }
+#endif /* TVRAY_PADDED */
 
 #endif

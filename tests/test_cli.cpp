@@ -901,7 +901,7 @@ TEST_CASE("bench --baseline still measures the naive renderer per sampler and la
     INFO(r.err);
     REQUIRE(r.status == 0);
     const auto results = read_json(dir + "/b.json")["results"];
-    REQUIRE(results.size() >= 2);  // buffer x (linear, bricked), and image where the device has images
+    REQUIRE(results.size() >= 3);  // buffer x (linear, bricked, padded), and image where the device has images
     std::set<std::string> layouts;
     for (const auto& e : results) {
       INFO(e.dump());
@@ -912,7 +912,7 @@ TEST_CASE("bench --baseline still measures the naive renderer per sampler and la
       CHECK(e["samples"].get<double>() > 0);
       if (e["sampler"] == "buffer") layouts.insert(e["layout"].get<std::string>());
     }
-    CHECK(layouts == std::set<std::string>{"linear", "bricked"});
+    CHECK(layouts == std::set<std::string>{"linear", "bricked", "padded"});
   }
   SECTION("a structure option next to the baseline is an error, not ignored") {
     for (const std::string& args : {std::string(" --baseline --structures octree"),
@@ -929,7 +929,7 @@ TEST_CASE("bench --baseline still measures the naive renderer per sampler and la
     INFO(r.err);
     REQUIRE(r.status == 0);
     const auto results = read_json(dir + "/b.json")["results"];
-    REQUIRE(results.size() == 2);
+    REQUIRE(results.size() == 3);  // linear, bricked, padded
     for (const auto& e : results) {
       INFO(e.dump());
       CHECK(e["sampler"] == "buffer");

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_test_util.hpp"
+#include "device_test_util.hpp"
 
 namespace fs = std::filesystem;
 using namespace tvray::test;
@@ -171,6 +172,18 @@ TEST_CASE("an image copy that does not fit beside the step's buffer: the buffer 
   REQUIRE(buffer.status == 0);
   CHECK(count_lines(buffer.err) == 1);
   CHECK(slurp(tmp("copy.raw")) == slurp(tmp("copy_buffer.raw")));
+  // Nor does the padded layout's copy fit (the default on CPUs): the linear one, the same image.
+  std::ifstream stats(tmp("cb.jsonl"));
+  std::string line;
+  REQUIRE(std::getline(stats, line));
+  CHECK(nlohmann::json::parse(line).at("layout") == "linear");
+  const Run roomy = run_tvray("render " + volume + " --size 32x32 --structure naive --sampler buffer --out " +
+                              tmp("roomy.raw") + " --stats " + tmp("roomy.jsonl"));
+  REQUIRE(roomy.status == 0);
+  std::ifstream roomy_stats(tmp("roomy.jsonl"));
+  REQUIRE(std::getline(roomy_stats, line));
+  CHECK(nlohmann::json::parse(line).at("layout") == (device().is_cpu() ? "padded" : "linear"));
+  CHECK(slurp(tmp("roomy.raw")) == slurp(tmp("copy_buffer.raw")));
 }
 
 TEST_CASE("an allocation past global memory beside what tvray holds: one line with the sizes", "[limits]") {

@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <cstring>
+#include <limits>
 #include <random>
 
 #include "device_test_util.hpp"
@@ -217,7 +218,8 @@ TEST_CASE("device renderer matches the reference renderer", "[device][reference]
   const TransferFunction tf = ramp_tf(alpha_max);
   double worst_max_abs[2] = {0, 0}, worst_rmse[2] = {0, 0}, worst_fraction[2] = {0, 0};  // buffer, image
   std::vector<std::pair<SamplerKind, VolumeLayout>> configs = {{SamplerKind::Buffer, VolumeLayout::Linear},
-                                                               {SamplerKind::Buffer, VolumeLayout::Bricked}};
+                                                               {SamplerKind::Buffer, VolumeLayout::Bricked},
+                                                               {SamplerKind::Buffer, VolumeLayout::Padded}};
   if (device().info().image_support) configs.push_back({SamplerKind::Image, VolumeLayout::Linear});
   for (auto& nv : test_volumes()) {
     for (auto [sk, layout] : configs) {
@@ -399,24 +401,55 @@ TEST_CASE("overlapping intervals never composite a sample twice", "[math][lattic
   }
 }
 
-TEST_CASE("bricked and linear buffer layouts render bitwise identical images", "[device][layout][exact]") {
+TEST_CASE("linear, bricked and padded buffer layouts render bitwise identical images", "[device][layout][exact]") {
   const TransferFunction tf = ramp_tf(0.2f);
-  for (auto& nv : test_volumes()) {
+  std::vector<NamedVolume> volumes = test_volumes();
+  // Edges that differ voxel by voxel, where a wrong border copy or a clamp
+  // off by one shows; NaN and infinite voxels on the faces and corners.
+  std::mt19937 rng(7);
+  volumes.push_back({"noise-u8", make_volume<uint8_t>({19, 13, 11}, VoxelType::UInt8, [&](double, double, double) {
+                       return int(rng() % 256);
+                     })});
+  Volume odd = make_volume<float>({9, 14, 6}, VoxelType::Float32,
+                                  [&](double, double, double) { return double(rng() % 1000) / 100.0 - 2.0; });
+  float* f = reinterpret_cast<float*>(odd.bytes.data());
+  const size_t n = odd.dims.count();
+  f[0] = std::numeric_limits<float>::quiet_NaN();
+  f[n - 1] = std::numeric_limits<float>::infinity();
+  f[odd.dims.x - 1] = -std::numeric_limits<float>::infinity();
+  f[n / 2] = std::numeric_limits<float>::quiet_NaN();
+  volumes.push_back({"odd-f32-nonfinite", odd});
+  for (auto& nv : volumes) {
     Renderer linear(device(), SamplerKind::Buffer, VolumeLayout::Linear);
     Renderer bricked(device(), SamplerKind::Buffer, VolumeLayout::Bricked);
-    for (Renderer* r : {&linear, &bricked}) {
-      r->upload(nv.vol);
-      r->set_transfer_function(tf);
-    }
+    Renderer padded(device(), SamplerKind::Buffer, VolumeLayout::Padded);
+    Renderer padded_shared(device(), SamplerKind::Buffer, VolumeLayout::Padded);  // padded from a step on the device
+    for (Renderer* r : {&linear, &bricked, &padded}) r->upload(nv.vol);
+    cl::Buffer step(device().context(), CL_MEM_READ_ONLY, nv.vol.bytes.size());
+    REQUIRE(device().queue().enqueueWriteBuffer(step, CL_TRUE, 0, nv.vol.bytes.size(), nv.vol.bytes.data()) ==
+            CL_SUCCESS);
+    padded_shared.upload(nv.vol, &step);
+    for (Renderer* r : {&linear, &bricked, &padded, &padded_shared}) r->set_transfer_function(tf);
     REQUIRE(bricked.layout() == VolumeLayout::Bricked);
+    REQUIRE(padded.layout() == VolumeLayout::Padded);
+    REQUIRE(padded_shared.layout() == VolumeLayout::Padded);
     for (auto& nc : test_cameras()) {
       RenderSettings st;
       st.width = 40;
       st.height = 32;
       st.range = nv.vol.finite_range();
-      const Image a = linear.render(nc.cam, st), b = bricked.render(nc.cam, st);
-      INFO(nv.name << " " << nc.name);
-      REQUIRE(std::memcmp(a.rgba.data(), b.rgba.data(), a.rgba.size() * sizeof(float)) == 0);
+      const Image a = linear.render(nc.cam, st);
+      for (Renderer* r : {&bricked, &padded, &padded_shared}) {
+        const Image b = r->render(nc.cam, st);
+        INFO(nv.name << " " << nc.name << " " << layout_name(r->layout()));
+        REQUIRE(std::memcmp(a.rgba.data(), b.rgba.data(), a.rgba.size() * sizeof(float)) == 0);
+      }
     }
   }
+}
+
+TEST_CASE("the auto layout is padded on CPUs and linear elsewhere", "[device][layout]") {
+  Renderer r(device(), SamplerKind::Buffer);
+  r.upload(test_volumes().front().vol);
+  CHECK(r.layout() == (device().is_cpu() ? VolumeLayout::Padded : VolumeLayout::Linear));
 }

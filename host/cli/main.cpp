@@ -128,7 +128,7 @@ class Progress {
 struct RenderOptions {
   SeriesOptions series;
   DeviceOptions device;
-  std::string sampler = "auto", layout = "linear", range = "auto", tf, size = "512x512";
+  std::string sampler = "auto", layout = "auto", range = "auto", tf, size = "512x512";
   std::string camera_file, eye, target, up, out, stats, background = "0,0,0";
   double azimuth = 30, elevation = 20, distance = 0, fov = 30, orbit_step = 0;
   bool ortho = false, force = false, no_progress = false;
@@ -619,7 +619,7 @@ struct BenchOptions {
   SeriesOptions series;
   EssBenchOptions ess;
   std::string tf, range = "auto", sizes = "512x512", samplers = "buffer,image", json_path;
-  std::string layouts = "linear,bricked";
+  std::string layouts = "linear,bricked,padded";
   std::string ranks;  // --ranks 1,2,4: the series over MPI ranks (run_ranks_bench)
   int repeat = 5, orbit = 4;
   RenderSettings settings;  // step, ERT, per-ray sample bound (size and range come from --sizes, --range)
@@ -677,7 +677,7 @@ void add_bench_options(CLI::App* cmd, BenchOptions& o, bool input_required) {
   cmd->add_option("--sizes", o.sizes, "Image sizes, comma separated")->capture_default_str();
   cmd->add_option("--samplers", o.samplers, "Samplers, comma separated (image skipped without image support)")
       ->capture_default_str();
-  cmd->add_option("--layouts", o.layouts, "Buffer layouts, comma separated: linear,bricked")->capture_default_str();
+  cmd->add_option("--layouts", o.layouts, "Buffer layouts, comma separated: linear,bricked,padded")->capture_default_str();
   cmd->add_option("--ranks", o.ranks,
                   "Series over MPI ranks: wall time of `tvray render --ranks N` for each count (e.g. 1,2,4), "
                   "medians of --repeat runs, and parallel efficiency; with --time, --sizes (the first), --tf, --range");
@@ -814,7 +814,7 @@ int main(int argc, char** argv) {
   render->add_option("--background", ro.background, "PNG background R,G,B in [0,1]")->capture_default_str();
   render->add_option("--sampler", ro.sampler, "auto|image|buffer (auto: image on GPUs, buffer on CPUs)")
       ->capture_default_str();
-  render->add_option("--layout", ro.layout, "Buffer layout: linear|bricked (8^3 bricks)")->capture_default_str();
+  render->add_option("--layout", ro.layout, "Buffer layout: auto (padded on CPUs, linear elsewhere) | linear | bricked (8^3 bricks) | padded (a one-voxel border)")->capture_default_str();
   ro.device.add(render);
   ro.ess.add(render, true);
   render->add_option("--quality", ro.quality,

@@ -47,12 +47,25 @@ const char* shading_name(Shading shading) {
 }
 
 VolumeLayout parse_layout(const std::string& name) {
+  if (name == "auto") return VolumeLayout::Auto;
   if (name == "linear") return VolumeLayout::Linear;
   if (name == "bricked") return VolumeLayout::Bricked;
-  throw Error("--layout: unknown layout '" + name + "' (linear, bricked)");
+  if (name == "padded") return VolumeLayout::Padded;
+  throw Error("--layout: unknown layout '" + name + "' (auto, linear, bricked, padded)");
 }
 
-const char* layout_name(VolumeLayout layout) { return layout == VolumeLayout::Bricked ? "bricked" : "linear"; }
+const char* layout_name(VolumeLayout layout) {
+  switch (layout) {
+    case VolumeLayout::Linear:
+      return "linear";
+    case VolumeLayout::Bricked:
+      return "bricked";
+    case VolumeLayout::Padded:
+      return "padded";
+    default:
+      return "auto";
+  }
+}
 
 AdaptiveMode parse_adaptive(const std::string& name) {
   if (name == "off") return AdaptiveMode::Off;
@@ -232,8 +245,31 @@ struct Renderer::Impl {
     return ms;
   }
 
-  cl::Kernel kernel(int method, int adaptive, bool lit, bool preintegrated) {
+  uint64_t padded_count() const { return uint64_t(dims.x + 2) * uint64_t(dims.y + 2) * uint64_t(dims.z + 2); }
+
+  // Writes the padded layout of the linear step `linear` into volume_buffer
+  // on the device (kernels/pad_volume.cl); returns its ms.
+  double pad(const cl::Buffer& linear, const std::string& source) {
+    cl::Kernel k = cl.kernel("pad_volume.cl", std::string("-cl-std=CL1.2 -DTVRAY_VOXEL_T=") + cl_voxel_type(type),
+                             "pad_volume");
+    int arg = 0;
+    cl_check(k.setArg(arg++, linear), "clSetKernelArg", "pad_volume");
+    cl_check(k.setArg(arg++, volume_buffer), "clSetKernelArg", "pad_volume");
+    for (uint32_t n : {dims.x, dims.y, dims.z}) cl_check(k.setArg(arg++, int(n)), "clSetKernelArg", "pad_volume");
+    cl::Event ev;
+    cl_check(cl.queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(dims.x + 2, dims.y + 2, dims.z + 2),
+                                             cl::NullRange, nullptr, &ev),
+             "clEnqueueNDRangeKernel", source + " (pad_volume)");
+    cl_check(ev.wait(), "clWaitForEvents", source + " (pad_volume)");
+    return ClContext::event_ms(ev);
+  }
+
+  // finite_map: the render's value origin and to_tf are finite floats.
+  cl::Kernel kernel(int method, int adaptive, bool lit, bool preintegrated, bool finite_map) {
     std::string opts = "-cl-std=CL1.2 -DTVRAY_SAMPLE_BATCH=" + std::to_string(sample_batch(method != TVRAY_SKIP_NONE));
+    // Integer voxels give finite samples (either sampler) and, with a finite
+    // map, numbers as TF coordinates: the hot loop drops its NaN guards.
+    if (type != VoxelType::Float32 && finite_map) opts += " -DTVRAY_FINITE_SAMPLES";
     if (adaptive != TVRAY_ADAPTIVE_OFF) opts += " -DTVRAY_ADAPTIVE=" + std::to_string(adaptive);
     // A program of its own, so unshaded renders run exactly the code they did.
     if (lit) opts += " -DTVRAY_LIGHTING";
@@ -247,9 +283,11 @@ struct Renderer::Impl {
     else
       opts += std::string(" -DTVRAY_VOXEL_T=") + cl_voxel_type(type) +
               (type == VoxelType::Float32 ? " -DTVRAY_FLOAT_VOXELS=1" : "") +
-              (layout == VolumeLayout::Bricked ? " -DTVRAY_BRICKED"
-               : cl.is_cpu() && dims.count() <= 0xffffffffull ? " -DTVRAY_VOXEL_INDEX32"
-                                               : "");
+              (layout == VolumeLayout::Bricked                                   ? " -DTVRAY_BRICKED"
+               : layout == VolumeLayout::Padded && cl.is_cpu() && padded_count() <= 0xffffffffull ? " -DTVRAY_PADDED -DTVRAY_VOXEL_INDEX32"
+               : layout == VolumeLayout::Padded                                    ? " -DTVRAY_PADDED"
+               : cl.is_cpu() && dims.count() <= 0xffffffffull                      ? " -DTVRAY_VOXEL_INDEX32"
+                                                                                   : "");
     if (method == TVRAY_SKIP_NONE) return cl.kernel("render_naive.cl", opts, "render_naive");
     opts += " -DTVRAY_SKIP_METHOD=" + std::to_string(method);
     return cl.kernel("render_ess.cl", opts, "render_ess");
@@ -303,7 +341,22 @@ double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
                 human_bytes(uint64_t(live.bytes)) + " tvray holds on device '" + d.name + "' (" +
                 human_bytes(d.global_mem) + " of global memory)");
   }
-  VolumeLayout layout = m.active == SamplerKind::Image ? VolumeLayout::Linear : m.layout_requested;
+  // Auto takes the padded layout on CPUs where its copy fits beside what
+  // tvray holds (a shared step stays, a host step goes up linear first), and
+  // the linear one otherwise: the same image either way.
+  const auto resolve = [&](VolumeLayout requested) {
+    if (requested != VolumeLayout::Auto) return requested;
+    if (!m.cl.is_cpu()) return VolumeLayout::Linear;
+    const bool holds_padded = m.have_volume && m.layout == VolumeLayout::Padded && m.owns_buffer &&
+                              m.dims.x == volume.dims.x && m.dims.y == volume.dims.y && m.dims.z == volume.dims.z &&
+                              m.type == volume.type;
+    const uint64_t padded_bytes = uint64_t(volume.dims.x + 2) * uint64_t(volume.dims.y + 2) *
+                                  uint64_t(volume.dims.z + 2) * voxel_size(volume.type);
+    const uint64_t need = padded_bytes + (on_device ? 0 : voxel_bytes);
+    const bool fits = holds_padded || uint64_t(m.cl.live_allocations().bytes) + need <= m.cl.info().global_mem;
+    return fits ? VolumeLayout::Padded : VolumeLayout::Linear;
+  };
+  VolumeLayout layout = m.active == SamplerKind::Image ? VolumeLayout::Linear : resolve(m.layout_requested);
   if (on_device && layout == VolumeLayout::Bricked && volume.bytes.size() != voxel_bytes)
     throw Error(volume.source + ": the bricked layout needs the step's voxels on the host");
   // Allocations are kept while a series keeps its dims and type.
@@ -349,7 +402,7 @@ double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
     } else {
       fall_back(std::string("the device could not allocate its 3-D image of ") + human_bytes(voxel_bytes) + " (" +
                 cl_error_name(err) + ")");
-      layout = m.layout = m.layout_requested;
+      layout = m.layout = resolve(m.layout_requested);
       same_shape = false;
       if (on_device && layout == VolumeLayout::Bricked && volume.bytes.size() != voxel_bytes)
         throw Error(volume.source + ": the bricked layout needs the step's voxels on the host");
@@ -359,6 +412,20 @@ double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
     // uploaded above
   } else if (on_device && layout == VolumeLayout::Linear) {
     m.volume_buffer = *on_device;  // shared, not copied
+  } else if (layout == VolumeLayout::Padded) {
+    const uint64_t size = m.padded_count() * voxel_size(volume.type);
+    check_fits_device(m.cl.info(), size, volume.source + " (padded)");
+    if (!same_shape || !m.owns_buffer)
+      m.volume_buffer = m.cl.buffer(CL_MEM_READ_ONLY, size, (volume.source + " (padded, " + human_bytes(size) + ")").c_str());
+    if (on_device) {
+      ms = m.pad(*on_device, volume.source);
+    } else {  // the step goes up as it is and is padded there, as a shared step is; then the linear copy goes
+      cl::Buffer linear = m.cl.buffer(CL_MEM_READ_ONLY, bytes, (volume.source + " (" + human_bytes(bytes) + ")").c_str());
+      err = m.cl.queue().enqueueWriteBuffer(linear, CL_TRUE, 0, bytes, volume.bytes.data(), nullptr, &ev);
+      cl_check(err, "clEnqueueWriteBuffer", volume.source);
+      ms = ClContext::event_ms(ev) + m.pad(linear, volume.source);
+    }
+    m.volume_image = cl::Image3D();
   } else {
     std::vector<uint8_t> bricked;
     if (layout == VolumeLayout::Bricked) {
@@ -495,7 +562,8 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   }
   const int method = skip ? skip->method : TVRAY_SKIP_NONE;
   const bool skipping = method != TVRAY_SKIP_NONE;
-  cl::Kernel k = m.kernel(method, adaptive, lit, settings.preintegrated);
+  cl::Kernel k = m.kernel(method, adaptive, lit, settings.preintegrated,
+                          std::isfinite(p.value_origin) && std::isfinite(p.value_to_tf));
   const char* kernel_name = skipping ? "render_ess" : "render_naive";
   int arg = 0;
   cl_check(k.setArg(arg++, sizeof p, &p), "clSetKernelArg", "render params");

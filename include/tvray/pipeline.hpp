@@ -33,7 +33,7 @@ struct StepTimes {
 
 struct PipelineOptions {
   SamplerKind sampler = SamplerKind::Auto;
-  VolumeLayout layout = VolumeLayout::Linear;
+  VolumeLayout layout = VolumeLayout::Auto;
   EssConfig structure;   // naive: no structure (and no grid unless `grid`)
   bool auto_structure = false;  // replace `structure` by auto_config() for this device and series
   int cell_size = 8;

@@ -18,8 +18,10 @@ SamplerKind parse_sampler(const std::string& name);  // auto|image|buffer
 const char* sampler_name(SamplerKind kind);
 
 // How the buffer sampler's volume lies in device memory (kernels/tvray_layout.h).
-enum class VolumeLayout { Linear, Bricked };
-VolumeLayout parse_layout(const std::string& name);  // linear|bricked
+// Auto: padded on CPUs (no index clamps in the sampler: faster on PoCL),
+// linear elsewhere.
+enum class VolumeLayout { Auto, Linear, Bricked, Padded };
+VolumeLayout parse_layout(const std::string& name);  // auto|linear|bricked|padded
 const char* layout_name(VolumeLayout layout);
 
 // Adaptive sampling (issue 25): off, the thesis's stride doubling (4.5) or
@@ -107,7 +109,7 @@ struct SkipView;  // tvray/ess.hpp
 class Renderer {
  public:
   // The layout applies to the buffer sampler; images are laid out by the driver.
-  Renderer(ClContext& cl, SamplerKind sampler = SamplerKind::Auto, VolumeLayout layout = VolumeLayout::Linear);
+  Renderer(ClContext& cl, SamplerKind sampler = SamplerKind::Auto, VolumeLayout layout = VolumeLayout::Auto);
   ~Renderer();
   SamplerKind sampler() const;
   // Why the last upload rendered with the buffer sampler although the image
@@ -115,12 +117,13 @@ class Renderer {
   // 3-D image limits, its image copy does not fit the device's memory, or
   // the device failed to allocate it. "" when it did not fall back.
   const std::string& fallback() const;
-  VolumeLayout layout() const;  // the layout in use (Linear for images)
+  VolumeLayout layout() const;  // the layout in use (Linear for images; never Auto after an upload)
   // Uploads a step (replaces the previous one); returns upload ms (events).
   // With `on_device` (the step's voxels already on this device, linear, as
   // StepPipeline holds them) nothing crosses the bus again: the buffer
-  // sampler reads that buffer itself, the image sampler copies it on the
-  // device, and only the bricked layout rebuilds from volume.bytes. Device
+  // sampler reads that buffer itself (linear) or pads a copy of it on the
+  // device (padded), the image sampler copies it on the device, and only the
+  // bricked layout rebuilds from volume.bytes. Device
   // allocations are kept while the dims and type stay.
   double upload(const Volume& volume, const cl::Buffer* on_device = nullptr);
   void set_transfer_function(const TransferFunction& tf);
