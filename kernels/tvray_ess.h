@@ -26,7 +26,11 @@
  * Robustness. A zero (or -0) direction component is decided by the origin
  * alone (no 0 * inf); box bounds on the root's boundary are never exits, so a
  * ray leaves through t_hi; every loop has a bound, and hitting one returns
- * TVRAY_ESS_BOUND_HIT for the caller to count. */
+ * TVRAY_ESS_BOUND_HIT for the caller to count.
+ *
+ * Every loop over the three axes is unrolled (TVRAY_UNROLL): PoCL left the
+ * DDA's per-axis arrays on the stack and looped over them at run time,
+ * 10 % more instructions per frame for the macrocell DDA (docs/performance.md). */
 #ifndef TVRAY_ESS_H
 #define TVRAY_ESS_H
 #include "tvray_compat.h"
@@ -73,6 +77,7 @@ TVRAY_INLINE int tvray_ess_push(TVRAY_LOCAL tvray_ess_stack_entry* stack, TVRAY_
 TVRAY_INLINE tvray_cell_ray tvray_make_cell_ray(const float o[3], const float d[3], const float box_min[3],
                                                 const float cells_per_unit[3]) {
   tvray_cell_ray r;
+  TVRAY_UNROLL
   for (int a = 0; a < 3; ++a) {
     r.o[a] = (o[a] - box_min[a]) * cells_per_unit[a];
     r.d[a] = d[a] * cells_per_unit[a];
@@ -89,6 +94,7 @@ TVRAY_INLINE tvray_cell_ray tvray_make_cell_ray(const float o[3], const float d[
 TVRAY_INLINE float tvray_sel3f(float x, float y, float z, int a) { return a == 0 ? x : a == 1 ? y : z; }
 TVRAY_INLINE int tvray_sel3i(int x, int y, int z, int a) { return a == 0 ? x : a == 1 ? y : z; }
 TVRAY_INLINE void tvray_set3i(TVRAY_PRIVATE int* v, int a, int x) {
+  TVRAY_UNROLL
   for (int k = 0; k < 3; ++k)
     if (k == a) v[k] = x;
 }
@@ -116,6 +122,7 @@ TVRAY_INLINE int tvray_side_right(const TVRAY_PRIVATE tvray_cell_ray* r, int a, 
 TVRAY_INLINE float tvray_box_exit(const TVRAY_PRIVATE tvray_cell_ray* r, const TVRAY_PRIVATE int* lo,
                                   const TVRAY_PRIVATE int* hi, const TVRAY_PRIVATE int* root_hi) {
   float t = INFINITY;
+  TVRAY_UNROLL
   for (int a = 0; a < 3; ++a) {
     if (r->d[a] > 0.0f && hi[a] < root_hi[a]) t = fmin(t, tvray_plane_t(r, a, (float)hi[a]));
     if (r->d[a] < 0.0f && lo[a] > 0) t = fmin(t, tvray_plane_t(r, a, (float)lo[a]));
@@ -127,6 +134,7 @@ TVRAY_INLINE float tvray_box_exit(const TVRAY_PRIVATE tvray_cell_ray* r, const T
  * box always count as inside. */
 TVRAY_INLINE int tvray_inside_box(const TVRAY_PRIVATE tvray_cell_ray* r, float t, const TVRAY_PRIVATE int* lo,
                                   const TVRAY_PRIVATE int* hi, const TVRAY_PRIVATE int* root_hi) {
+  TVRAY_UNROLL
   for (int a = 0; a < 3; ++a) {
     if (lo[a] > 0 && !tvray_side_right(r, a, t, lo[a])) return 0;
     if (hi[a] < root_hi[a] && tvray_side_right(r, a, t, hi[a])) return 0;
@@ -174,6 +182,7 @@ TVRAY_INLINE int tvray_macrocell_dda(const TVRAY_GLOBAL tvray_u8* cells_occ, con
   if (!(t_hi > t_lo)) return TVRAY_ESS_DONE;
   int c[3];
   float exit_t[3];
+  TVRAY_UNROLL
   for (int a = 0; a < 3; ++a) {
     c[a] = tvray_locate_cell(r, a, t, cells[a]);
     exit_t[a] = tvray_cell_exit(r, a, c[a], cells[a]);
@@ -187,6 +196,7 @@ TVRAY_INLINE int tvray_macrocell_dda(const TVRAY_GLOBAL tvray_u8* cells_occ, con
     const float te = fmin(fmin(fmin(exit_t[0], exit_t[1]), exit_t[2]), t_hi);
     if (!(te > t)) return TVRAY_ESS_BOUND_HIT;
     if (tvray_ess_visit(TVRAY_ESS_VISITOR_ARGS, t, te, cells_occ[idx] != 0)) return TVRAY_ESS_STOPPED;
+    TVRAY_UNROLL
     for (int a = 0; a < 3; ++a) /* step every axis whose face the ray leaves through at te */
       if (exit_t[a] == te) {
         const int dir = r->d[a] > 0.0f ? 1 : -1;
@@ -223,6 +233,7 @@ TVRAY_INLINE int tvray_kd_descend(const TVRAY_GLOBAL tvray_u8* nodes, int stride
     if (tvray_kd_is_leaf(dim)) {
       if (stride == 8) {
         const size_t b = (size_t)*i * 8u;
+        TVRAY_UNROLL
         for (int a = 0; a < 3; ++a) {
           lo[a] = nodes[b + 2 + (size_t)a];
           hi[a] = nodes[b + 5 + (size_t)a] + 1;
@@ -307,6 +318,7 @@ TVRAY_INLINE void tvray_kd_parent_box(const TVRAY_GLOBAL tvray_u8* nodes, int st
                                       tvray_u32 child, TVRAY_PRIVATE int* lo, TVRAY_PRIVATE int* hi) {
   if (stride == 8) {
     const size_t b = (size_t)tvray_kd_parent(child) * 8u;
+    TVRAY_UNROLL
     for (int a = 0; a < 3; ++a) {
       lo[a] = nodes[b + 2 + (size_t)a];
       hi[a] = nodes[b + 5 + (size_t)a] + 1;
@@ -438,6 +450,7 @@ TVRAY_INLINE int tvray_octree_restart(const TVRAY_GLOBAL tvray_u8* nodes, int de
       if (code != TVRAY_OCT_MIXED || level >= depth) break;
       const int half_side = 1 << (depth - level - 1);
       int c = 0;
+      TVRAY_UNROLL
       for (int a = 0; a < 3; ++a) {
         const int bit = tvray_octree_side(r, a, t, (2 * coord[a] + 1) * half_side, cells);
         coord[a] = 2 * coord[a] + bit;
@@ -448,6 +461,7 @@ TVRAY_INLINE int tvray_octree_restart(const TVRAY_GLOBAL tvray_u8* nodes, int de
     }
     const int size = 1 << (depth - level);
     int lo[3], hi[3];
+    TVRAY_UNROLL
     for (int a = 0; a < 3; ++a) {
       lo[a] = coord[a] * size;
       hi[a] = lo[a] + size < cells[a] ? lo[a] + size : cells[a];
@@ -503,6 +517,7 @@ TVRAY_INLINE int tvray_octree_stack(const TVRAY_GLOBAL tvray_u8* nodes, int dept
       const int half_side = 1 << (depth - level - 1);
       int c = 0;
       float tm[3];
+      TVRAY_UNROLL
       for (int a = 0; a < 3; ++a) {
         const int mid = (2 * coord[a] + 1) * half_side;
         c |= tvray_octree_side(r, a, t, mid, cells) << a;
@@ -529,6 +544,7 @@ TVRAY_INLINE int tvray_octree_stack(const TVRAY_GLOBAL tvray_u8* nodes, int dept
       const int base = sp + n - 1;
       int cur = c, k = 0; /* the child entered last */
       float first_end = t_end;
+      TVRAY_UNROLL
       for (int j = 0; j < 3; ++j) {
         const float tc = j == 0 ? t0 : j == 1 ? t1 : t2;
         if (!(tc < INFINITY)) break;
@@ -546,6 +562,7 @@ TVRAY_INLINE int tvray_octree_stack(const TVRAY_GLOBAL tvray_u8* nodes, int dept
       }
       if (k > 0) TVRAY_ESS_SLOT(stack, base - k).t_end = t_end;
       sp = base;
+      TVRAY_UNROLL
       for (int a = 0; a < 3; ++a) coord[a] = 2 * coord[a] + ((c >> a) & 1);
       node = tvray_octree_child(level, node, c);
       ++level;
@@ -568,10 +585,12 @@ TVRAY_INLINE int tvray_distmap_leap(const TVRAY_GLOBAL tvray_u8* dist, const TVR
     if (guard <= 0) return TVRAY_ESS_BOUND_HIT;
     ++*visited;
     int c[3];
+    TVRAY_UNROLL
     for (int a = 0; a < 3; ++a) c[a] = tvray_locate_cell(r, a, t, cells[a]);
     const size_t idx = ((size_t)c[2] * (size_t)cells[1] + (size_t)c[1]) * (size_t)cells[0] + (size_t)c[0];
     const int radius = (int)dist[idx] - 1; /* -1 for an occupied cell: the cell itself */
     int lo[3], hi[3];
+    TVRAY_UNROLL
     for (int a = 0; a < 3; ++a) {
       const int reach = radius > 0 ? radius : 0;
       lo[a] = c[a] - reach < 0 ? 0 : c[a] - reach;
