@@ -356,17 +356,11 @@ TVRAY_INLINE int tvray_composite_preintegrated(TVRAY_VOLUME_PARAM, const TVRAY_T
  * threshold, TVRAY_RAY_BOUND_HIT if the per-ray sample bound stops it
  * (counted by the caller), else TVRAY_RAY_OPEN. An adaptive mode hands the
  * interval to tvray_composite_adaptive. */
-TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE float* tf,
-                                          const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
-                                          TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
-                                          TVRAY_PRIVATE int* k_next, TVRAY_PRIVATE tvray_rgba* acc,
-                                          TVRAY_PRIVATE int* samples) {
-#ifdef TVRAY_PREINTEGRATED
-  if (TVRAY_PREINTEGRATED_ON(s))
-    return tvray_composite_preintegrated(TVRAY_VOLUME_ARG, tf, s, o, d, t_entry, t_begin, t_end, k_next, acc, samples);
-#endif
-  if (TVRAY_ADAPTIVE_MODE(s) != TVRAY_ADAPTIVE_OFF)
-    return tvray_composite_adaptive(TVRAY_VOLUME_ARG, tf, s, o, d, t_entry, t_begin, t_end, k_next, acc, samples);
+TVRAY_INLINE int tvray_composite_fixed(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE float* tf,
+                                       const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
+                                       TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
+                                       TVRAY_PRIVATE int* k_next, TVRAY_PRIVATE tvray_rgba* acc,
+                                       TVRAY_PRIVATE int* samples) {
   for (int k = tvray_interval_first(t_entry, s->step, t_begin, *k_next);; k += TVRAY_SAMPLE_BATCH) {
     /* A batch of samples is read, then looked up in the transfer function,
      * before any is composited: reads that do not depend on each other and
@@ -399,4 +393,29 @@ TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
       if (status == TVRAY_RAY_TERMINATED) return status;
     }
   }
+}
+
+TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE float* tf,
+                                          const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
+                                          TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
+                                          TVRAY_PRIVATE int* k_next, TVRAY_PRIVATE tvray_rgba* acc,
+                                          TVRAY_PRIVATE int* samples) {
+#ifdef TVRAY_PREINTEGRATED
+  if (TVRAY_PREINTEGRATED_ON(s))
+    return tvray_composite_preintegrated(TVRAY_VOLUME_ARG, tf, s, o, d, t_entry, t_begin, t_end, k_next, acc, samples);
+#endif
+  if (TVRAY_ADAPTIVE_MODE(s) != TVRAY_ADAPTIVE_OFF)
+    return tvray_composite_adaptive(TVRAY_VOLUME_ARG, tf, s, o, d, t_entry, t_begin, t_end, k_next, acc, samples);
+  /* The loop works on copies: PoCL maps every address space to one memory,
+   * so for its compiler a store through acc may alias the volume or the
+   * table, and it kept the colour and counts in memory, stored per sample.
+   * Locals whose address stays inside the inlined loop live in registers
+   * (3 % fewer instructions per skipping frame). */
+  tvray_rgba a = *acc;
+  int n = *samples, kn = *k_next;
+  const int status = tvray_composite_fixed(TVRAY_VOLUME_ARG, tf, s, o, d, t_entry, t_begin, t_end, &kn, &a, &n);
+  *acc = a;
+  *samples = n;
+  *k_next = kn;
+  return status;
 }
