@@ -83,13 +83,101 @@ TVRAY_INLINE tvray_rgba tvray_blend_colour(TVRAY_VOLUME_PARAM, const TVRAY_PRIVA
   return col;
 }
 
+/* -DTVRAY_SCALAR_SAMPLES keeps the scalar batch (a developer switch for
+ * measuring: --build-options). Otherwise a device batch of four samples from
+ * the padded integer sampler with finite TF coordinates (the CPU default) is
+ * read and looked up four lanes at a time: each lane is the scalar path's
+ * value and colour bit for bit (the same operations, each correctly rounded,
+ * in separate statements where the scalar path has separate functions, so
+ * no contraction differs); tests/test_render.cpp compares the layouts. */
+#if defined(__OPENCL_VERSION__) && defined(TVRAY_HAVE_SAMPLE4) && defined(TVRAY_FINITE_SAMPLES) && \
+    TVRAY_SAMPLE_BATCH == 4 && !defined(TVRAY_SCALAR_SAMPLES)
+#define TVRAY_VECTOR_SAMPLES 1
+
+/* tvray_lattice_t of lattice samples k .. k + 3. */
+TVRAY_INLINE float4 tvray_lattice_t4(float t_entry, float step, int k) {
+  return t_entry + (convert_float4((int4)(k) + (int4)(0, 1, 2, 3)) + 0.5f) * step;
+}
+
+/* tvray_lattice_value of the lattice samples at t (from tvray_lattice_t4). */
+TVRAY_INLINE float4 tvray_lattice_values4(TVRAY_VOLUME_PARAM, const __private tvray_shade* s, tvray_vec3 o,
+                                          tvray_vec3 d, float4 t) {
+  const float4 px = o.x + t * d.x, py = o.y + t * d.y, pz = o.z + t * d.z;
+  const float4 cx = (px - s->box_min.x) * s->voxels_per_unit.x;
+  const float4 cy = (py - s->box_min.y) * s->voxels_per_unit.y;
+  const float4 cz = (pz - s->box_min.z) * s->voxels_per_unit.z;
+  return tvray_sample4(TVRAY_VOLUME_ARG, s, cx, cy, cz);
+}
+
+/* tvray_sample_colour of four sampled values: their TF coordinates go to
+ * value[], their colours to col[]. */
+TVRAY_INLINE void tvray_sample_colours4(const TVRAY_TF_SPACE float* tf, const __private tvray_shade* s, float4 v,
+                                        __private float* value, __private tvray_rgba* col) {
+  const float4 dv = v - s->value_origin;
+  const float4 u = dv * s->value_to_tf;
+  const float4 x = fmin(fmax(u, 0.0f), 1.0f) * (float)(s->tf_size - 1);
+  const int4 i0 = convert_int4_rtz(x);
+  const int4 i1 = min(i0 + 1, s->tf_size - 1);
+  const float4 w = x - convert_float4(i0);
+  /* byte offsets of the entries, unsigned: no sign extension per read */
+  const uint4 b0 = convert_uint4(i0) << 4, b1 = convert_uint4(i1) << 4;
+  const TVRAY_TF_SPACE uchar* entries = (const TVRAY_TF_SPACE uchar*)tf;
+#define TVRAY_COLOUR4_(j, lane)                                                 \
+  do {                                                                        \
+    const float4 e0 = *(const TVRAY_TF_SPACE float4*)(entries + b0.lane);     \
+    const float4 e1 = *(const TVRAY_TF_SPACE float4*)(entries + b1.lane);     \
+    const float4 c = e0 + w.lane * (e1 - e0);                                 \
+    value[j] = u.lane;                                                        \
+    col[j].r = c.x, col[j].g = c.y, col[j].b = c.z, col[j].a = c.w;           \
+  } while (0)
+  TVRAY_COLOUR4_(0, s0);
+  TVRAY_COLOUR4_(1, s1);
+  TVRAY_COLOUR4_(2, s2);
+  TVRAY_COLOUR4_(3, s3);
+#undef TVRAY_COLOUR4_
+}
+#endif
+
 /* Counts one sample (value as tvray_sample_colour left it, colour col) and
  * blends it front to back into acc. Returns TVRAY_RAY_BOUND_HIT, without
  * counting it, if the per-ray sample bound stops the ray first, and
  * TVRAY_RAY_TERMINATED once the opacity reaches the early-termination
  * threshold. */
+TVRAY_INLINE int tvray_blend_sample_at(const TVRAY_PRIVATE tvray_shade* s, TVRAY_REAL exponent, TVRAY_REAL value,
+                                       tvray_rgba col, TVRAY_PRIVATE tvray_rgba* acc, TVRAY_PRIVATE int* samples) {
+  if (*samples >= s->max_samples) return TVRAY_RAY_BOUND_HIT;
+  ++*samples;
+  if (!TVRAY_IS_NUMBER(value)) return TVRAY_RAY_OPEN; /* non-finite voxels are transparent */
+  const TVRAY_REAL alpha = tvray_correct_opacity(col.a, s->density, exponent);
+#ifdef TVRAY_CPU_DEVICE
+  /* CPUs: blended at alpha 0 too, where it adds exact zeros (w = (1 - acc.a)
+   * 0 = 0 and the table's colours are finite): acc is unchanged bit for bit,
+   * and the hot loop has no branch on a sample's opacity, which CPUs
+   * mispredict at every edge of an object. Termination still needs alpha >
+   * 0 (a threshold <= 0 ends a ray at its first visible sample, not its
+   * first sample). Not on GPUs: NVIDIA's compiler fuses a product into a
+   * later statement's sum where it sees fit, and the straight-line blend
+   * let it fuse differently in the naive and the skipping kernels (1 ulp
+   * apart, tests/test_ess.cpp on an H100); PoCL fuses only within one
+   * expression, as OpenCL C's FP_CONTRACT says. */
+  tvray_composite(acc, col, alpha);
+  return ((alpha > (TVRAY_REAL)0) & (acc->a >= s->ert_threshold)) ? TVRAY_RAY_TERMINATED : TVRAY_RAY_OPEN;
+#else
+  if (alpha > (TVRAY_REAL)0) {
+    tvray_composite(acc, col, alpha);
+    if (acc->a >= s->ert_threshold) return TVRAY_RAY_TERMINATED;
+  }
+  return TVRAY_RAY_OPEN;
+#endif
+}
+
+/* tvray_blend_sample_at with the shade's opacity exponent. */
 TVRAY_INLINE int tvray_blend_sample(const TVRAY_PRIVATE tvray_shade* s, TVRAY_REAL value, tvray_rgba col,
                                     TVRAY_PRIVATE tvray_rgba* acc, TVRAY_PRIVATE int* samples) {
+#ifdef TVRAY_CPU_DEVICE
+  return tvray_blend_sample_at(s, s->opacity_exponent, value, col, acc, samples);
+#else
+  /* GPUs: this very code, as measured there before the CPUs' changes */
   if (*samples >= s->max_samples) return TVRAY_RAY_BOUND_HIT;
   ++*samples;
   if (!TVRAY_IS_NUMBER(value)) return TVRAY_RAY_OPEN; /* non-finite voxels are transparent */
@@ -99,6 +187,7 @@ TVRAY_INLINE int tvray_blend_sample(const TVRAY_PRIVATE tvray_shade* s, TVRAY_RE
     if (acc->a >= s->ert_threshold) return TVRAY_RAY_TERMINATED;
   }
   return TVRAY_RAY_OPEN;
+#endif
 }
 
 /* The first lattice index k >= k_next with t_k >= t_begin. Contiguous
@@ -357,8 +446,8 @@ TVRAY_INLINE int tvray_composite_preintegrated(TVRAY_VOLUME_PARAM, const TVRAY_T
  * (counted by the caller), else TVRAY_RAY_OPEN. An adaptive mode hands the
  * interval to tvray_composite_adaptive. */
 TVRAY_INLINE int tvray_composite_fixed(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE float* tf,
-                                       const TVRAY_PRIVATE tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
-                                       TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
+                                       const TVRAY_PRIVATE tvray_shade* s, TVRAY_REAL exponent, tvray_vec3 o,
+                                       tvray_vec3 d, TVRAY_REAL t_entry, TVRAY_REAL t_begin, TVRAY_REAL t_end,
                                        TVRAY_PRIVATE int* k_next, TVRAY_PRIVATE tvray_rgba* acc,
                                        TVRAY_PRIVATE int* samples) {
   for (int k = tvray_interval_first(t_entry, s->step, t_begin, *k_next);; k += TVRAY_SAMPLE_BATCH) {
@@ -371,6 +460,17 @@ TVRAY_INLINE int tvray_composite_fixed(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE 
      * composited or counted; the sampler clamps their coordinates to the
      * volume and the lookup its index. */
     *k_next = k;
+#ifdef TVRAY_VECTOR_SAMPLES
+    TVRAY_REAL value[TVRAY_SAMPLE_BATCH];
+    tvray_rgba col[TVRAY_SAMPLE_BATCH];
+    const float4 t = tvray_lattice_t4(t_entry, s->step, k);
+    /* lattice parameters grow with k (a correctly rounded fma of an
+     * increasing k): the lanes before t_end are the first ones */
+    const int4 before_end = isless(t, t_end);
+    const int in_interval = -(before_end.s0 + before_end.s1 + before_end.s2 + before_end.s3);
+    if (in_interval == 0) return TVRAY_RAY_OPEN; /* no read wasted on a whole batch */
+    tvray_sample_colours4(tf, s, tvray_lattice_values4(TVRAY_VOLUME_ARG, s, o, d, t), value, col);
+#else
     if (!(tvray_lattice_t(t_entry, s->step, k) < t_end)) return TVRAY_RAY_OPEN; /* no read wasted on a whole batch */
     TVRAY_REAL value[TVRAY_SAMPLE_BATCH];
     int in_interval = 0;
@@ -382,12 +482,17 @@ TVRAY_INLINE int tvray_composite_fixed(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE 
     tvray_rgba col[TVRAY_SAMPLE_BATCH];
     TVRAY_UNROLL
     for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) col[j] = tvray_sample_colour(tf, s, &value[j]);
+#endif
     TVRAY_UNROLL
     for (int j = 0; j < TVRAY_SAMPLE_BATCH; ++j) {
       *k_next = k + j;
       if (j >= in_interval) return TVRAY_RAY_OPEN;
       col[j] = tvray_blend_colour(TVRAY_VOLUME_ARG, s, o, d, t_entry, k + j, value[j], col[j]);
+#ifdef TVRAY_CPU_DEVICE
+      const int status = tvray_blend_sample_at(s, exponent, value[j], col[j], acc, samples);
+#else
       const int status = tvray_blend_sample(s, value[j], col[j], acc, samples);
+#endif
       if (status == TVRAY_RAY_BOUND_HIT) return status;
       *k_next = k + j + 1;
       if (status == TVRAY_RAY_TERMINATED) return status;
@@ -413,7 +518,21 @@ TVRAY_INLINE int tvray_composite_interval(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPA
    * (3 % fewer instructions per skipping frame). */
   tvray_rgba a = *acc;
   int n = *samples, kn = *k_next;
-  const int status = tvray_composite_fixed(TVRAY_VOLUME_ARG, tf, s, o, d, t_entry, t_begin, t_end, &kn, &a, &n);
+#ifdef TVRAY_CPU_DEVICE
+  /* CPUs: the common exponent 1 (a step equal to the opacity unit, the
+   * default) gets a loop of its own in which the opacity correction folds
+   * away: the check per sample cost 4 instructions on PoCL. The same
+   * arithmetic. Not on GPUs, whose compiler may fuse two copies of a loop
+   * differently (see tvray_blend_sample_at). */
+  const int status =
+      s->opacity_exponent == (TVRAY_REAL)1
+          ? tvray_composite_fixed(TVRAY_VOLUME_ARG, tf, s, (TVRAY_REAL)1, o, d, t_entry, t_begin, t_end, &kn, &a, &n)
+          : tvray_composite_fixed(TVRAY_VOLUME_ARG, tf, s, s->opacity_exponent, o, d, t_entry, t_begin, t_end, &kn,
+                                  &a, &n);
+#else
+  const int status =
+      tvray_composite_fixed(TVRAY_VOLUME_ARG, tf, s, s->opacity_exponent, o, d, t_entry, t_begin, t_end, &kn, &a, &n);
+#endif
   *acc = a;
   *samples = n;
   *k_next = kn;

@@ -85,6 +85,53 @@ TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade*
   v[7] = (float)p[sy + sz + 1];
   return tvray_trilerp(v, wx, wy, wz, TVRAY_FLOAT_VOXELS);
 }
+
+#if !TVRAY_FLOAT_VOXELS && defined(TVRAY_VOXEL_INDEX32)
+/* Four samples at once, lane j the coordinate (cx.j, cy.j, cz.j): the
+ * padded integer path of tvray_sample lane by lane (the same clamps,
+ * truncation and lerps, each lane correctly rounded as the scalar ops are),
+ * so every lane is tvray_sample's value bit for bit. The compositing loop
+ * reads its batch of four samples through it (TVRAY_VECTOR_SAMPLES,
+ * tvray_composite_loop.h): PoCL runs the coordinate and blend arithmetic on
+ * 4-wide registers, the 32 reads stay scalar. */
+#define TVRAY_HAVE_SAMPLE4 1
+#define TVRAY_VOXEL2_T_(t) t##2
+#define TVRAY_VOXEL2_T__(t) TVRAY_VOXEL2_T_(t)
+#define TVRAY_VOXEL2_T TVRAY_VOXEL2_T__(TVRAY_VOXEL_T)
+TVRAY_INLINE float4 tvray_sample4(TVRAY_VOLUME_PARAM, const __private tvray_shade* s, float4 cx, float4 cy,
+                                  float4 cz) {
+  const float4 fx = fmin(fmax(cx, 0.5f), (float)s->nx - 0.5f) - 0.5f;
+  const float4 fy = fmin(fmax(cy, 0.5f), (float)s->ny - 0.5f) - 0.5f;
+  const float4 fz = fmin(fmax(cz, 0.5f), (float)s->nz - 0.5f) - 0.5f;
+  const int4 x0 = convert_int4_rtz(fx), y0 = convert_int4_rtz(fy), z0 = convert_int4_rtz(fz);
+  const float4 wx = fx - convert_float4(x0), wy = fy - convert_float4(y0), wz = fz - convert_float4(z0);
+  const tvray_voxel_index sy = (tvray_voxel_index)(s->nx + 2),
+                          sz = (tvray_voxel_index)(s->nx + 2) * (tvray_voxel_index)(s->ny + 2);
+  const uint4 off = (convert_uint4(z0 + 1) * (uint)(s->ny + 2) + convert_uint4(y0 + 1)) * (uint)(s->nx + 2) +
+                    convert_uint4(x0 + 1);
+#define TVRAY_STENCIL4_(lane)                                                                          \
+  do {                                                                                                 \
+    __global const TVRAY_VOXEL_T* q = volume + off.lane;                                               \
+    const TVRAY_VOXEL2_T r00 = vload2(0, q), r10 = vload2(0, q + sy), r01 = vload2(0, q + sz),          \
+                         r11 = vload2(0, q + sy + sz);                                                 \
+    v000.lane = (float)r00.x, v100.lane = (float)r00.y, v010.lane = (float)r10.x;                      \
+    v110.lane = (float)r10.y, v001.lane = (float)r01.x, v101.lane = (float)r01.y;                      \
+    v011.lane = (float)r11.x, v111.lane = (float)r11.y;                                                \
+  } while (0)
+  float4 v000, v100, v010, v110, v001, v101, v011, v111;
+  TVRAY_STENCIL4_(s0);
+  TVRAY_STENCIL4_(s1);
+  TVRAY_STENCIL4_(s2);
+  TVRAY_STENCIL4_(s3);
+#undef TVRAY_STENCIL4_
+  /* tvray_trilerp's blends in its order; a + w (b - a) is tvray_lerp's one expression */
+#define TVRAY_LERP4_(a, b, w) ((a) + (w) * ((b) - (a)))
+  const float4 b0 = TVRAY_LERP4_(TVRAY_LERP4_(v000, v100, wx), TVRAY_LERP4_(v010, v110, wx), wy);
+  const float4 b1 = TVRAY_LERP4_(TVRAY_LERP4_(v001, v101, wx), TVRAY_LERP4_(v011, v111, wx), wy);
+  return TVRAY_LERP4_(b0, b1, wz);
+#undef TVRAY_LERP4_
+}
+#endif
 #else
 TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade* s, tvray_vec3 c) {
   int x0, x1, y0, y1, z0, z1;

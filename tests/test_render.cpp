@@ -347,7 +347,9 @@ static inline float tvray_sample(TVRAY_VOLUME_PARAM, const tvray_shade* s, tvray
   return tvray_lerp(volume->v[x0], volume->v[x1], w);
 }
 #define TVRAY_REAL float
+#define TVRAY_CPU_DEVICE  // the loop PoCL runs (branch-free blend, exponent-1 loop)
 #include "kernels/tvray_composite_loop.h"
+#undef TVRAY_CPU_DEVICE
 #undef TVRAY_REAL
 #undef TVRAY_VOLUME_PARAM
 #undef TVRAY_VOLUME_ARG
@@ -399,6 +401,58 @@ TEST_CASE("overlapping intervals never composite a sample twice", "[math][lattic
     REQUIRE(std::memcmp(&acc, &whole, sizeof acc) == 0);
     REQUIRE(n == n_whole);
   }
+}
+
+TEST_CASE("transparent samples leave the colour untouched and never end a ray", "[math][lattice][exact]") {
+  // On CPUs the compositing loop blends every sample, transparent ones too
+  // (no branch on the opacity): those must add exact zeros, and a threshold
+  // <= 0 must still end the ray at its first visible sample, not its first.
+  using namespace split_test;
+  ArrayVolume vol;
+  for (int i = 0; i < 64; ++i) vol.v.push_back(i < 20 ? 0.f : (i < 40 ? 0.6f : 0.f));
+  const TransferFunction tf = ramp_tf(0.3f);
+  tvray_shade s{};
+  s.box_min = tvray_make_vec3(-1, -1, -1);
+  s.voxels_per_unit = tvray_make_vec3(32, 32, 32);
+  s.step = 2.0f / 320;
+  s.opacity_exponent = 1;
+  s.density = 1;
+  s.value_origin = 0;
+  s.value_to_tf = 1;
+  s.nx = 64;
+  s.ny = s.nz = 1;
+  s.tf_size = int(tf.table.size());
+  s.max_samples = 100000;
+  const tvray_vec3 o = tvray_make_vec3(-1.0f, 0, 0), d = tvray_make_vec3(1, 0, 0);
+  const float t_entry = 0.001f, t_exit = 2.0f;  // lattice coordinates 0.032 off the voxel centres
+  const auto coord = [&](int k) {
+    return tvray_voxel_coord(tvray_madd(o, tvray_lattice_t(t_entry, s.step, k), d), s.box_min, s.voxels_per_unit).x;
+  };
+  // The first sample whose trilinear stencil reaches voxel 20 (centre 20.5).
+  int first_visible = 0;
+  while (coord(first_visible) <= 20.5f - 1.0f) ++first_visible;
+  for (const float ert : {0.0f, -1.0f}) {
+    s.ert_threshold = ert;
+    tvray_rgba acc = {0, 0, 0, 0};
+    int k = 0, n = 0;
+    REQUIRE(tvray_composite_interval(&vol, tf.table.front().data(), &s, o, d, t_entry, t_entry, t_exit, &k, &acc,
+                                     &n) == TVRAY_RAY_TERMINATED);
+    REQUIRE(n == first_visible + 1);
+    REQUIRE(acc.a > 0.0f);
+  }
+  // A whole ray against its visible part alone: the transparent samples
+  // before and after it change no bit of the colour.
+  s.ert_threshold = 2;  // never
+  tvray_rgba whole = {0, 0, 0, 0}, part = {0, 0, 0, 0};
+  int k = 0, n = 0;
+  tvray_composite_interval(&vol, tf.table.front().data(), &s, o, d, t_entry, t_entry, t_exit, &k, &whole, &n);
+  k = first_visible;
+  n = 0;
+  int last_visible = first_visible;
+  while (coord(last_visible + 1) < 40.5f) ++last_visible;
+  tvray_composite_interval(&vol, tf.table.front().data(), &s, o, d, t_entry, t_entry,
+                           tvray_lattice_t(t_entry, s.step, last_visible + 1), &k, &part, &n);
+  REQUIRE(std::memcmp(&whole, &part, sizeof whole) == 0);
 }
 
 TEST_CASE("linear, bricked and padded buffer layouts render bitwise identical images", "[device][layout][exact]") {
