@@ -85,30 +85,37 @@ typedef struct tvray_skip_iter {
 } tvray_skip_iter;
 
 inline void tvray_skip_next(__private tvray_skip_iter* it, float t_from, TVRAY_ESS_VISITOR_PARAMS) {
+  /* The counter and the stack depth as locals, whose address stays inside
+   * the inlined walk: through `it` PoCL kept them in memory, a load and a
+   * store per node. */
+  uint visited = it->visited;
+  int sp = it->sp;
 #if TVRAY_SKIP_METHOD == TVRAY_SKIP_OCTREE_RESTART
-  it->status = tvray_octree_restart(it->structure, it->depth, it->cells, &it->r, t_from, it->t1, &it->visited,
+  it->status = tvray_octree_restart(it->structure, it->depth, it->cells, &it->r, t_from, it->t1, &visited,
                                     TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_SKIP_METHOD == TVRAY_SKIP_OCTREE_STACK
   it->status = tvray_octree_stack(it->structure, it->depth, it->cells, &it->r, t_from, it->t1, it->stack,
-                                  it->stack_capacity, &it->sp, &it->visited, TVRAY_ESS_VISITOR_ARGS);
+                                  it->stack_capacity, &sp, &visited, TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_SKIP_METHOD == TVRAY_SKIP_KD_RESTART
   it->status = tvray_kd_restart(it->structure, it->node_stride, it->depth, it->mixed_occ, it->cells, &it->r, t_from,
-                                it->t1, &it->visited, TVRAY_ESS_VISITOR_ARGS);
+                                it->t1, &visited, TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_SKIP_METHOD == TVRAY_SKIP_KD_BACKTRACK
   it->status = tvray_kd_backtrack(it->structure, it->node_stride, it->depth, it->mixed_occ, it->cells, &it->r,
-                                  t_from, it->t1, &it->visited, TVRAY_ESS_VISITOR_ARGS);
+                                  t_from, it->t1, &visited, TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_SKIP_METHOD == TVRAY_SKIP_KD_STACK
   it->status = tvray_kd_stack(it->structure, it->node_stride, it->depth, it->mixed_occ, it->cells, &it->r, t_from,
-                              it->t1, it->stack, it->stack_capacity, &it->sp, &it->visited, TVRAY_ESS_VISITOR_ARGS);
+                              it->t1, it->stack, it->stack_capacity, &sp, &visited, TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_SKIP_METHOD == TVRAY_SKIP_MACROCELL_DDA
-  it->status = tvray_macrocell_dda(it->structure, it->cells, &it->r, t_from, it->t1, &it->visited,
+  it->status = tvray_macrocell_dda(it->structure, it->cells, &it->r, t_from, it->t1, &visited,
                                    TVRAY_ESS_VISITOR_ARGS);
 #elif TVRAY_SKIP_METHOD == TVRAY_SKIP_DISTMAP_LEAP
-  it->status = tvray_distmap_leap(it->structure, it->cells, &it->r, t_from, it->t1, &it->visited,
+  it->status = tvray_distmap_leap(it->structure, it->cells, &it->r, t_from, it->t1, &visited,
                                   TVRAY_ESS_VISITOR_ARGS);
 #else
 #error "unknown TVRAY_SKIP_METHOD"
 #endif
+  it->visited = visited;
+  it->sp = sp;
 }
 
 /* restrict on the read-only inputs lets NVIDIA's compiler load them through

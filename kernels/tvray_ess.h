@@ -92,6 +92,15 @@ TVRAY_INLINE tvray_cell_ray tvray_make_cell_ray(const float o[3], const float d[
  * memory) instead of registers. The values go in by value: selects of
  * pointers would do the same harm. */
 TVRAY_INLINE float tvray_sel3f(float x, float y, float z, int a) { return a == 0 ? x : a == 1 ? y : z; }
+/* Component a of one of the ray's arrays. On CPUs (the host sets
+ * TVRAY_CPU_DEVICE) an indexed read from the stack frame, where the ray lives
+ * anyway: PoCL's selects became branches on the node's axis, which the data
+ * makes unpredictable. */
+#ifdef TVRAY_CPU_DEVICE
+#define TVRAY_RAY_AXIS(v, a) ((v)[a])
+#else
+#define TVRAY_RAY_AXIS(v, a) tvray_sel3f((v)[0], (v)[1], (v)[2], a)
+#endif
 TVRAY_INLINE int tvray_sel3i(int x, int y, int z, int a) { return a == 0 ? x : a == 1 ? y : z; }
 TVRAY_INLINE void tvray_set3i(TVRAY_PRIVATE int* v, int a, int x) {
   TVRAY_UNROLL
@@ -242,9 +251,8 @@ TVRAY_INLINE int tvray_kd_descend(const TVRAY_GLOBAL tvray_u8* nodes, int stride
       return dim;
     }
     const int p = tvray_kd_plane(nodes, stride, *i);
-    const int right = tvray_axis_side_right(tvray_sel3f(r->o[0], r->o[1], r->o[2], dim),
-                                            tvray_sel3f(r->d[0], r->d[1], r->d[2], dim),
-                                            tvray_sel3f(r->inv[0], r->inv[1], r->inv[2], dim), t, p);
+    const int right = tvray_axis_side_right(TVRAY_RAY_AXIS(r->o, dim), TVRAY_RAY_AXIS(r->d, dim),
+                                            TVRAY_RAY_AXIS(r->inv, dim), t, p);
     if (right) /* not set3i(right ? lo : hi, ...): a select of pointers */
       tvray_set3i(lo, dim, p);
     else
@@ -397,13 +405,13 @@ TVRAY_INLINE int tvray_kd_stack(const TVRAY_GLOBAL tvray_u8* nodes, int stride, 
         break;
       }
       const int p = tvray_kd_plane(nodes, stride, i);
-      const float ro = tvray_sel3f(r->o[0], r->o[1], r->o[2], dim);
-      const float rd = tvray_sel3f(r->d[0], r->d[1], r->d[2], dim);
+      const float ro = TVRAY_RAY_AXIS(r->o, dim);
+      const float rd = TVRAY_RAY_AXIS(r->d, dim);
       if (rd == 0.0f) {
         i = ro >= (float)p ? tvray_kd_right(i) : tvray_kd_left(i);
         continue;
       }
-      const float tp = tvray_axis_plane_t(ro, tvray_sel3f(r->inv[0], r->inv[1], r->inv[2], dim), (float)p);
+      const float tp = tvray_axis_plane_t(ro, TVRAY_RAY_AXIS(r->inv, dim), (float)p);
       const tvray_u32 near_child = rd > 0.0f ? tvray_kd_left(i) : tvray_kd_right(i);
       const tvray_u32 far_child = rd > 0.0f ? tvray_kd_right(i) : tvray_kd_left(i);
       if (tp >= t_end) {

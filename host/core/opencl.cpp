@@ -238,8 +238,9 @@ cl::Program& ClContext::program(const std::string& file, const std::string& opti
   // PoCL then keeps the private arrays of every work-item of a work-group on
   // one thread's stack, which the distance map's line kernels overflow.
   if (!is_cpu()) extra += " -DTVRAY_FORCE_INLINE";
-  // CPUs: floor() by truncation (kernels/tvray_render_math.h, tvray_ifloor).
-  if (is_cpu()) extra += " -DTVRAY_TRUNCATING_FLOOR";
+  // CPUs: floor() by truncation (kernels/tvray_render_math.h, tvray_ifloor),
+  // and the traversals index the ray by a node's axis (kernels/tvray_ess.h).
+  if (is_cpu()) extra += " -DTVRAY_TRUNCATING_FLOOR -DTVRAY_CPU_DEVICE";
   if (!developer_.build_options.empty()) extra += " " + developer_.build_options;
   const std::string opts = options + extra;
   err = program.build(std::vector<cl::Device>{device_}, opts.c_str());
