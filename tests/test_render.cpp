@@ -353,6 +353,24 @@ static inline float tvray_sample(TVRAY_VOLUME_PARAM, const tvray_shade* s, tvray
 #undef TVRAY_REAL
 #undef TVRAY_VOLUME_PARAM
 #undef TVRAY_VOLUME_ARG
+
+// The shade of a 64-voxel line along x in the box [-1, 1] (32 voxels per
+// unit), a step of 1/5 voxel, unit opacity exponent and density.
+inline tvray_shade line_shade(const TransferFunction& tf) {
+  tvray_shade s{};
+  s.box_min = tvray_make_vec3(-1, -1, -1);
+  s.voxels_per_unit = tvray_make_vec3(32, 32, 32);
+  s.step = 2.0f / 320;
+  s.opacity_exponent = 1;
+  s.density = 1;
+  s.value_origin = 0;
+  s.value_to_tf = 1;
+  s.nx = 64;
+  s.ny = s.nz = 1;
+  s.tf_size = int(tf.table.size());
+  s.max_samples = 100000;
+  return s;
+}
 }  // namespace split_test
 
 TEST_CASE("overlapping intervals never composite a sample twice", "[math][lattice][exact]") {
@@ -362,19 +380,8 @@ TEST_CASE("overlapping intervals never composite a sample twice", "[math][lattic
   ArrayVolume vol;
   for (int i = 0; i < 64; ++i) vol.v.push_back(i % 7 < 3 ? 0.f : val(rng));
   const TransferFunction tf = ramp_tf(0.15f);
-  tvray_shade s{};
-  s.box_min = tvray_make_vec3(-1, -1, -1);
-  s.voxels_per_unit = tvray_make_vec3(32, 32, 32);
-  s.step = 2.0f / 320;
+  tvray_shade s = line_shade(tf);
   s.ert_threshold = 0.999f;
-  s.opacity_exponent = 1;
-  s.density = 1;
-  s.value_origin = 0;
-  s.value_to_tf = 1;
-  s.nx = 64;
-  s.ny = s.nz = 1;
-  s.tf_size = int(tf.table.size());
-  s.max_samples = 100000;
   const tvray_vec3 o = tvray_make_vec3(-1.3f, 0, 0), d = tvray_make_vec3(1, 0, 0);
   const float t_entry = 0.3f, t_exit = 2.3f;
   tvray_rgba whole = {0, 0, 0, 0};
@@ -411,18 +418,7 @@ TEST_CASE("transparent samples leave the colour untouched and never end a ray", 
   ArrayVolume vol;
   for (int i = 0; i < 64; ++i) vol.v.push_back(i < 20 ? 0.f : (i < 40 ? 0.6f : 0.f));
   const TransferFunction tf = ramp_tf(0.3f);
-  tvray_shade s{};
-  s.box_min = tvray_make_vec3(-1, -1, -1);
-  s.voxels_per_unit = tvray_make_vec3(32, 32, 32);
-  s.step = 2.0f / 320;
-  s.opacity_exponent = 1;
-  s.density = 1;
-  s.value_origin = 0;
-  s.value_to_tf = 1;
-  s.nx = 64;
-  s.ny = s.nz = 1;
-  s.tf_size = int(tf.table.size());
-  s.max_samples = 100000;
+  tvray_shade s = line_shade(tf);
   const tvray_vec3 o = tvray_make_vec3(-1.0f, 0, 0), d = tvray_make_vec3(1, 0, 0);
   const float t_entry = 0.001f, t_exit = 2.0f;  // lattice coordinates 0.032 off the voxel centres
   const auto coord = [&](int k) {
