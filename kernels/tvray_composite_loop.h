@@ -171,6 +171,63 @@ TVRAY_INLINE int tvray_blend_sample_at(const TVRAY_PRIVATE tvray_shade* s, TVRAY
 #endif
 }
 
+#if defined(TVRAY_VECTOR_SAMPLES) && defined(TVRAY_CPU_DEVICE)
+/* tvray_blend_sample_at for the first n (1..4) samples of a batch, in order,
+ * with one branch per batch instead of three per sample: the opacities are
+ * corrected four at a time, a sample past the interval blends at alpha 0 (an
+ * exact no-op, as above), and the first sample that ends the ray picks the
+ * colour kept. Bit for bit the sequential blends: the same w, the colour's
+ * fused acc + w c, the opacity's acc + w. The caller checks the sample bound
+ * first. Returns the samples taken in *taken. */
+TVRAY_INLINE int tvray_blend_batch4(const __private tvray_shade* s, float exponent, const __private tvray_rgba* col,
+                                    int n, __private tvray_rgba* acc, __private int* samples,
+                                    __private int* taken) {
+  float4 alpha;
+  if (exponent == 1.0f) {
+    alpha = fmin(fmax((float4)(col[0].a, col[1].a, col[2].a, col[3].a) * s->density, 0.0f), 1.0f);
+  } else {
+    alpha = (float4)(tvray_correct_opacity(col[0].a, s->density, exponent),
+                     tvray_correct_opacity(col[1].a, s->density, exponent),
+                     tvray_correct_opacity(col[2].a, s->density, exponent),
+                     tvray_correct_opacity(col[3].a, s->density, exponent));
+  }
+  alpha = select((float4)(0.0f), alpha, (int4)(0, 1, 2, 3) < (int4)(n));
+  /* The opacity is a scalar chain; the colour follows it, off the chain,
+   * as the table's whole entry (its fourth lane, w times the entry's
+   * opacity, is never read). */
+  float4 rgb = (float4)(acc->r, acc->g, acc->b, 0.0f);
+  float a = acc->a;
+#define TVRAY_BLEND4_(j, lane)                                                                      \
+  const float w##j = (1.0f - a) * alpha.lane;                                                        \
+  const float4 rgb##j = fma((float4)(w##j), (float4)(col[j].r, col[j].g, col[j].b, col[j].a), rgb); \
+  const float a##j = a + w##j;                                                                       \
+  rgb = rgb##j;                                                                                      \
+  a = a##j
+  TVRAY_BLEND4_(0, s0);
+  TVRAY_BLEND4_(1, s1);
+  TVRAY_BLEND4_(2, s2);
+  TVRAY_BLEND4_(3, s3);
+#undef TVRAY_BLEND4_
+  /* The opacity never falls (w >= 0), so a ray that the batch leaves below
+   * the threshold ended at none of its samples: one test per batch. */
+  int status = TVRAY_RAY_OPEN;
+  if (a3 >= s->ert_threshold) {
+    const int4 ends = (alpha > 0.0f) & ((float4)(a0, a1, a2, a3) >= s->ert_threshold);
+    if (any(ends)) {
+      const int j = ends.s0 ? 0 : ends.s1 ? 1 : ends.s2 ? 2 : 3;
+      rgb = j == 0 ? rgb0 : j == 1 ? rgb1 : j == 2 ? rgb2 : rgb3;
+      a = j == 0 ? a0 : j == 1 ? a1 : j == 2 ? a2 : a3;
+      n = j + 1;
+      status = TVRAY_RAY_TERMINATED;
+    }
+  }
+  acc->r = rgb.x, acc->g = rgb.y, acc->b = rgb.z, acc->a = a;
+  *samples += n;
+  *taken = n;
+  return status;
+}
+#endif
+
 /* tvray_blend_sample_at with the shade's opacity exponent. */
 TVRAY_INLINE int tvray_blend_sample(const TVRAY_PRIVATE tvray_shade* s, TVRAY_REAL value, tvray_rgba col,
                                     TVRAY_PRIVATE tvray_rgba* acc, TVRAY_PRIVATE int* samples) {
@@ -470,6 +527,15 @@ TVRAY_INLINE int tvray_composite_fixed(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE 
     const int in_interval = -(before_end.s0 + before_end.s1 + before_end.s2 + before_end.s3);
     if (in_interval == 0) return TVRAY_RAY_OPEN; /* no read wasted on a whole batch */
     tvray_sample_colours4(tf, s, tvray_lattice_values4(TVRAY_VOLUME_ARG, s, o, d, t), value, col);
+#if defined(TVRAY_CPU_DEVICE) && !defined(TVRAY_LIGHTING)
+    if (*samples + in_interval <= s->max_samples) {
+      int taken;
+      const int status = tvray_blend_batch4(s, exponent, col, in_interval, acc, samples, &taken);
+      *k_next = k + taken;
+      if (status != TVRAY_RAY_OPEN || in_interval < TVRAY_SAMPLE_BATCH) return status;
+      continue;
+    }
+#endif
 #else
     if (!(tvray_lattice_t(t_entry, s->step, k) < t_end)) return TVRAY_RAY_OPEN; /* no read wasted on a whole batch */
     TVRAY_REAL value[TVRAY_SAMPLE_BATCH];
