@@ -84,7 +84,7 @@ typedef struct tvray_skip_iter {
   int status;    /* TVRAY_ESS_DONE, _STOPPED (at the empty box after a run) or _BOUND_HIT */
 } tvray_skip_iter;
 
-inline void tvray_skip_next(__private tvray_skip_iter* it, float t_from, TVRAY_ESS_VISITOR_PARAMS) {
+TVRAY_INLINE void tvray_skip_next(__private tvray_skip_iter* it, float t_from, TVRAY_ESS_VISITOR_PARAMS) {
   /* The counter and the stack depth as locals, whose address stays inside
    * the inlined walk: through `it` PoCL kept them in memory, a load and a
    * store per node. */
