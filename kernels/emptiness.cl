@@ -44,6 +44,36 @@ __kernel void compute_cell_minmax(__global const TVRAY_VOXEL_T* volume, int nx, 
   cell_max[c] = hi;
 }
 
+/* The sample mask of the compositing loop (TVRAY_SAMPLE_MASK in
+ * tvray_composite_loop.h) over a padded volume of integer voxels
+ * (kernels/tvray_layout.h): one work-item per padded voxel p, which the
+ * sampler reads as the first voxel of the stencil p .. p + (1, 1, 1). A
+ * trilinear sample of integer voxels lies between the least and the
+ * greatest of its 8 voxels, and tvray_cell_occupied of that range says
+ * whether it can be visible. That rule only grows with the range, so for
+ * each least value lo the host gives the least greatest value that makes
+ * the range visible, first_visible[lo - value_min] (host/core/renderer.cpp;
+ * INT_MAX if none): one compare per stencil. Voxels that start no stencil
+ * (the far border) are marked 1. */
+__kernel void classify_stencils(__global const TVRAY_VOXEL_T* padded, int nx, int ny, int nz,
+                                __global const int* first_visible, int value_min, __global uchar* mask) {
+  const int x = (int)get_global_id(0), y = (int)get_global_id(1), z = (int)get_global_id(2);
+  const int px = nx + 2, py = ny + 2, pz = nz + 2;
+  if (x >= px || y >= py || z >= pz) return;
+  const size_t sy = (size_t)px, sz = (size_t)px * (size_t)py;
+  const size_t base = (size_t)z * sz + (size_t)y * sy + (size_t)x;
+  if (x + 1 >= px || y + 1 >= py || z + 1 >= pz) {
+    mask[base] = 1;
+    return;
+  }
+  __global const TVRAY_VOXEL_T* q = padded + base;
+  const int a = (int)q[0], b = (int)q[1], c = (int)q[sy], d = (int)q[sy + 1];
+  const int e = (int)q[sz], f = (int)q[sz + 1], g = (int)q[sz + sy], h = (int)q[sz + sy + 1];
+  const int lo = min(min(min(a, b), min(c, d)), min(min(e, f), min(g, h)));
+  const int hi = max(max(max(a, b), max(c, d)), max(max(e, f), max(g, h)));
+  mask[base] = hi >= first_visible[lo - value_min] ? 1 : 0;
+}
+
 /* One work-item per cell: tvray_cell_occupied. */
 __kernel void classify_cells(__global const float* cell_min, __global const float* cell_max, int cell_count,
                              __global const int* next_visible, int tf_size, float value_origin, float value_to_tf,

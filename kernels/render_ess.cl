@@ -127,7 +127,7 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_
                          __global const uchar* restrict structure, int node_stride, int cells_x, int cells_y,
                          int cells_z, int cell_size, int depth, __local tvray_ess_stack_entry* stacks,
                          int stack_capacity, __global const uchar* restrict cells_occ, int mixed_dda,
-                         __global const uchar* restrict stride_limits) {
+                         __global const uchar* restrict stride_limits, __global const uchar* restrict sample_mask) {
   const int px = (int)get_global_id(0), py = (int)get_global_id(1);
   const int lid = (int)(get_local_id(1) * get_local_size(0) + get_local_id(0));
   if (px >= p.width || py >= p.height) return;
@@ -136,6 +136,9 @@ __kernel void render_ess(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_
   __private tvray_ess_visitor* v = &visitor;
   v->s = tvray_shade_from_params(&p);
   v->s.stride_limits = stride_limits; /* read only with -DTVRAY_ADAPTIVE=2 */
+#ifdef TVRAY_SAMPLE_MASK
+  v->s.sample_mask = sample_mask;
+#endif
   tvray_camera_ray(tvray_make_vec3(p.eye[0], p.eye[1], p.eye[2]), p.plane_distance,
                    tvray_make_vec3(p.forward[0], p.forward[1], p.forward[2]),
                    tvray_make_vec3(p.right[0], p.right[1], p.right[2]),

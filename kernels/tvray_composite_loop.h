@@ -99,15 +99,29 @@ TVRAY_INLINE float4 tvray_lattice_t4(float t_entry, float step, int k) {
   return t_entry + (convert_float4((int4)(k) + (int4)(0, 1, 2, 3)) + 0.5f) * step;
 }
 
-/* tvray_lattice_value of the lattice samples at t (from tvray_lattice_t4). */
-TVRAY_INLINE float4 tvray_lattice_values4(TVRAY_VOLUME_PARAM, const __private tvray_shade* s, tvray_vec3 o,
-                                          tvray_vec3 d, float4 t) {
+/* The stencils tvray_lattice_value reads for the lattice samples at t (from
+ * tvray_lattice_t4); tvray_read_stencils4 gives their values. */
+TVRAY_INLINE tvray_stencils4 tvray_lattice_stencils4(const __private tvray_shade* s, tvray_vec3 o, tvray_vec3 d,
+                                                     float4 t) {
   const float4 px = o.x + t * d.x, py = o.y + t * d.y, pz = o.z + t * d.z;
   const float4 cx = (px - s->box_min.x) * s->voxels_per_unit.x;
   const float4 cy = (py - s->box_min.y) * s->voxels_per_unit.y;
   const float4 cz = (pz - s->box_min.z) * s->voxels_per_unit.z;
-  return tvray_sample4(TVRAY_VOLUME_ARG, s, cx, cy, cz);
+  return tvray_locate_stencils4(s, cx, cy, cz);
 }
+
+/* -DTVRAY_SAMPLE_MASK (the host's choice for skipping kernels on CPUs,
+ * host/core/renderer.cpp): s->sample_mask holds, at each stencil's padded
+ * offset, whether a sample that reads it can be visible (kernels/
+ * emptiness.cl, classify_stencils: tvray_cell_occupied of its 8 voxels). A
+ * batch whose stencils are all transparent has alpha exactly 0 in every
+ * lane, whose blends change nothing (tvray_blend_batch4): it is counted and
+ * passed without reading the volume or the table. */
+#ifdef TVRAY_SAMPLE_MASK
+TVRAY_INLINE int tvray_stencils_visible4(const __private tvray_shade* s, uint4 off) {
+  return (s->sample_mask[off.s0] | s->sample_mask[off.s1] | s->sample_mask[off.s2] | s->sample_mask[off.s3]) != 0;
+}
+#endif
 
 /* tvray_sample_colour of four sampled values: their TF coordinates go to
  * value[], their colours to col[]. */
@@ -526,7 +540,16 @@ TVRAY_INLINE int tvray_composite_fixed(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE 
     const int4 before_end = isless(t, t_end);
     const int in_interval = -(before_end.s0 + before_end.s1 + before_end.s2 + before_end.s3);
     if (in_interval == 0) return TVRAY_RAY_OPEN; /* no read wasted on a whole batch */
-    tvray_sample_colours4(tf, s, tvray_lattice_values4(TVRAY_VOLUME_ARG, s, o, d, t), value, col);
+    const tvray_stencils4 stencils = tvray_lattice_stencils4(s, o, d, t);
+#ifdef TVRAY_SAMPLE_MASK
+    if (*samples + in_interval <= s->max_samples && !tvray_stencils_visible4(s, stencils.off)) {
+      *samples += in_interval;
+      *k_next = k + in_interval;
+      if (in_interval < TVRAY_SAMPLE_BATCH) return TVRAY_RAY_OPEN;
+      continue;
+    }
+#endif
+    tvray_sample_colours4(tf, s, tvray_read_stencils4(TVRAY_VOLUME_ARG, s, stencils), value, col);
 #if defined(TVRAY_CPU_DEVICE) && !defined(TVRAY_LIGHTING)
     if (*samples + in_interval <= s->max_samples) {
       int taken;

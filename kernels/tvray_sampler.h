@@ -98,20 +98,33 @@ TVRAY_INLINE float tvray_sample(TVRAY_VOLUME_PARAM, const __private tvray_shade*
 #define TVRAY_VOXEL2_T_(t) t##2
 #define TVRAY_VOXEL2_T__(t) TVRAY_VOXEL2_T_(t)
 #define TVRAY_VOXEL2_T TVRAY_VOXEL2_T__(TVRAY_VOXEL_T)
-TVRAY_INLINE float4 tvray_sample4(TVRAY_VOLUME_PARAM, const __private tvray_shade* s, float4 cx, float4 cy,
-                                  float4 cz) {
+/* Where tvray_sample4 reads: the padded offsets of the four stencils' first
+ * voxels and the trilinear weights. */
+typedef struct tvray_stencils4 {
+  uint4 off;
+  float4 wx, wy, wz;
+} tvray_stencils4;
+
+TVRAY_INLINE tvray_stencils4 tvray_locate_stencils4(const __private tvray_shade* s, float4 cx, float4 cy, float4 cz) {
   const float4 fx = fmin(fmax(cx, 0.5f), (float)s->nx - 0.5f) - 0.5f;
   const float4 fy = fmin(fmax(cy, 0.5f), (float)s->ny - 0.5f) - 0.5f;
   const float4 fz = fmin(fmax(cz, 0.5f), (float)s->nz - 0.5f) - 0.5f;
   const int4 x0 = convert_int4_rtz(fx), y0 = convert_int4_rtz(fy), z0 = convert_int4_rtz(fz);
-  const float4 wx = fx - convert_float4(x0), wy = fy - convert_float4(y0), wz = fz - convert_float4(z0);
+  tvray_stencils4 st;
+  st.wx = fx - convert_float4(x0);
+  st.wy = fy - convert_float4(y0);
+  st.wz = fz - convert_float4(z0);
+  st.off = (convert_uint4(z0 + 1) * (uint)(s->ny + 2) + convert_uint4(y0 + 1)) * (uint)(s->nx + 2) +
+           convert_uint4(x0 + 1);
+  return st;
+}
+
+TVRAY_INLINE float4 tvray_read_stencils4(TVRAY_VOLUME_PARAM, const __private tvray_shade* s, tvray_stencils4 st) {
   const tvray_voxel_index sy = (tvray_voxel_index)(s->nx + 2),
                           sz = (tvray_voxel_index)(s->nx + 2) * (tvray_voxel_index)(s->ny + 2);
-  const uint4 off = (convert_uint4(z0 + 1) * (uint)(s->ny + 2) + convert_uint4(y0 + 1)) * (uint)(s->nx + 2) +
-                    convert_uint4(x0 + 1);
 #define TVRAY_STENCIL4_(lane)                                                                          \
   do {                                                                                                 \
-    __global const TVRAY_VOXEL_T* q = volume + off.lane;                                               \
+    __global const TVRAY_VOXEL_T* q = volume + st.off.lane;                                            \
     const TVRAY_VOXEL2_T r00 = vload2(0, q), r10 = vload2(0, q + sy), r01 = vload2(0, q + sz),          \
                          r11 = vload2(0, q + sy + sz);                                                 \
     v000.lane = (float)r00.x, v100.lane = (float)r00.y, v010.lane = (float)r10.x;                      \
@@ -126,10 +139,15 @@ TVRAY_INLINE float4 tvray_sample4(TVRAY_VOLUME_PARAM, const __private tvray_shad
 #undef TVRAY_STENCIL4_
   /* tvray_trilerp's blends in its order; a + w (b - a) is tvray_lerp's one expression */
 #define TVRAY_LERP4_(a, b, w) ((a) + (w) * ((b) - (a)))
-  const float4 b0 = TVRAY_LERP4_(TVRAY_LERP4_(v000, v100, wx), TVRAY_LERP4_(v010, v110, wx), wy);
-  const float4 b1 = TVRAY_LERP4_(TVRAY_LERP4_(v001, v101, wx), TVRAY_LERP4_(v011, v111, wx), wy);
-  return TVRAY_LERP4_(b0, b1, wz);
+  const float4 b0 = TVRAY_LERP4_(TVRAY_LERP4_(v000, v100, st.wx), TVRAY_LERP4_(v010, v110, st.wx), st.wy);
+  const float4 b1 = TVRAY_LERP4_(TVRAY_LERP4_(v001, v101, st.wx), TVRAY_LERP4_(v011, v111, st.wx), st.wy);
+  return TVRAY_LERP4_(b0, b1, st.wz);
 #undef TVRAY_LERP4_
+}
+
+TVRAY_INLINE float4 tvray_sample4(TVRAY_VOLUME_PARAM, const __private tvray_shade* s, float4 cx, float4 cy,
+                                  float4 cz) {
+  return tvray_read_stencils4(TVRAY_VOLUME_ARG, s, tvray_locate_stencils4(s, cx, cy, cz));
 }
 #endif
 #else

@@ -29,6 +29,9 @@ typedef struct tvray_shade {
   int stride_cell_size, stride_cells[3];  /* bounded: the limits' grid */
   TVRAY_REAL cells_per_voxel;             /* bounded: 1 / stride_cell_size */
   const TVRAY_GLOBAL tvray_u8* stride_limits; /* bounded: per cell, tvray_range_stride_limit */
+#ifdef TVRAY_SAMPLE_MASK
+  const TVRAY_GLOBAL tvray_u8* sample_mask; /* per padded stencil: may a sample reading it show (composite loop) */
+#endif
 } tvray_shade;
 
 #ifdef TVRAY_RENDER_PARAMS_H
@@ -70,6 +73,9 @@ TVRAY_INLINE tvray_shade tvray_shade_from_params(const TVRAY_PRIVATE tvray_rende
   s.stride_cells[2] = p->stride_cells[2];
   s.cells_per_voxel = 1.0f / (float)p->stride_cell_size;
   s.stride_limits = 0; /* the kernel sets its argument */
+#ifdef TVRAY_SAMPLE_MASK
+  s.sample_mask = 0; /* the kernel sets its argument */
+#endif
   return s;
 }
 #endif

@@ -60,9 +60,12 @@ def run_json(cmd):
     return json.loads(p.stdout)
 
 
-def config_name(res):
+def config_name(res, cell_sizes=None):
     t = res.get("traversal", "")
-    return res["structure"] + ("/" + t if t and t != "none" else "")
+    name = res["structure"] + ("/" + t if t and t != "none" else "")
+    if cell_sizes and len(cell_sizes) > 1 and res["structure"] != "naive":
+        name += f"@{res['cell_size']}"
+    return name
 
 
 def orbit_camera(azimuth, elevation, distance, fov):
@@ -198,7 +201,8 @@ def gpu_driver_present():
     return bool(caps) and not soft
 
 
-def tvray_image(tvray, volume, tf, value_range, cam_file, size, step, unit, ert, structure, traversal, workdir):
+def tvray_image(tvray, volume, tf, value_range, cam_file, size, step, unit, ert, structure, traversal, cell_size,
+                workdir):
     import numpy as np
 
     out = os.path.join(workdir, f"tvray_{structure}.raw")
@@ -208,6 +212,8 @@ def tvray_image(tvray, volume, tf, value_range, cam_file, size, step, unit, ert,
            "--shade", "off"]
     if traversal:
         cmd += ["--traversal", traversal]
+    if cell_size:
+        cmd += ["--cell-size", str(cell_size)]
     p = subprocess.run(cmd, capture_output=True, text=True)
     if p.returncode != 0:
         die(f"tvray render failed: {p.stderr.strip()}")
@@ -229,6 +235,8 @@ def main():
     ap.add_argument("--frames", type=int, default=3, help="timed frames per round and renderer")
     ap.add_argument("--rounds", type=int, default=3, help="alternating rounds")
     ap.add_argument("--structures", default="naive,kdtree,macrocell,distmap", help="tvray structures to time")
+    ap.add_argument("--cell-sizes", default="8,16",
+                    help="emptiness cell sizes to time each structure with (comma separated; naive once)")
     ap.add_argument("--tvray", default=os.path.join(os.path.dirname(__file__), "..", "build", "tvray"))
     ap.add_argument("--no-gpu", action="store_true", help="skip VTK's GPU mapper even where OpenGL runs on a GPU")
     ap.add_argument("--json", required=True)
@@ -278,33 +286,40 @@ def main():
                  "--ert", repr(VTK_ERT), "--structures", a.structures, "--max-depths", "18",
                  "--node-layouts", "compact2", "--slab-searches", "summed", "--mixed-leaves", "dda",
                  "--build-repeat", "1", "--shade", "off"]
+    cell_sizes = [int(c) for c in a.cell_sizes.split(",")]
     tv_rounds, vtk_rounds = {}, {m: [] for m in mappers}
     tv_last = None
     for r in range(a.rounds):
-        out = os.path.join(workdir, f"bench_{r}.json")
-        p = subprocess.run(bench_cmd + ["--json", out], capture_output=True, text=True)
-        if p.returncode != 0:
-            die(f"tvray bench failed: {p.stderr.strip()}")
-        tv_last = json.load(open(out))
+        last = []
+        for i, cs in enumerate(cell_sizes):
+            out = os.path.join(workdir, f"bench_{r}_{cs}.json")
+            p = subprocess.run(bench_cmd + ["--cell-size", str(cs), "--json", out], capture_output=True, text=True)
+            if p.returncode != 0:
+                die(f"tvray bench failed: {p.stderr.strip()}")
+            doc = json.load(open(out))
+            # naive does not depend on the cell size: timed once per round
+            last += [res for res in doc["results"] if i == 0 or res["structure"] != "naive"]
+        tv_last = dict(doc, results=last)
         for res in tv_last["results"]:
-            tv_rounds.setdefault(config_name(res), []).append(res["render_ms"])
+            tv_rounds.setdefault(config_name(res, cell_sizes), []).append(res["render_ms"])
         for m in mappers:
             vtk_rounds[m].append(statistics.median(scenes[m].render_ms() for _ in range(a.frames)))
         print(f"bench_peers: round {r + 1}/{a.rounds}: "
               + ", ".join(f"{k} {v[-1]:.0f} ms" for k, v in list(tv_rounds.items()) + list(vtk_rounds.items())),
               file=sys.stderr)
 
-    exact = {}
+    exact, cell_size_of = {}, {}
     for res in tv_last["results"]:
-        exact[config_name(res)] = bool(res.get("bitwise_equal_naive", res["structure"] == "naive"))
+        exact[config_name(res, cell_sizes)] = bool(res.get("bitwise_equal_naive", res["structure"] == "naive"))
+        cell_size_of[config_name(res, cell_sizes)] = res.get("cell_size", 0)
     tv_median = {k: statistics.median(v) for k, v in tv_rounds.items()}
     fastest = min((k for k in tv_median if exact[k]), key=lambda k: tv_median[k])
     vtk_median = {m: statistics.median(v) for m, v in vtk_rounds.items()}
 
     # Images: tvray's fastest exact configuration against each VTK mapper.
-    structure, _, traversal = fastest.partition("/")
+    structure, _, traversal = fastest.split("@")[0].partition("/")
     tv_img = tvray_image(tvray, a.input, a.tf, value_range, cam_file, size, step, unit, VTK_ERT, structure, traversal,
-                         workdir)
+                         cell_size_of[fastest] if structure != "naive" else 0, workdir)
     diffs = {}
     for m in mappers:
         vimg = scenes[m].image()
@@ -321,8 +336,8 @@ def main():
         geometry.distance_to_vtk(step), "opacity_unit_tvray": unit, "ert": VTK_ERT, "frames": a.frames,
         "rounds": a.rounds, "tvray_device": tv_last["device"], "vtk_version": __import__("vtk").vtkVersion.GetVTKVersion(),
         "tvray_render_ms": tv_median, "tvray_render_ms_rounds": tv_rounds, "tvray_exact": exact,
-        "tvray_fastest_exact": fastest, "tvray_build_ms": {
-            config_name(res): res.get("build_ms", 0.0) for res in tv_last["results"]},
+        "tvray_fastest_exact": fastest, "tvray_cell_sizes": cell_sizes, "tvray_build_ms": {
+            config_name(res, cell_sizes): res.get("build_ms", 0.0) for res in tv_last["results"]},
         "vtk_render_ms": vtk_median, "vtk_render_ms_rounds": vtk_rounds, "vtk_first_frame_ms": prepare_ms,
         "speedup_vs_vtk": {m: vtk_median[m] / tv_median[fastest] for m in mappers},
         "image_difference": diffs, "empty_fraction": info["steps"][0]["empty_fraction"],

@@ -13,6 +13,7 @@
 #include "render_test_util.hpp"
 #include "tvray/emptiness.hpp"
 #include "tvray/emptiness_grid.hpp"
+#include "tvray/renderer.hpp"
 #include "device_test_util.hpp"
 
 using namespace tvray;
@@ -294,5 +295,80 @@ TEST_CASE("cells of only the series' minimum are empty under a ramp from it, on 
     CHECK(wrong == 0);
     CHECK(empty == truly_empty);
     CHECK(truly_empty > g.max.size() / 2);
+  }
+}
+
+namespace {
+
+// The host's sample mask (Renderer::sample_mask): per voxel of the padded
+// layout (a border one voxel wide repeating the edge), the shared rule
+// (tvray_cell_occupied, via occupied_cells) over the 8 voxels of the stencil
+// it starts; 1 where it starts none (the far border).
+std::vector<uint8_t> reference_sample_mask(const Volume& v, const TransferFunction& tf, const RenderSettings& s) {
+  const Dims d = v.dims;
+  const Dims p{d.x + 2, d.y + 2, d.z + 2};
+  const auto padded = [&](uint32_t x, uint32_t y, uint32_t z) {
+    const auto src = [](uint32_t c, uint32_t n) { return c == 0 ? 0u : (c > n ? n - 1 : c - 1); };
+    return float(v.value(src(x, d.x), src(y, d.y), src(z, d.z)));
+  };
+  CellGrid g;
+  g.cells = p;
+  g.cell_size = 1;
+  g.type = v.type;
+  g.min.assign(p.count(), std::numeric_limits<float>::infinity());
+  g.max.assign(p.count(), -std::numeric_limits<float>::infinity());
+  std::vector<uint8_t> starts(p.count(), 0);
+  for (uint32_t z = 0; z + 1 < p.z; ++z)
+    for (uint32_t y = 0; y + 1 < p.y; ++y)
+      for (uint32_t x = 0; x + 1 < p.x; ++x) {
+        const size_t i = (size_t(z) * p.y + y) * p.x + x;
+        starts[i] = 1;
+        for (int k = 0; k < 8; ++k) {
+          const float f = padded(x + (k & 1), y + ((k >> 1) & 1), z + ((k >> 2) & 1));
+          g.min[i] = std::fmin(g.min[i], f);
+          g.max[i] = std::fmax(g.max[i], f);
+        }
+      }
+  std::vector<uint8_t> mask = occupied_cells(g, tf, EmptinessMapping::from_settings(s, v.type));
+  for (size_t i = 0; i < mask.size(); ++i)
+    if (!starts[i]) mask[i] = 1;
+  return mask;
+}
+
+}  // namespace
+
+TEST_CASE("the sample mask classifies every stencil as the shared rule does", "[emptiness_grid][sample_mask]") {
+  std::mt19937 rng(11);
+  struct Case {
+    const char* name;
+    TransferFunction tf;
+  };
+  for (VoxelType type : {VoxelType::UInt8, VoxelType::UInt16, VoxelType::Int16}) {
+    const Volume v = type == VoxelType::UInt8 ? smooth_u8({21, 14, 9}) : random_volume({13, 10, 7}, type, rng);
+    const ValueRange range = type == VoxelType::UInt8    ? ValueRange{0, 255}
+                             : type == VoxelType::UInt16 ? ValueRange{0, 65535}
+                                                         : ValueRange{-32768, 32767};
+    Renderer renderer(device(), SamplerKind::Buffer);
+    renderer.upload(v);
+    for (const Case& c : {Case{"ramp", test::ramp_tf(0.8f)}, Case{"gap", gap_tf()},
+                          Case{"transparent", test::constant_tf(1, 1, 1, 0)}, Case{"spike", spike_tf(500)},
+                          Case{"opaque", test::constant_tf(1, 1, 1, 1)}}) {
+      renderer.set_transfer_function(c.tf);
+      for (const RenderSettings& s : {settings_for(range), settings_for(range, 0.1, 0.7), settings_for(range, 0, 1, 0)}) {
+        INFO(voxel_type_name(type) << " tf " << c.name << " offset " << s.tf_offset << " scale " << s.tf_scale
+                                   << " density " << s.density);
+        const std::vector<uint8_t> got = renderer.sample_mask(s);
+        REQUIRE(got.size() == size_t(v.dims.x + 2) * (v.dims.y + 2) * (v.dims.z + 2));  // PoCL: padded, read
+        const std::vector<uint8_t> want = reference_sample_mask(v, c.tf, s);
+        CHECK(got == want);
+        const std::string name = c.name;
+        if (name == "gap" && s.density > 0 && type == VoxelType::UInt8) {
+          size_t clear = 0;
+          for (uint8_t m : want) clear += !m;
+          CHECK(clear > 0);  // the smooth field's gap really clears stencils
+          CHECK(clear < want.size());
+        }
+      }
+    }
   }
 }

@@ -408,7 +408,8 @@ int run_render(RenderOptions& o) {
                   {"adaptive_tolerance", o.settings.adaptive_tolerance},
                   {"max_stride", st.max_stride},
                   {"preintegrated", o.settings.preintegrated},
-                  {"preintegrate_ms", st.preintegrate_ms}};
+                  {"preintegrate_ms", st.preintegrate_ms},
+                  {"sample_mask_ms", st.sample_mask_ms}};
       // What a long series must keep flat: tvray's live device memory objects
       // and bytes, and the process's resident memory.
       const ClContext::Allocations live = cl.live_allocations();

@@ -80,6 +80,11 @@ json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferF
                       {"device", cl.info().name}});
 
   json results = json::array();
+  // The skipping kernels' sample mask on CPUs (Renderer::sample_mask): built
+  // once per step and mapping, in the first skipping render (the ideal count's
+  // or a warm-up), and shared by every structure; each skipping configuration
+  // reports it as a build phase.
+  double sample_mask_ms = 0;
   // With adaptive sampling the baseline ("naive", the reference of every
   // image comparison) stays the fixed step; every configuration, naive
   // included, renders adaptively and is compared with it.
@@ -128,6 +133,7 @@ json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferF
       naive_samples[c] = double(fs.samples);
       fs.keep_pixel_counts = true;
       renderer.render(cams[c], fixed, &fs, &dda_view);
+      if (fs.sample_mask_ms > 0) sample_mask_ms = fs.sample_mask_ms;
       ideal[c] = double(fs.samples);
       ideal_simd[c] = simd_count(fs, fs.pixel_samples, st.width, st.height);
       ideal_ray_max = std::max(ideal_ray_max, frame_max(fs.pixel_samples));
@@ -201,6 +207,7 @@ json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferF
         fs.keep_pixel_counts = true;
         const SkipView* skip = skipping ? &view : nullptr;
         const Image img = renderer.render(cams[c], st, &fs, skip);  // warm-up
+        if (fs.sample_mask_ms > 0) sample_mask_ms = fs.sample_mask_ms;
         max_stride = fs.max_stride;
         psnr = std::min(psnr, compare_images(img, naive[c]).psnr);
         lane_samples += simd_count(fs, fs.pixel_samples, st.width, st.height) / double(cams.size());
@@ -222,6 +229,10 @@ json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferF
         empty_boxes += double(fs.empty_boxes) / double(cams.size());
         filled_boxes += double(fs.filled_boxes) / double(cams.size());
         bound_hits += fs.bound_hits;
+      }
+      if (skipping && sample_mask_ms > 0) {
+        phases["sample_mask"] = sample_mask_ms;
+        build_ms += sample_mask_ms;
       }
       double render_ms = 0;
       for (double m : per_cam_ms) render_ms += m / double(per_cam_ms.size());

@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -10,6 +11,7 @@
 #include "kernels/tvray_layout.h"
 #include "kernels/tvray_render_params.h"
 #include "kernels/tvray_skip_method.h"
+#include "tvray/emptiness.hpp"
 #include "tvray/error.hpp"
 #include "tvray/ess.hpp"
 #include "tvray/preintegration.hpp"
@@ -186,6 +188,11 @@ struct Renderer::Impl {
   cl::Buffer image_buffer, samples_buffer, counts_buffer, bound_buffer;
   size_t image_capacity = 0;
   cl::Buffer stride_limits;  // bounded adaptive sampling; one byte until set
+  // The skipping kernels' sample mask on CPUs (kernels/emptiness.cl,
+  // classify_stencils): built for this step and this mapping, or not valid.
+  cl::Buffer sample_mask, first_visible;
+  bool sample_mask_valid = false;
+  EmptinessMapping sample_mask_mapping;
   Dims stride_cells{0, 0, 0};
   int stride_cell_size = 0;
   std::string fallback;  // why the last upload took the buffer sampler instead of the image one
@@ -247,6 +254,85 @@ struct Renderer::Impl {
 
   uint64_t padded_count() const { return uint64_t(dims.x + 2) * uint64_t(dims.y + 2) * uint64_t(dims.z + 2); }
 
+  // Whether a skipping render reads the sample mask: the compositing loop's
+  // CPU batch of four samples from the padded integer layout
+  // (TVRAY_VECTOR_SAMPLES, kernels/tvray_composite_loop.h), at fixed steps.
+  bool uses_sample_mask(int adaptive, bool preintegrated, bool finite_map) const {
+    return cl.is_cpu() && active == SamplerKind::Buffer && layout == VolumeLayout::Padded &&
+           padded_count() <= 0xffffffffull && type != VoxelType::Float32 && finite_map &&
+           adaptive == TVRAY_ADAPTIVE_OFF && !preintegrated && sample_batch(true) == 4;
+  }
+
+  // For each least value lo of a stencil's voxels (integer voxels, from
+  // value_min), the least greatest value hi with [lo, hi] visible under the
+  // shared rule (tvray_cell_occupied), or INT32_MAX: the rule only grows
+  // with the range (a wider range maps onto a wider run of table entries),
+  // so a binary search per lo finds it.
+  std::vector<int32_t> first_visible_values(const EmptinessMapping& mapping, int32_t value_min) const {
+    const std::vector<int32_t> next = next_visible_entries(tf);
+    const int32_t count = type == VoxelType::UInt8 ? 256 : 65536, value_max = value_min + count - 1;
+    const auto visible = [&](int32_t lo, int32_t hi) {
+      return f32::tvray_cell_occupied(float(lo), float(hi), next.data(), tf_size, mapping.value_origin,
+                                 mapping.value_to_tf, mapping.spread_guard, mapping.value_guard, mapping.value_floor,
+                                 mapping.density) != 0;
+    };
+    std::vector<int32_t> first(size_t(count), INT32_MAX);
+    for (int32_t lo = value_min; lo <= value_max; ++lo) {
+      if (!visible(lo, value_max)) continue;
+      int32_t a = lo, b = value_max;  // visible at b; the least such hi lies in [a, b]
+      while (a < b) {
+        const int32_t mid = a + (b - a) / 2;
+        if (visible(lo, mid))
+          b = mid;
+        else
+          a = mid + 1;
+      }
+      first[size_t(lo - value_min)] = a;
+    }
+    return first;
+  }
+
+  // Classifies every stencil of the padded step under `mapping` unless the
+  // mask was built for this step and mapping; returns its ms (events).
+  double build_sample_mask(const EmptinessMapping& mapping) {
+    const EmptinessMapping& b = sample_mask_mapping;
+    if (sample_mask_valid && b.value_origin == mapping.value_origin && b.value_to_tf == mapping.value_to_tf &&
+        b.density == mapping.density && b.spread_guard == mapping.spread_guard &&
+        b.value_guard == mapping.value_guard && b.value_floor == mapping.value_floor)
+      return 0;
+    const uint64_t n = padded_count();
+    check_fits_device(cl.info(), n, "the sample mask");
+    if (!sample_mask() || sample_mask.getInfo<CL_MEM_SIZE>() != n)
+      sample_mask = cl.buffer(CL_MEM_READ_WRITE, n, ("sample mask (" + human_bytes(n) + ")").c_str());
+    const int32_t value_min = type == VoxelType::Int16 ? -32768 : 0;
+    const auto table_start = std::chrono::steady_clock::now();
+    const std::vector<int32_t> first = first_visible_values(mapping, value_min);
+    const double table_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - table_start).count();
+    first_visible = cl.buffer(CL_MEM_READ_ONLY, first.size() * sizeof(int32_t), "first visible values");
+    cl_check(cl.queue().enqueueWriteBuffer(first_visible, CL_TRUE, 0, first.size() * sizeof(int32_t), first.data()),
+             "clEnqueueWriteBuffer", "first visible values");
+    // The emptiness grid's program (the same options): one build for both.
+    cl::Kernel k = cl.kernel("emptiness.cl", std::string("-cl-std=CL1.2 -DTVRAY_VOXEL_T=") + cl_voxel_type(type),
+                             "classify_stencils");
+    int a = 0;
+    set_kernel_arg(k, a++, volume_buffer, "padded volume");
+    for (uint32_t d : {dims.x, dims.y, dims.z}) set_kernel_arg(k, a++, cl_int(d), "dims");
+    set_kernel_arg(k, a++, first_visible, "first visible values");
+    set_kernel_arg(k, a++, cl_int(value_min), "value_min");
+    set_kernel_arg(k, a++, sample_mask, "sample mask");
+    cl::Event ev;
+    cl_check(cl.queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(dims.x + 2, dims.y + 2, dims.z + 2),
+                                             cl::NullRange, nullptr, &ev),
+             "clEnqueueNDRangeKernel", "classify_stencils");
+    cl_check(ev.wait(), "clWaitForEvents", "classify_stencils");
+    const double ms = table_ms + ClContext::event_ms(ev);  // the host's table counts too
+    cl.record("classify_stencils", ms);
+    sample_mask_valid = true;
+    sample_mask_mapping = mapping;
+    return ms;
+  }
+
   // Writes the padded layout of the linear step `linear` into volume_buffer
   // on the device (kernels/pad_volume.cl); returns its ms.
   double pad(const cl::Buffer& linear, const std::string& source) {
@@ -265,7 +351,7 @@ struct Renderer::Impl {
   }
 
   // finite_map: the render's value origin and to_tf are finite floats.
-  cl::Kernel kernel(int method, int adaptive, bool lit, bool preintegrated, bool finite_map) {
+  cl::Kernel kernel(int method, int adaptive, bool lit, bool preintegrated, bool finite_map, bool masked) {
     std::string opts = "-cl-std=CL1.2 -DTVRAY_SAMPLE_BATCH=" + std::to_string(sample_batch(method != TVRAY_SKIP_NONE));
     // Integer voxels give finite samples (either sampler) and, with a finite
     // map, numbers as TF coordinates: the hot loop drops its NaN guards.
@@ -290,6 +376,7 @@ struct Renderer::Impl {
                                                                                    : "");
     if (method == TVRAY_SKIP_NONE) return cl.kernel("render_naive.cl", opts, "render_naive");
     opts += " -DTVRAY_SKIP_METHOD=" + std::to_string(method);
+    if (masked) opts += " -DTVRAY_SAMPLE_MASK";
     return cl.kernel("render_ess.cl", opts, "render_ess");
   }
 };
@@ -444,6 +531,7 @@ double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
   }
   m.owns_buffer = !(on_device && layout == VolumeLayout::Linear && m.active == SamplerKind::Buffer);
   m.have_volume = true;
+  m.sample_mask_valid = false;  // a new step
   if (ms > 0) m.cl.record("upload", ms);
   return ms;
 }
@@ -459,6 +547,19 @@ void Renderer::set_stride_limits(const std::vector<uint8_t>& limits, const Dims&
   m.stride_cell_size = cell_size;
 }
 
+std::vector<uint8_t> Renderer::sample_mask(const RenderSettings& settings) {
+  Impl& m = *impl_;
+  if (!m.have_volume || m.tf_size == 0) throw Error("Renderer::sample_mask called before upload and set_transfer_function");
+  const EmptinessMapping mapping = EmptinessMapping::from_settings(settings, m.type, SamplerKind::Buffer);
+  const bool finite_map = std::isfinite(mapping.value_origin) && std::isfinite(mapping.value_to_tf);
+  if (!m.uses_sample_mask(adaptive_kernel_mode(settings.adaptive), settings.preintegrated, finite_map)) return {};
+  m.build_sample_mask(mapping);
+  std::vector<uint8_t> mask(m.padded_count());
+  cl_check(m.cl.queue().enqueueReadBuffer(m.sample_mask, CL_TRUE, 0, mask.size(), mask.data()), "clEnqueueReadBuffer",
+           "sample mask");
+  return mask;
+}
+
 void Renderer::set_transfer_function(const TransferFunction& tf) {
   Impl& m = *impl_;
   if (tf.table.empty()) throw Error("transfer function '" + tf.name + "' has an empty table");
@@ -470,6 +571,7 @@ void Renderer::set_transfer_function(const TransferFunction& tf) {
   m.material = tf.material;
   m.tf = tf;
   m.preint_valid = false;
+  m.sample_mask_valid = false;
   if (m.preint_table() && tf.table.size() * tf.table.size() * 16 != m.preint_table.getInfo<CL_MEM_SIZE>())
     m.preint_table = cl::Buffer();
 }
@@ -562,8 +664,11 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   }
   const int method = skip ? skip->method : TVRAY_SKIP_NONE;
   const bool skipping = method != TVRAY_SKIP_NONE;
-  cl::Kernel k = m.kernel(method, adaptive, lit, settings.preintegrated,
-                          std::isfinite(p.value_origin) && std::isfinite(p.value_to_tf));
+  const bool finite_map = std::isfinite(p.value_origin) && std::isfinite(p.value_to_tf);
+  const bool masked = skipping && m.uses_sample_mask(adaptive, settings.preintegrated, finite_map);
+  const double sample_mask_ms =
+      masked ? m.build_sample_mask(EmptinessMapping::from_settings(settings, m.type, SamplerKind::Buffer)) : 0;
+  cl::Kernel k = m.kernel(method, adaptive, lit, settings.preintegrated, finite_map, masked);
   const char* kernel_name = skipping ? "render_ess" : "render_naive";
   int arg = 0;
   cl_check(k.setArg(arg++, sizeof p, &p), "clSetKernelArg", "render params");
@@ -593,6 +698,8 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     set_kernel_arg(k, arg++, cl_int(skip->mixed_cells ? 1 : 0), "mixed_dda");
   }
   set_kernel_arg(k, arg++, m.stride_limits, "stride limits");
+  // Read only with -DTVRAY_SAMPLE_MASK; any valid buffer otherwise.
+  if (skipping) set_kernel_arg(k, arg++, masked ? m.sample_mask : m.stride_limits, "sample mask");
   const cl::NDRange global((settings.width + lx - 1) / lx * lx, (settings.height + ly - 1) / ly * ly);
   cl::Event ev;
   err = m.cl.queue().enqueueNDRangeKernel(k, cl::NullRange, global, cl::NDRange(lx, ly), nullptr, &ev);
@@ -625,6 +732,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     stats->sample_batch = adaptive == TVRAY_ADAPTIVE_OFF ? m.sample_batch(skipping) : 1;
     stats->max_stride = p.max_stride;
     stats->preintegrate_ms = preintegrate_ms;
+    stats->sample_mask_ms = sample_mask_ms;
     stats->samples = 0;
     for (cl_uint n : samples) stats->samples += n;
     stats->bound_hits = bound_hits;

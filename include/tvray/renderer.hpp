@@ -97,6 +97,9 @@ struct FrameStats {
   int group_w = 0, group_h = 0, sample_batch = 0;
   int max_stride = 1;  // adaptive sampling's largest stride after the cell cap (1: fixed step)
   double preintegrate_ms = 0;  // the pre-integrated table's build before this frame (0: kept from the last)
+  // The skipping kernels' sample mask, classified for this step before this
+  // frame on CPUs (0: kept from the last, or not used).
+  double sample_mask_ms = 0;
   // Per pixel, row 0 at the top, filled if keep_pixel_counts is set before render().
   bool keep_pixel_counts = false;
   std::vector<uint32_t> pixel_samples, pixel_visited, pixel_empty_boxes, pixel_filled_boxes;
@@ -135,6 +138,11 @@ class Renderer {
   // is bitwise the naive one.
   Image render(const Camera& camera, const RenderSettings& settings, FrameStats* stats = nullptr,
                const SkipView* skip = nullptr);
+  // The sample mask the skipping kernels read under `settings` on CPUs
+  // (kernels/emptiness.cl, classify_stencils), one byte per voxel of the
+  // padded layout; empty where the renderer reads none (GPUs, float voxels,
+  // other layouts, adaptive or pre-integrated sampling). For tests.
+  std::vector<uint8_t> sample_mask(const RenderSettings& settings);
 
  private:
   struct Impl;
