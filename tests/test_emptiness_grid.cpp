@@ -350,6 +350,11 @@ TEST_CASE("the sample mask classifies every stencil as the shared rule does", "[
                                                          : ValueRange{-32768, 32767};
     Renderer renderer(device(), SamplerKind::Buffer);
     renderer.upload(v);
+    if (!device().is_cpu()) {  // GPUs read no mask (their compositing loop is the scalar one)
+      renderer.set_transfer_function(gap_tf());
+      CHECK(renderer.sample_mask(settings_for(range)).empty());
+      continue;
+    }
     for (const Case& c : {Case{"ramp", test::ramp_tf(0.8f)}, Case{"gap", gap_tf()},
                           Case{"transparent", test::constant_tf(1, 1, 1, 0)}, Case{"spike", spike_tf(500)},
                           Case{"opaque", test::constant_tf(1, 1, 1, 1)}}) {
@@ -358,7 +363,7 @@ TEST_CASE("the sample mask classifies every stencil as the shared rule does", "[
         INFO(voxel_type_name(type) << " tf " << c.name << " offset " << s.tf_offset << " scale " << s.tf_scale
                                    << " density " << s.density);
         const std::vector<uint8_t> got = renderer.sample_mask(s);
-        REQUIRE(got.size() == size_t(v.dims.x + 2) * (v.dims.y + 2) * (v.dims.z + 2));  // PoCL: padded, read
+        REQUIRE(got.size() == size_t(v.dims.x + 2) * (v.dims.y + 2) * (v.dims.z + 2));  // CPUs: padded, read
         const std::vector<uint8_t> want = reference_sample_mask(v, c.tf, s);
         CHECK(got == want);
         const std::string name = c.name;
