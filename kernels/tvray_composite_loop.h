@@ -131,8 +131,25 @@ TVRAY_INLINE void tvray_sample_colours4(const TVRAY_TF_SPACE float* tf, const __
   const float4 u = dv * s->value_to_tf;
   const float4 x = fmin(fmax(u, 0.0f), 1.0f) * (float)(s->tf_size - 1);
   const int4 i0 = convert_int4_rtz(x);
-  const int4 i1 = min(i0 + 1, s->tf_size - 1);
   const float4 w = x - convert_float4(i0);
+#ifdef TVRAY_TF_PAIRS
+  /* -DTVRAY_TF_PAIRS (CPUs, host/core/renderer.cpp): after its tf_size
+   * entries the table holds per entry i the pair (entry i, entry i + 1 -
+   * entry i), the difference the host's float subtraction gives, as the one
+   * here would (0 at the last entry, where i + 1 clamps to i): one base and
+   * no clamp per lane, and e0 + w d is the lerp's own expression. */
+  const uint4 b0 = convert_uint4(i0) << 5;
+  const TVRAY_TF_SPACE uchar* entries = (const TVRAY_TF_SPACE uchar*)(tf + 4 * s->tf_size);
+#define TVRAY_COLOUR4_(j, lane)                                                  \
+  do {                                                                         \
+    const float4 e0 = *(const TVRAY_TF_SPACE float4*)(entries + b0.lane);      \
+    const float4 de = *(const TVRAY_TF_SPACE float4*)(entries + b0.lane + 16); \
+    const float4 c = e0 + w.lane * de;                                         \
+    value[j] = u.lane;                                                         \
+    col[j].r = c.x, col[j].g = c.y, col[j].b = c.z, col[j].a = c.w;            \
+  } while (0)
+#else
+  const int4 i1 = min(i0 + 1, s->tf_size - 1);
   /* byte offsets of the entries, unsigned: no sign extension per read */
   const uint4 b0 = convert_uint4(i0) << 4, b1 = convert_uint4(i1) << 4;
   const TVRAY_TF_SPACE uchar* entries = (const TVRAY_TF_SPACE uchar*)tf;
@@ -144,6 +161,7 @@ TVRAY_INLINE void tvray_sample_colours4(const TVRAY_TF_SPACE float* tf, const __
     value[j] = u.lane;                                                        \
     col[j].r = c.x, col[j].g = c.y, col[j].b = c.z, col[j].a = c.w;           \
   } while (0)
+#endif
   TVRAY_COLOUR4_(0, s0);
   TVRAY_COLOUR4_(1, s1);
   TVRAY_COLOUR4_(2, s2);

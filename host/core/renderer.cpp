@@ -361,6 +361,7 @@ struct Renderer::Impl {
     if (lit) opts += " -DTVRAY_LIGHTING";
     // The table (n x n entries, 16 MB at 1024) is read from global memory.
     if (preintegrated) opts += " -DTVRAY_PREINTEGRATED -DTVRAY_TF_SPACE=__global";
+    else if (cl.is_cpu()) opts += " -DTVRAY_TF_PAIRS";  // the table's pairs follow its entries (set_transfer_function)
     // Inlined on CPUs too (GPUs get it for every program, ClContext::kernel):
     // 1.1x faster renders on PoCL (docs/performance.md).
     if (cl.is_cpu()) opts += " -DTVRAY_FORCE_INLINE";
@@ -563,9 +564,21 @@ std::vector<uint8_t> Renderer::sample_mask(const RenderSettings& settings) {
 void Renderer::set_transfer_function(const TransferFunction& tf) {
   Impl& m = *impl_;
   if (tf.table.empty()) throw Error("transfer function '" + tf.name + "' has an empty table");
-  const size_t bytes = tf.table.size() * sizeof(tf.table[0]);
+  // On CPUs the entries are followed by the pairs of TVRAY_TF_PAIRS
+  // (kernels/tvray_composite_loop.h): entry i and entry i + 1 - entry i.
+  const size_t n = tf.table.size();
+  std::vector<float> data(n * 4 * (m.cl.is_cpu() ? 3 : 1));
+  for (size_t i = 0; i < n; ++i)
+    for (int c = 0; c < 4; ++c) {
+      data[i * 4 + size_t(c)] = tf.table[i][size_t(c)];
+      if (!m.cl.is_cpu()) continue;
+      const float e0 = tf.table[i][size_t(c)], e1 = tf.table[std::min(i + 1, n - 1)][size_t(c)];
+      data[n * 4 + i * 8 + size_t(c)] = e0;
+      data[n * 4 + i * 8 + 4 + size_t(c)] = e1 - e0;
+    }
+  const size_t bytes = data.size() * sizeof(float);
   m.tf_buffer = m.cl.buffer(CL_MEM_READ_ONLY, bytes, "transfer function");
-  cl_check(m.cl.queue().enqueueWriteBuffer(m.tf_buffer, CL_TRUE, 0, bytes, tf.table.data()), "clEnqueueWriteBuffer",
+  cl_check(m.cl.queue().enqueueWriteBuffer(m.tf_buffer, CL_TRUE, 0, bytes, data.data()), "clEnqueueWriteBuffer",
            "transfer function");
   m.tf_size = int(tf.table.size());
   m.material = tf.material;
