@@ -559,8 +559,11 @@ TVRAY_INLINE int tvray_composite_fixed(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE 
     const int in_interval = -(before_end.s0 + before_end.s1 + before_end.s2 + before_end.s3);
     if (in_interval == 0) return TVRAY_RAY_OPEN; /* no read wasted on a whole batch */
     const tvray_stencils4 stencils = tvray_lattice_stencils4(s, o, d, t);
+    /* the batch stays within the per-ray sample bound: no sample of it needs the bound's check */
+    const int within_bound = *samples + in_interval <= s->max_samples;
+    (void)within_bound; /* lit programs without a mask read it nowhere */
 #ifdef TVRAY_SAMPLE_MASK
-    if (*samples + in_interval <= s->max_samples && !tvray_stencils_visible4(s, stencils.off)) {
+    if (within_bound && !tvray_stencils_visible4(s, stencils.off)) {
       *samples += in_interval;
       *k_next = k + in_interval;
       if (in_interval < TVRAY_SAMPLE_BATCH) return TVRAY_RAY_OPEN;
@@ -569,7 +572,7 @@ TVRAY_INLINE int tvray_composite_fixed(TVRAY_VOLUME_PARAM, const TVRAY_TF_SPACE 
 #endif
     tvray_sample_colours4(tf, s, tvray_read_stencils4(TVRAY_VOLUME_ARG, s, stencils), value, col);
 #if defined(TVRAY_CPU_DEVICE) && !defined(TVRAY_LIGHTING)
-    if (*samples + in_interval <= s->max_samples) {
+    if (within_bound) {
       int taken;
       const int status = tvray_blend_batch4(s, exponent, col, in_interval, acc, samples, &taken);
       *k_next = k + taken;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 #include "host/core/render_math.hpp"
@@ -80,6 +81,36 @@ std::vector<uint8_t> occupied_cells(const CellGrid& grid, const TransferFunction
                                               m.value_to_tf, m.spread_guard, m.value_guard, m.value_floor,
                                               m.density));
   return occ;
+}
+
+int32_t least_voxel_value(VoxelType type) { return type == VoxelType::Int16 ? -32768 : 0; }
+
+// The rule only grows with the range (a wider range maps onto a wider run of
+// table entries), so a binary search per lo finds the least visible hi.
+std::vector<int32_t> first_visible_values(const TransferFunction& tf, const EmptinessMapping& m, VoxelType type) {
+  if (type == VoxelType::Float32) throw Error("first_visible_values: needs integer voxels");
+  const std::vector<int32_t> next = next_visible_entries(tf);
+  const int n = int(tf.table.size());
+  const int32_t value_min = least_voxel_value(type), count = type == VoxelType::UInt8 ? 256 : 65536,
+                value_max = value_min + count - 1;
+  const auto visible = [&](int32_t lo, int32_t hi) {
+    return f32::tvray_cell_occupied(float(lo), float(hi), next.data(), n, m.value_origin, m.value_to_tf,
+                                    m.spread_guard, m.value_guard, m.value_floor, m.density) != 0;
+  };
+  std::vector<int32_t> first(size_t(count), INT32_MAX);
+  for (int32_t lo = value_min; lo <= value_max; ++lo) {
+    if (!visible(lo, value_max)) continue;
+    int32_t a = lo, b = value_max;  // visible at b; the least such hi lies in [a, b]
+    while (a < b) {
+      const int32_t mid = a + (b - a) / 2;
+      if (visible(lo, mid))
+        b = mid;
+      else
+        a = mid + 1;
+    }
+    first[size_t(lo - value_min)] = a;
+  }
+  return first;
 }
 
 std::vector<uint8_t> occupied_cells(const CellGrid& grid, const TransferFunction& tf, const ValueRange& range) {

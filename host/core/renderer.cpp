@@ -263,50 +263,16 @@ struct Renderer::Impl {
            adaptive == TVRAY_ADAPTIVE_OFF && !preintegrated && sample_batch(true) == 4;
   }
 
-  // For each least value lo of a stencil's voxels (integer voxels, from
-  // value_min), the least greatest value hi with [lo, hi] visible under the
-  // shared rule (tvray_cell_occupied), or INT32_MAX: the rule only grows
-  // with the range (a wider range maps onto a wider run of table entries),
-  // so a binary search per lo finds it.
-  std::vector<int32_t> first_visible_values(const EmptinessMapping& mapping, int32_t value_min) const {
-    const std::vector<int32_t> next = next_visible_entries(tf);
-    const int32_t count = type == VoxelType::UInt8 ? 256 : 65536, value_max = value_min + count - 1;
-    const auto visible = [&](int32_t lo, int32_t hi) {
-      return f32::tvray_cell_occupied(float(lo), float(hi), next.data(), tf_size, mapping.value_origin,
-                                 mapping.value_to_tf, mapping.spread_guard, mapping.value_guard, mapping.value_floor,
-                                 mapping.density) != 0;
-    };
-    std::vector<int32_t> first(size_t(count), INT32_MAX);
-    for (int32_t lo = value_min; lo <= value_max; ++lo) {
-      if (!visible(lo, value_max)) continue;
-      int32_t a = lo, b = value_max;  // visible at b; the least such hi lies in [a, b]
-      while (a < b) {
-        const int32_t mid = a + (b - a) / 2;
-        if (visible(lo, mid))
-          b = mid;
-        else
-          a = mid + 1;
-      }
-      first[size_t(lo - value_min)] = a;
-    }
-    return first;
-  }
-
   // Classifies every stencil of the padded step under `mapping` unless the
   // mask was built for this step and mapping; returns its ms (events).
   double build_sample_mask(const EmptinessMapping& mapping) {
-    const EmptinessMapping& b = sample_mask_mapping;
-    if (sample_mask_valid && b.value_origin == mapping.value_origin && b.value_to_tf == mapping.value_to_tf &&
-        b.density == mapping.density && b.spread_guard == mapping.spread_guard &&
-        b.value_guard == mapping.value_guard && b.value_floor == mapping.value_floor)
-      return 0;
+    if (sample_mask_valid && sample_mask_mapping == mapping) return 0;
     const uint64_t n = padded_count();
     check_fits_device(cl.info(), n, "the sample mask");
     if (!sample_mask() || sample_mask.getInfo<CL_MEM_SIZE>() != n)
       sample_mask = cl.buffer(CL_MEM_READ_WRITE, n, ("sample mask (" + human_bytes(n) + ")").c_str());
-    const int32_t value_min = type == VoxelType::Int16 ? -32768 : 0;
     const auto table_start = std::chrono::steady_clock::now();
-    const std::vector<int32_t> first = first_visible_values(mapping, value_min);
+    const std::vector<int32_t> first = first_visible_values(tf, mapping, type);
     const double table_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - table_start).count();
     first_visible = cl.buffer(CL_MEM_READ_ONLY, first.size() * sizeof(int32_t), "first visible values");
@@ -319,7 +285,7 @@ struct Renderer::Impl {
     set_kernel_arg(k, a++, volume_buffer, "padded volume");
     for (uint32_t d : {dims.x, dims.y, dims.z}) set_kernel_arg(k, a++, cl_int(d), "dims");
     set_kernel_arg(k, a++, first_visible, "first visible values");
-    set_kernel_arg(k, a++, cl_int(value_min), "value_min");
+    set_kernel_arg(k, a++, cl_int(least_voxel_value(type)), "value_min");
     set_kernel_arg(k, a++, sample_mask, "sample mask");
     cl::Event ev;
     cl_check(cl.queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(dims.x + 2, dims.y + 2, dims.z + 2),

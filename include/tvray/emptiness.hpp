@@ -24,6 +24,11 @@ struct EmptinessMapping {
   // `sampler` (Image or Buffer: the renderer's active sampler, not Auto).
   static EmptinessMapping from_settings(const RenderSettings& settings, VoxelType type,
                                         SamplerKind sampler = SamplerKind::Buffer);
+  bool operator==(const EmptinessMapping& o) const {
+    return value_origin == o.value_origin && value_to_tf == o.value_to_tf && density == o.density &&
+           spread_guard == o.spread_guard && value_guard == o.value_guard && value_floor == o.value_floor;
+  }
+  bool operator!=(const EmptinessMapping& o) const { return !(*this == o); }
 };
 
 // next_visible[i]: the first entry j >= i with alpha > 0, or n (n + 1 values),
@@ -43,6 +48,15 @@ CellGrid cell_min_max(const Volume& volume, int cell_size);
 std::vector<uint8_t> occupied_cells(const CellGrid& grid, const TransferFunction& tf, const EmptinessMapping& mapping);
 // The same for the buffer sampler with the series' range mapped onto the TF.
 std::vector<uint8_t> occupied_cells(const CellGrid& grid, const TransferFunction& tf, const ValueRange& range);
+
+// The sample mask's table (kernels/emptiness.cl, classify_stencils) for
+// integer voxels of `type` (not Float32): for each least value lo of a
+// stencil's voxels, from the type's least value, the least greatest value hi
+// with [lo, hi] visible under the rule of occupied_cells, or INT32_MAX.
+std::vector<int32_t> first_visible_values(const TransferFunction& tf, const EmptinessMapping& mapping,
+                                          VoxelType type);
+// The least value of integer voxels of `type` (the table's first index).
+int32_t least_voxel_value(VoxelType type);
 
 // Fraction of cells that no sample can make visible (buffer sampler, range
 // mapped onto the TF).
