@@ -133,13 +133,12 @@ TVRAY_INLINE void tvray_sample_colours4(const TVRAY_TF_SPACE float* tf, const __
   const int4 i0 = convert_int4_rtz(x);
   const float4 w = x - convert_float4(i0);
 #ifdef TVRAY_TF_PAIRS
-  /* -DTVRAY_TF_PAIRS (CPUs, host/core/renderer.cpp): after its tf_size
-   * entries the table holds per entry i the pair (entry i, entry i + 1 -
-   * entry i), the difference the host's float subtraction gives, as the one
-   * here would (0 at the last entry, where i + 1 clamps to i): one base and
-   * no clamp per lane, and e0 + w d is the lerp's own expression. */
-  const uint4 b0 = convert_uint4(i0) << 5;
-  const TVRAY_TF_SPACE uchar* entries = (const TVRAY_TF_SPACE uchar*)(tf + 4 * s->tf_size);
+  /* -DTVRAY_TF_PAIRS (CPUs): the table's pairs (tvray_render_math.h), whose
+   * difference is the host's float subtraction, as the one here would be (0
+   * at the last entry, where i + 1 clamps to i): one base and no clamp per
+   * lane, and e0 + w d is the lerp's own expression. */
+  const uint4 b0 = convert_uint4(i0) * (uint)(TVRAY_TF_PAIR_FLOATS * sizeof(float));
+  const TVRAY_TF_SPACE uchar* entries = (const TVRAY_TF_SPACE uchar*)(tf + TVRAY_TF_PAIRS_AT(s->tf_size));
 #define TVRAY_COLOUR4_(j, lane)                                                  \
   do {                                                                         \
     const float4 e0 = *(const TVRAY_TF_SPACE float4*)(entries + b0.lane);      \

@@ -176,6 +176,13 @@ TVRAY_INLINE TVRAY_REAL tvray_trilerp(const TVRAY_PRIVATE TVRAY_REAL* v, TVRAY_R
 #undef TVRAY_LERP_
 }
 
+/* The table's pairs on CPUs (TVRAY_TF_PAIRS, tvray_composite_loop.h;
+ * written by host/core/renderer.cpp): after its n entries, per entry i
+ * TVRAY_TF_PAIR_FLOATS floats, entry i and then entry i + 1 - entry i (0 at
+ * the last entry). */
+#define TVRAY_TF_PAIRS_AT(n) (4 * (n))
+#define TVRAY_TF_PAIR_FLOATS 8
+
 /* Entry i of an RGBA table. On the device one 16-byte read (the table is a
  * buffer of float4 entries, so aligned): divergent lookups in constant memory
  * serialise per read. */

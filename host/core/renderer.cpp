@@ -530,17 +530,17 @@ std::vector<uint8_t> Renderer::sample_mask(const RenderSettings& settings) {
 void Renderer::set_transfer_function(const TransferFunction& tf) {
   Impl& m = *impl_;
   if (tf.table.empty()) throw Error("transfer function '" + tf.name + "' has an empty table");
-  // On CPUs the entries are followed by the pairs of TVRAY_TF_PAIRS
-  // (kernels/tvray_composite_loop.h): entry i and entry i + 1 - entry i.
+  // On CPUs the entries are followed by the table's pairs
+  // (TVRAY_TF_PAIRS_AT, kernels/tvray_render_math.h).
   const size_t n = tf.table.size();
-  std::vector<float> data(n * 4 * (m.cl.is_cpu() ? 3 : 1));
+  std::vector<float> data(TVRAY_TF_PAIRS_AT(n) + (m.cl.is_cpu() ? TVRAY_TF_PAIR_FLOATS * n : 0));
   for (size_t i = 0; i < n; ++i)
-    for (int c = 0; c < 4; ++c) {
-      data[i * 4 + size_t(c)] = tf.table[i][size_t(c)];
+    for (size_t c = 0; c < 4; ++c) {
+      data[i * 4 + c] = tf.table[i][c];
       if (!m.cl.is_cpu()) continue;
-      const float e0 = tf.table[i][size_t(c)], e1 = tf.table[std::min(i + 1, n - 1)][size_t(c)];
-      data[n * 4 + i * 8 + size_t(c)] = e0;
-      data[n * 4 + i * 8 + 4 + size_t(c)] = e1 - e0;
+      float* pair = &data[TVRAY_TF_PAIRS_AT(n) + TVRAY_TF_PAIR_FLOATS * i];
+      pair[c] = tf.table[i][c];
+      pair[4 + c] = tf.table[std::min(i + 1, n - 1)][c] - tf.table[i][c];
     }
   const size_t bytes = data.size() * sizeof(float);
   m.tf_buffer = m.cl.buffer(CL_MEM_READ_ONLY, bytes, "transfer function");
