@@ -49,21 +49,39 @@ add_custom_command(
   DEPENDS tvray_embed ${TVRAY_KERNEL_SOURCES} ${TVRAY_KERNEL_HEADERS}
   COMMENT "Embedding OpenCL kernels")
 
-# Core library: volumes, OpenCL, rendering. Depends only on OpenCL, zlib and
-# header-only libraries; image files sit at the edge (image_io_*.cpp).
-file(GLOB TVRAY_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/core/*.cpp
-  ${CMAKE_SOURCE_DIR}/host/core/structures/*.cpp)
+# Within the project every file may include "host/..." and "kernels/..."
+# (private headers and the host/kernel shared headers); the libraries' users
+# see only include/.
+add_library(tvray_private_includes INTERFACE)
+target_include_directories(tvray_private_includes INTERFACE ${CMAKE_SOURCE_DIR})
+
+# Core library, by stage (host/README.md): base, device, volume, skip,
+# render, pipeline. Depends only on OpenCL, zlib and header-only libraries;
+# image files sit at the edge (host/io).
+set(TVRAY_CORE_STAGES base device volume skip render pipeline)
+set(TVRAY_CORE_SOURCES)
+foreach(stage IN LISTS TVRAY_CORE_STAGES)
+  file(GLOB_RECURSE stage_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/${stage}/*.cpp)
+  list(APPEND TVRAY_CORE_SOURCES ${stage_sources})
+endforeach()
 add_library(tvray_core STATIC ${TVRAY_CORE_SOURCES} ${TVRAY_EMBEDDED})
-target_include_directories(tvray_core PUBLIC ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR})
+target_include_directories(tvray_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_compile_definitions(tvray_core PUBLIC
-  CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120
-  TVRAY_SOURCE_KERNEL_DIR="${CMAKE_SOURCE_DIR}/kernels")
+  CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120)
 target_link_libraries(tvray_core PUBLIC OpenCL::OpenCL nlohmann_json::nlohmann_json ZLIB::ZLIB Threads::Threads
-  PRIVATE tvray_warnings)
+  PRIVATE tvray_private_includes tvray_warnings)
+
+# The tools over the core: data-set generators, benchmarks, the quality
+# report, the split of a series over ranks.
+file(GLOB TVRAY_TOOLS_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/generate/*.cpp
+  ${CMAKE_SOURCE_DIR}/host/bench/*.cpp)
+list(APPEND TVRAY_TOOLS_SOURCES ${CMAKE_SOURCE_DIR}/host/ranks/step_split.cpp)
+add_library(tvray_tools STATIC ${TVRAY_TOOLS_SOURCES})
+target_link_libraries(tvray_tools PUBLIC tvray_core PRIVATE tvray_private_includes tvray_warnings)
 
 # Image output edge.
-add_library(tvray_image STATIC host/image_io.cpp)
-target_link_libraries(tvray_image PUBLIC tvray_core PRIVATE tvray_warnings)
+add_library(tvray_image STATIC host/io/image_io.cpp)
+target_link_libraries(tvray_image PUBLIC tvray_core PRIVATE tvray_private_includes tvray_warnings)
 if(TVRAY_WITH_OIIO)
   # Debian 12's OpenImageIOConfig.cmake references paths its package does not
   # ship (opencv4, Imath targets); pkg-config describes it correctly.
@@ -73,13 +91,17 @@ if(TVRAY_WITH_OIIO)
   target_link_libraries(tvray_image PRIVATE PkgConfig::OIIO)
 endif()
 
-file(GLOB TVRAY_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/cli/*.cpp)
+# The command line: one file per subcommand (host/cli) and the ranks a
+# series is rendered over (host/ranks: MPI where it is built with it).
+file(GLOB_RECURSE TVRAY_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/host/cli/*.cpp)
+list(APPEND TVRAY_CLI_SOURCES ${CMAKE_SOURCE_DIR}/host/ranks/rank_launch.cpp)
 if(TVRAY_WITH_MPI)
-  list(REMOVE_ITEM TVRAY_CLI_SOURCES ${CMAKE_SOURCE_DIR}/host/cli/rank_group_single.cpp)
-  list(APPEND TVRAY_CLI_SOURCES ${CMAKE_SOURCE_DIR}/host/mpi/rank_group_mpi.cpp)
+  list(APPEND TVRAY_CLI_SOURCES ${CMAKE_SOURCE_DIR}/host/ranks/rank_group_mpi.cpp)
+else()
+  list(APPEND TVRAY_CLI_SOURCES ${CMAKE_SOURCE_DIR}/host/ranks/rank_group_single.cpp)
 endif()
 add_executable(tvray ${TVRAY_CLI_SOURCES})
-target_link_libraries(tvray PRIVATE tvray_image CLI11::CLI11 tvray_warnings)
+target_link_libraries(tvray PRIVATE tvray_tools tvray_image CLI11::CLI11 tvray_private_includes tvray_warnings)
 if(TVRAY_WITH_MPI)
   target_link_libraries(tvray PRIVATE MPI::MPI_CXX)
 endif()

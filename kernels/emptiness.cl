@@ -52,7 +52,7 @@ __kernel void compute_cell_minmax(__global const TVRAY_VOXEL_T* volume, int nx, 
  * greatest of its 8 voxels, and tvray_cell_occupied of that range says
  * whether it can be visible. That rule only grows with the range, so for
  * each least value lo the host gives the least greatest value that makes
- * the range visible, first_visible[lo - value_min] (host/core/renderer.cpp;
+ * the range visible, first_visible[lo - value_min] (host/render/renderer.cpp;
  * INT_MAX if none): one compare per stencil. Voxels that start no stencil
  * (the far border) are marked 1. */
 __kernel void classify_stencils(__global const TVRAY_VOXEL_T* padded, int nx, int ny, int nz,

@@ -1,4 +1,4 @@
-/* Voxel generation for `tvray generate` (host/core/generate.cpp): one kernel
+/* Voxel generation for `tvray generate` (host/generate/generator.cpp): one kernel
  * per data set. The host computes everything that depends on time and on the
  * seed (tube positions, primitive frames, mode amplitudes) in double precision
  * and passes it in small float tables; a kernel only evaluates closed forms at

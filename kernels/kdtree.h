@@ -1,6 +1,6 @@
 /* The kd-tree of thesis 4.2 over the emptiness grid, shared by
  * kernels/kdtree.cl (construct_depth), kernels/kd_traverse.h (kd-restart,
- * kd-backtrack, kd-stack), host/core/kdtree.cpp and the tests.
+ * kd-backtrack, kd-stack), host/skip/kdtree/kdtree_build.cpp and the tests.
  *
  * Layout (thesis fig 4.1): an implicit complete binary tree in one array,
  * top-down and left to right: the root is node 0, the children of node i are
@@ -65,7 +65,7 @@ TVRAY_INLINE int tvray_kd_depth_of(tvray_u32 i) {
 
 /* ---- Construction (thesis 4.2, listings 4.1/4.2, figs 4.2/4.3) ----------
  * Pure functions shared by construct_depth (kernels/kdtree.cl), the host
- * reference build_kdtree_host (host/core/kdtree.cpp) and the tests. Boxes
+ * reference build_kdtree_host (host/skip/kdtree/kdtree_build.cpp) and the tests. Boxes
  * are half-open cell boxes [a, b) inside the grid of dims d, with at most
  * TVRAY_KD_MAX_CELLS cells per axis. */
 

@@ -1,7 +1,7 @@
 /* kd-tree adaptation (thesis 4.4) and local rebuild (4.4.1): the next time
  * step's tree decided node by node from the previous step's tree at the same
  * slot, one adapt_depth launch per depth (kernels/kdtree.cl), the same
- * functions in the host reference (host/core/kdtree_adapt.cpp) and the tests.
+ * functions in the host reference (host/skip/kdtree/kdtree_host_reference.cpp) and the tests.
  *
  * A live node carries a mode (tvray_kd_live.mode). In TVRAY_KD_MODE_ADAPT it
  * reads the old node at its slot, old = (split_dim, split_plane) and, for an

@@ -1,6 +1,7 @@
 /* Writes sizeof/offsetof of the shared structs as the device compiler lays
  * them out; tests/test_render.cpp compares them with the host compiler's. */
 #include "tvray_render_params.h"
+#include "tvray_skip_params.h"
 
 #define TVRAY_OFFSET(type, field) ((uint)(size_t)&(((type*)0)->field))
 
@@ -19,4 +20,7 @@ __kernel void layout_probe(__global uint* out) {
   out[11] = TVRAY_OFFSET(tvray_render_params, plane_distance);
   out[12] = TVRAY_OFFSET(tvray_render_params, ambient);
   out[13] = TVRAY_OFFSET(tvray_render_params, specular_power);
+  out[14] = (uint)sizeof(tvray_skip_params);
+  out[15] = TVRAY_OFFSET(tvray_skip_params, cells);
+  out[16] = TVRAY_OFFSET(tvray_skip_params, mixed_dda);
 }

@@ -1,5 +1,5 @@
 /* The octree of thesis 4.1.1 over the emptiness grid, shared by
- * kernels/octree.cl, host/core/octree.cpp and the tests.
+ * kernels/octree.cl, host/skip/octree/octree_build.cpp and the tests.
  *
  * Node codes (one uchar per node):
  *   TVRAY_OCT_EMPTY  no occupied cell in the node's box,

@@ -3,7 +3,7 @@
  * colour and opacity of a segment of one step. `prefix` holds the prefix sums
  * of the pieces of the table `tf` at the render's density (the host computes
  * them, tvray_preint_piece); exponent = step / opacity_unit. Built once per
- * transfer function, density and step (host/core/renderer.cpp). */
+ * transfer function, density and step (host/render/renderer.cpp). */
 #define TVRAY_REAL float
 #include "tvray_render_math.h"
 #include "tvray_preintegrate.h"

@@ -5,7 +5,7 @@
  *   - the values a sampler can return inside a cell,
  *   - the cell's occupancy.
  * Needs tvray_render_math.h with TVRAY_REAL = float before it (the host's
- * tvray::f32, host/core/render_math.hpp). Float arithmetic on purpose
+ * tvray::f32, host/base/kernel_math.hpp). Float arithmetic on purpose
  * (explicit casts), so that C++ and OpenCL C compute the same indices as
  * tvray_tf_lookup. */
 #ifndef TVRAY_CLASSIFY_H

@@ -7,11 +7,11 @@
  *   TVRAY_REAL tvray_sample(TVRAY_VOLUME_PARAM, const tvray_shade* s, tvray_vec3 voxel_coord)
  * which returns the trilinear sample (NaN where the stencil touches a NaN voxel).
  * With -DTVRAY_LIGHTING, samples that show are shaded (tvray_lighting.h).
- * kernels/tvray_sampler.h does this for the device, host/core/reference_renderer.cpp
+ * kernels/tvray_sampler.h does this for the device, host/render/reference_renderer.cpp
  * for the double-precision reference. No include guard, as for tvray_render_math.h. */
 
 /* Samples read together (see the loop): a tuning knob that the host sets per
- * device and kernel (host/core/renderer.cpp); the same image for any value >= 1. */
+ * device and kernel (host/render/renderer.cpp); the same image for any value >= 1. */
 #ifndef TVRAY_SAMPLE_BATCH
 #define TVRAY_SAMPLE_BATCH 1
 #endif
@@ -30,7 +30,7 @@
 enum { TVRAY_RAY_OPEN = 0, TVRAY_RAY_TERMINATED = 1, TVRAY_RAY_BOUND_HIT = 2 };
 
 /* Adaptive sampling (kernels/tvray_adaptive.h): the device fixes the mode at
- * build time (-DTVRAY_ADAPTIVE=1 thesis, 2 bounded; host/core/renderer.cpp),
+ * build time (-DTVRAY_ADAPTIVE=1 thesis, 2 bounded; host/render/renderer.cpp),
  * so the fixed-step loop is compiled alone and stays as fast; the host
  * reference defines TVRAY_ADAPTIVE_MODE(s) as the shade's run-time mode. */
 #ifndef TVRAY_ADAPTIVE_OFF
@@ -111,7 +111,7 @@ TVRAY_INLINE tvray_stencils4 tvray_lattice_stencils4(const __private tvray_shade
 }
 
 /* -DTVRAY_SAMPLE_MASK (the host's choice for skipping kernels on CPUs,
- * host/core/renderer.cpp): s->sample_mask holds, at each stencil's padded
+ * host/render/renderer.cpp): s->sample_mask holds, at each stencil's padded
  * offset, whether a sample that reads it can be visible (kernels/
  * emptiness.cl, classify_stencils: tvray_cell_occupied of its 8 voxels). A
  * batch whose stencils are all transparent has alpha exactly 0 in every
@@ -189,7 +189,7 @@ TVRAY_INLINE int tvray_blend_sample_at(const TVRAY_PRIVATE tvray_shade* s, TVRAY
    * first sample). Not on GPUs: NVIDIA's compiler fuses a product into a
    * later statement's sum where it sees fit, and the straight-line blend
    * let it fuse differently in the naive and the skipping kernels (1 ulp
-   * apart, tests/test_ess.cpp on an H100); PoCL fuses only within one
+   * apart, tests/test_skip.cpp on an H100); PoCL fuses only within one
    * expression, as OpenCL C's FP_CONTRACT says. */
   tvray_composite(acc, col, alpha);
   return ((alpha > (TVRAY_REAL)0) & (acc->a >= s->ert_threshold)) ? TVRAY_RAY_TERMINATED : TVRAY_RAY_OPEN;

@@ -1,5 +1,5 @@
 /* The Chebyshev distance map over the emptiness grid (the baseline of Deakin
- * & Knackstedt 2020), shared by kernels/distmap.cl, host/core/distance_map.cpp
+ * & Knackstedt 2020), shared by kernels/distmap.cl, host/skip/distance_map/distance_map_build.cpp
  * and the tests: the saturation constant and the 1-D rules of the three
  * separable passes, each over one line of n cells `stride` elements apart.
  *

@@ -1,5 +1,5 @@
 /* Memory layouts of a volume in a device buffer, shared with the host code
- * that reorders the voxels on upload (host/core/renderer.cpp).
+ * that reorders the voxels on upload (host/render/renderer.cpp).
  *   linear:  x fastest, then y, then z (as in the files).
  *   bricked: 8x8x8 bricks, bricks in x-fastest order, voxels within a brick
  *            x fastest; dims padded up to multiples of 8. Neighbouring

@@ -22,8 +22,8 @@
  *   - Entry (i, i): a constant segment, the point model's sample of entry i,
  *     so a homogeneous medium composites as without pre-integration.
  * The device builds the table per transfer function and step (kernels/
- * preintegrate.cl, host/core/renderer.cpp); the double reference builds it
- * with the same function (host/core/reference_renderer.cpp).
+ * preintegrate.cl, host/render/renderer.cpp); the double reference builds it
+ * with the same function (host/render/reference_renderer.cpp).
  *
  * Skipping stays lossless: entry (i, j) is non-zero only if some table entry
  * i .. j has opacity, and the bilinear lookup of (u_f, u_b) weights only

@@ -5,7 +5,7 @@
  *
  * Written generically over TVRAY_REAL, which the includer defines (OpenCL:
  * float). No include guard on purpose: C++ includes it once per precision,
- * each time inside its own namespace (see host/core/render_math.hpp). */
+ * each time inside its own namespace (see host/base/kernel_math.hpp). */
 #include "tvray_compat.h"
 
 #ifndef TVRAY_REAL
@@ -177,7 +177,7 @@ TVRAY_INLINE TVRAY_REAL tvray_trilerp(const TVRAY_PRIVATE TVRAY_REAL* v, TVRAY_R
 }
 
 /* The table's pairs on CPUs (TVRAY_TF_PAIRS, tvray_composite_loop.h;
- * written by host/core/renderer.cpp): after its n entries, per entry i
+ * written by host/render/renderer.cpp): after its n entries, per entry i
  * TVRAY_TF_PAIR_FLOATS floats, entry i and then entry i + 1 - entry i (0 at
  * the last entry). */
 #define TVRAY_TF_PAIRS_AT(n) (4 * (n))
@@ -225,7 +225,7 @@ TVRAY_INLINE TVRAY_REAL tvray_correct_opacity(TVRAY_REAL alpha, TVRAY_REAL densi
 
 /* Transfer-function coordinate of a sampler value: u = (sample - origin) *
  * to_tf, where the host folds the series' range and the transfer offset and
- * scale (thesis 5.4) into origin and to_tf (host/core/render_setup.cpp). One
+ * scale (thesis 5.4) into origin and to_tf (host/render/render_setup.cpp). One
  * subtraction and one product, both correctly rounded and with nothing a
  * compiler may fuse, so the emptiness classification (kernels/emptiness.cl)
  * reproduces the renderer's coordinate bit for bit; a sample equal to the

@@ -1,8 +1,8 @@
 #ifndef TVRAY_SKIP_METHOD_H
 #define TVRAY_SKIP_METHOD_H
 /* The skipping methods, structure by traversal: the one list the host
- * (tvray::skip_method in host/core/ess.cpp) and the render kernel share.
- * render_ess.cl is built once per method with -DTVRAY_SKIP_METHOD=<value>;
+ * (tvray::skip_method in host/skip/skipping.cpp) and the render kernel share.
+ * render_skip.cl is built once per method with -DTVRAY_SKIP_METHOD=<value>;
  * TVRAY_SKIP_NONE is the naive renderer (render_naive.cl). Common subset of
  * C and OpenCL C: preprocessor constants, so that the kernel's #if picks
  * the one traversal it compiles. */

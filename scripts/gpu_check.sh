@@ -16,7 +16,7 @@
 #   2. the step pipeline on a 20-step lambda2 192^3 series at 512^2
 #      (--structure auto, kdtree, naive): per-step stats records;
 #   3. the exactness tests on the GPU: test_classify, test_emptiness_grid and
-#      test_ess (every structure bitwise naive, both samplers).
+#      test_skip (every structure bitwise naive, both samplers).
 source "$(dirname "$0")/gpu_env.sh"
 R=$OUT/log.txt
 BEFORE=${BEFORE:-.gpu/kernels_before}
@@ -43,7 +43,7 @@ for s in auto kdtree naive; do
     --out "$data/l2_$s/f_####.raw" --stats "$OUT/pipeline_$s.jsonl" >> "$R" 2>&1
   echo "pipeline $s rc=$?" >> "$R"
 done
-for t in test_classify test_emptiness_grid test_ess; do
+for t in test_classify test_emptiness_grid test_skip; do
   timeout 240 "$BUILD/tests/$t" > "$OUT/$t.txt" 2>&1
   echo "$t rc=$?" >> "$R"
 done

@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 jobs=$(nproc 2>/dev/null || echo 2)
 start=$(date +%s)
 # -O1 -g1 (line tables for the reports): 2.4x faster to compile than -O2 -g
-# (host/core/bench.cpp: 36 s against 88 s here), and what ASan recommends.
+# (host/bench/structure_bench.cpp: 36 s against 88 s here), and what ASan recommends.
 cmake -S . -B build-san -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g1" -DTVRAY_SANITIZE=ON \
   -DTVRAY_WITH_OIIO=OFF >/dev/null
 cmake --build build-san -j"$jobs" --target host_tests

@@ -2,7 +2,7 @@ find_package(Catch2 REQUIRED)
 
 # One Catch2 main shared by all test programs; it prints the device and seed.
 add_library(tvray_test_main OBJECT test_main.cpp)
-target_link_libraries(tvray_test_main PUBLIC Catch2::Catch2 tvray_core)
+target_link_libraries(tvray_test_main PUBLIC Catch2::Catch2 tvray_core tvray_private_includes)
 
 # Every tests/test_*.cpp is its own program and ctest, with its own PoCL
 # kernel cache so that parallel ctest runs do not race on it.
@@ -26,9 +26,10 @@ endif()
 foreach(src IN LISTS TVRAY_TEST_SOURCES)
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src} $<TARGET_OBJECTS:tvray_test_main>)
-  target_link_libraries(${name} PRIVATE tvray_image Catch2::Catch2 tvray_warnings)
+  target_link_libraries(${name} PRIVATE tvray_tools tvray_image tvray_private_includes Catch2::Catch2 tvray_warnings)
   target_compile_definitions(${name} PRIVATE
     TVRAY_BINARY="$<TARGET_FILE:tvray>"
+    TVRAY_SOURCE_KERNEL_DIR="${CMAKE_SOURCE_DIR}/kernels"
     TVRAY_TEST_TMP="${CMAKE_BINARY_DIR}/test-tmp/${name}"
     TVRAY_TEST_FAILURES="${CMAKE_BINARY_DIR}/test-failures")
   if(name STREQUAL "test_ranks" AND TVRAY_WITH_MPI)
@@ -42,7 +43,7 @@ foreach(src IN LISTS TVRAY_TEST_SOURCES)
     target_compile_definitions(${name} PRIVATE TVRAY_FUZZ_REGRESSIONS="${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions")
   endif()
   if(name STREQUAL "test_option_values")
-    target_sources(${name} PRIVATE ${CMAKE_SOURCE_DIR}/host/cli/option_values.cpp)
+    target_sources(${name} PRIVATE ${CMAKE_SOURCE_DIR}/host/cli/options/option_values.cpp)
   endif()
   file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/test-tmp/${name})
   if(TVRAY_SANITIZE AND DEFINED TVRAY_SANITIZE_FILTER_${name})
@@ -53,4 +54,17 @@ foreach(src IN LISTS TVRAY_TEST_SOURCES)
   set_tests_properties(${name} PROPERTIES
     ENVIRONMENT "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache/${name}"
     TIMEOUT 1500)
+endforeach()
+
+# The longest programs first (seconds on a 2-core machine), so that ctest -j
+# runs the rest beside them; ctest learns costs only from an earlier run in
+# the same build folder, and a clean clone has none.
+foreach(cost IN ITEMS test_skip:400 test_preintegration:140 test_cli:130 test_shading:85 test_ranks:40 test_batch:30
+        test_kd_adapt:20 test_emptiness_grid:15 test_distance_map:12 test_device_limits:11 test_render:10)
+  string(REPLACE ":" ";" pair ${cost})
+  list(GET pair 0 name)
+  list(GET pair 1 seconds)
+  if(TEST ${name})
+    set_tests_properties(${name} PROPERTIES COST ${seconds})
+  endif()
 endforeach()

@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <string>
 
-#include "tvray/opencl.hpp"
+#include "tvray/device/opencl.hpp"
 
 inline tvray::ClContext& device() {
   static tvray::ClContext ctx = [] {

@@ -1,14 +1,14 @@
 #pragma once
-// The hard cameras every exactness test renders with (test_ess,
+// The hard cameras every exactness test renders with (test_skip,
 // test_kd_adapt).
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
 
-#include "tvray/camera.hpp"
-#include "tvray/renderer.hpp"
-#include "tvray/volume.hpp"
+#include "tvray/render/camera.hpp"
+#include "tvray/render/renderer.hpp"
+#include "tvray/volume/volume.hpp"
 
 namespace tvray::test {
 

@@ -6,8 +6,8 @@
 #include <vector>
 
 #include "render_test_util.hpp"
-#include "tvray/opencl.hpp"
-#include "tvray/volume.hpp"
+#include "tvray/device/opencl.hpp"
+#include "tvray/volume/volume.hpp"
 
 namespace tvray::test {
 

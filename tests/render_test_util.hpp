@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "tvray/image_io.hpp"
-#include "tvray/renderer.hpp"
+#include "tvray/io/image_io.hpp"
+#include "tvray/render/renderer.hpp"
 
 namespace tvray::test {
 

@@ -7,11 +7,11 @@
 #include <vector>
 
 #include "device_test_util.hpp"
-#include "host/core/render_math.hpp"
+#include "host/base/kernel_math.hpp"
 #include "render_test_util.hpp"
-#include "tvray/adaptive.hpp"
-#include "tvray/error.hpp"
-#include "tvray/ess.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/render/adaptive.hpp"
+#include "tvray/skip/skipping.hpp"
 
 using namespace tvray;
 using namespace tvray::test;
@@ -331,21 +331,21 @@ TEST_CASE("device adaptive matches the double reference of the same model", "[ad
   }
 }
 
-TEST_CASE("with a skipping structure adaptive sampling runs and stays near the fixed step", "[adaptive][device][ess]") {
+TEST_CASE("with a skipping structure adaptive sampling runs and stays near the fixed step", "[adaptive][device][skip]") {
   for (const Case& c : cases()) {
     if (std::string(c.name) == "constant" || std::string(c.name) == "ramp-f32") continue;  // no empty cells
     INFO(c.name);
     Renderer r(device(), SamplerKind::Buffer);
-    EmptySpaceSkipping ess(device(), 8);
-    ess.build_grid(c.vol);
+    EmptySpaceSkipping structures(device(), 8);
+    structures.build_grid(c.vol);
     const RenderSettings fixed_st = settings_for(c.vol, AdaptiveMode::Off, 8, 64);
-    ess.classify(c.tf, fixed_st, SamplerKind::Buffer);
-    EssConfig cfg;
+    structures.classify(c.tf, fixed_st, SamplerKind::Buffer);
+    SkipConfig cfg;
     cfg.structure = Structure::Macrocell;
     cfg = normalized(cfg);
-    ess.prepare(cfg);
+    structures.prepare(cfg);
     SkipView view;
-    REQUIRE(ess.view(cfg, view));
+    REQUIRE(structures.view(cfg, view));
     FrameStats fixed_stats;
     const Image fixed = render_device(r, c.vol, c.tf, kCamera, fixed_st, &fixed_stats);
     for (AdaptiveMode mode : {AdaptiveMode::Thesis, AdaptiveMode::Bounded}) {
@@ -374,9 +374,10 @@ TEST_CASE("bad adaptive settings give one clear error", "[adaptive][bad-input]")
   CHECK(parse_adaptive("thesis") == AdaptiveMode::Thesis);
   CHECK(parse_adaptive("bounded") == AdaptiveMode::Bounded);
   CHECK(std::string(adaptive_name(AdaptiveMode::Bounded)) == "bounded");
-  REQUIRE_THROWS_WITH(parse_adaptive("fast"), Catch::Contains("--adaptive") && Catch::Contains("fast"));
+  REQUIRE_THROWS_WITH(parse_adaptive("fast"), Catch::Contains("adaptive sampling") && Catch::Contains("fast"));
+  REQUIRE_THROWS_WITH(parse_adaptive("fast", "--adaptive"), Catch::StartsWith("--adaptive: unknown name 'fast'"));
   for (int bad : {0, 3, 12, 128, -8})
-    REQUIRE_THROWS_WITH(check_adaptive_max_stride(bad), Catch::Contains("--adaptive-max-stride"));
+    REQUIRE_THROWS_WITH(check_adaptive_max_stride(bad, "--adaptive-max-stride"), Catch::Contains("--adaptive-max-stride"));
   CHECK(check_adaptive_max_stride(16) == 16);
   // Bounded without stride limits is refused, not rendered wrong.
   const Volume vol = shell_volume();

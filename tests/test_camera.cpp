@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
-#include "host/core/render_math.hpp"
-#include "tvray/camera.hpp"
-#include "tvray/error.hpp"
+#include "host/base/kernel_math.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/render/camera.hpp"
 
 using tvray::Camera;
 using tvray::CameraFrame;

@@ -139,7 +139,7 @@ TEST_CASE("render writes an image and a stats record; reruns keep it unless --fo
   CHECK(rec["samples"].get<uint64_t>() > 0);
   CHECK(rec["render_ms"].get<double>() >= 0);
   CHECK(rec.contains("device"));
-  // The step pipeline's phases (host/core/pipeline.cpp), each a number >= 0.
+  // The step pipeline's phases (host/pipeline/pipeline.cpp), each a number >= 0.
   for (const char* key : {"read_ms", "upload_ms", "grid_ms", "build_ms", "render_ms", "readback_ms", "wall_ms",
                           "upload_hidden_fraction"}) {
     INFO(key);
@@ -286,7 +286,7 @@ TEST_CASE("info reports dims, type, range and emptiness", "[cli]") {
   CHECK(empty == 0.0);
 }
 
-TEST_CASE("render --structure: every structure and traversal gives the naive image bit for bit", "[cli][ess]") {
+TEST_CASE("render --structure: every structure and traversal gives the naive image bit for bit", "[cli][skip]") {
   const std::string vol = blobs_volume();
   const std::string dir = tmp("ess_render");
   fs::remove_all(dir);
@@ -440,7 +440,7 @@ TEST_CASE("a series rendered through the step pipeline equals each step rendered
   }
 }
 
-TEST_CASE("render --view boxes and heat draw the work per pixel", "[cli][ess]") {
+TEST_CASE("render --view boxes and heat draw the work per pixel", "[cli][skip]") {
   const std::string vol = blobs_volume();
   const std::string dir = tmp("ess_view");
   fs::remove_all(dir);
@@ -488,7 +488,7 @@ TEST_CASE("render --view boxes and heat draw the work per pixel", "[cli][ess]") 
   }
 }
 
-TEST_CASE("render rejects unknown structure names and combinations", "[cli][ess][bad-input]") {
+TEST_CASE("render rejects unknown structure names and combinations", "[cli][skip][bad-input]") {
   const std::string vol = blobs_volume();
   fs::remove_all(tmp("ess_bad"));
   const std::string out = " --size 32x32 --out " + tmp("ess_bad/frame.raw") + " --no-progress";
@@ -549,7 +549,7 @@ const std::string kBenchSmall = " --max-depths 6 --sizes 24x24 --orbit 2 --repea
 
 }  // namespace
 
-TEST_CASE("bench measures every structure configuration against the naive renderer", "[cli][ess][bench]") {
+TEST_CASE("bench measures every structure configuration against the naive renderer", "[cli][skip][bench]") {
   const std::string vol = blobs_volume();
   const std::string dir = tmp("ess_bench");
   fs::remove_all(dir);
@@ -640,7 +640,7 @@ TEST_CASE("bench measures every structure configuration against the naive render
   }
 }
 
-TEST_CASE("bench lists select configurations; cameras come from a file", "[cli][ess][bench]") {
+TEST_CASE("bench lists select configurations; cameras come from a file", "[cli][skip][bench]") {
   const std::string vol = blobs_volume();
   const std::string dir = tmp("ess_bench_lists");
   fs::remove_all(dir);

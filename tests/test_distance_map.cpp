@@ -13,13 +13,13 @@
 #include <random>
 #include <string>
 
-#include "occupancy_test_util.hpp"
-#include "kernels/tvray_distmap.h"
-#include "render_test_util.hpp"
-#include "tvray/distance_map.hpp"
-#include "tvray/emptiness_grid.hpp"
-#include "tvray/error.hpp"
 #include "device_test_util.hpp"
+#include "kernels/tvray_distmap.h"
+#include "occupancy_test_util.hpp"
+#include "render_test_util.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/skip/distance_map.hpp"
+#include "tvray/skip/emptiness_grid.hpp"
 
 using namespace tvray;
 using test::empty_occupancy;

@@ -7,7 +7,7 @@
 #include <random>
 
 #include "render_test_util.hpp"
-#include "tvray/emptiness.hpp"
+#include "tvray/skip/classification.hpp"
 
 using namespace tvray;
 

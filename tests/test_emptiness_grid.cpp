@@ -9,12 +9,12 @@
 #include <limits>
 #include <random>
 
+#include "device_test_util.hpp"
 #include "kernels/tvray_emptiness.h"
 #include "render_test_util.hpp"
-#include "tvray/emptiness.hpp"
-#include "tvray/emptiness_grid.hpp"
-#include "tvray/renderer.hpp"
-#include "device_test_util.hpp"
+#include "tvray/render/renderer.hpp"
+#include "tvray/skip/classification.hpp"
+#include "tvray/skip/emptiness_grid.hpp"
 
 using namespace tvray;
 

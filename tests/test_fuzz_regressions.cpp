@@ -4,10 +4,10 @@
 #include <cmath>
 #include <string>
 
-#include "tvray/camera.hpp"
-#include "tvray/error.hpp"
-#include "tvray/transfer_function.hpp"
-#include "tvray/volume.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/base/transfer_function.hpp"
+#include "tvray/render/camera.hpp"
+#include "tvray/volume/volume.hpp"
 
 using namespace tvray;
 using Catch::Contains;

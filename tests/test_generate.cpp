@@ -20,11 +20,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include "tvray/emptiness.hpp"
-#include "tvray/error.hpp"
-#include "tvray/generate.hpp"
-#include "tvray/transfer_function.hpp"
 #include "device_test_util.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/base/transfer_function.hpp"
+#include "tvray/skip/classification.hpp"
+#include "tvray/tools/generate.hpp"
 
 namespace {
 

@@ -14,8 +14,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "tvray/error.hpp"
-#include "tvray/image_io.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/io/image_io.hpp"
 
 #ifdef TVRAY_WITH_OIIO
 #include <OpenImageIO/imageio.h>

@@ -17,14 +17,16 @@
 
 #include "device_test_util.hpp"
 #include "hard_cameras.hpp"
+#include "host/skip/kdtree/kdtree_host_reference.hpp"
 #include "kernels/kdtree_adapt.h"
 #include "occupancy_test_util.hpp"
-#include "tvray/emptiness_grid.hpp"
-#include "tvray/error.hpp"
-#include "tvray/ess.hpp"
-#include "tvray/generate.hpp"
-#include "tvray/kdtree.hpp"
+#include "test_tier.hpp"
+#include "tvray/base/error.hpp"
 #include "tvray/pipeline.hpp"
+#include "tvray/skip/emptiness_grid.hpp"
+#include "tvray/skip/kdtree.hpp"
+#include "tvray/skip/skipping.hpp"
+#include "tvray/tools/generate.hpp"
 
 using namespace tvray;
 
@@ -249,19 +251,19 @@ TEST_CASE("device adaptation equals the host reference node for node on generate
       KdTree tree(device());
       tree.build(*grids[0], pr.depth);
       KdTreeStats host_stats;
-      std::vector<tvray_kd_node_box8> host = build_kdtree_host(occ[0], cells, pr.depth, KdSlabSearch::Summed,
+      std::vector<tvray_kd_node_box8> host = build_kdtree_host(occ[0], cells, pr.depth, SlabSearch::Summed,
                                                                &host_stats);
-      REQUIRE(same_tree(tree.read_back_box8(), host));
+      REQUIRE(same_tree(kd_read_back_box8(tree), host));
       CHECK(tree.stats().violations == 0);
       CHECK(tree.stats().nodes == host_stats.nodes);
       for (size_t t = 1; t < s.steps.size(); ++t) {
         INFO("step " << t);
         tree.adapt(*grids[t], pr.p);
         host = adapt_kdtree_host(host, occ[t], cells, pr.depth, pr.p, &host_stats);
-        const std::vector<tvray_kd_node_box8> dev = tree.read_back_box8();
+        const std::vector<tvray_kd_node_box8> dev = kd_read_back_box8(tree);
         REQUIRE(same_tree(dev, host));
         // The compact2 nodes (the next adaptation's input) match the box8 ones.
-        const std::vector<tvray_kd_node_compact2> c2 = tree.read_back_compact2();
+        const std::vector<tvray_kd_node_compact2> c2 = kd_read_back_compact2(tree);
         for (size_t i = 0; i < c2.size(); ++i)
           if (c2[i].split_dim != dev[i].split_dim || c2[i].split_plane != dev[i].split_plane)
             FAIL("compact2 slot " << i << " differs from box8");
@@ -319,7 +321,7 @@ TEST_CASE("adapt and local miss the Rayleigh-Taylor droplet at steps/2 (fig 5.11
 TEST_CASE("safe, auto and window:K never skip data: images bitwise naive at every step, hard cameras",
           "[adapt][bitwise]") {
   const std::string dir = TVRAY_TEST_TMP;
-  uint64_t renders = 0, differing = 0;
+  uint64_t renders = 0, differing = 0, expected = 0;
   for (const std::string name : {"lambda2", "supernova", "rayleigh-taylor"}) {
     const Series& s = small_series(name);
     const std::string path = dir + "/" + name + ".raw";
@@ -335,7 +337,8 @@ TEST_CASE("safe, auto and window:K never skip data: images bitwise naive at ever
     const int W = 12, H = 12;
     const RenderSettings st = settings_for(s, W, H);
     std::mt19937 rng(99);
-    const std::vector<Camera> cams = test::hard_cameras(s.steps[0], 80, W, rng);
+    const std::vector<Camera> cams = test::tier_subset(test::hard_cameras(s.steps[0], 80, W, rng), 16);
+    expected += 3 * 3 * cams.size() * s.steps.size();  // updates x traversals x cameras x steps
     std::vector<int> order;
     for (int i = 0; i < series.step_count(); ++i) order.push_back(i);
     for (const std::string update : {"safe", "auto", "window:3"}) {
@@ -369,7 +372,8 @@ TEST_CASE("safe, auto and window:K never skip data: images bitwise naive at ever
       }
     }
   }
-  CHECK(renders == uint64_t(3 * 3 * 80) * (6 + 6 + 8));
+  CHECK(renders == expected);
+  CHECK(expected >= (test::full_tier() ? uint64_t(3 * 3 * 80) * (6 + 6 + 8) : uint64_t(3 * 3 * 16) * (6 + 6 + 8)));
   CHECK(differing == 0);
 }
 

@@ -16,13 +16,14 @@
 #include <random>
 #include <string>
 
-#include "occupancy_test_util.hpp"
-#include "kernels/kdtree.h"
-#include "render_test_util.hpp"
-#include "tvray/emptiness_grid.hpp"
-#include "tvray/error.hpp"
-#include "tvray/kdtree.hpp"
 #include "device_test_util.hpp"
+#include "host/skip/kdtree/kdtree_host_reference.hpp"
+#include "kernels/kdtree.h"
+#include "occupancy_test_util.hpp"
+#include "render_test_util.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/skip/emptiness_grid.hpp"
+#include "tvray/skip/kdtree.hpp"
 
 using namespace tvray;
 using test::Occupancy;
@@ -272,21 +273,21 @@ TreeStats check_tree(const std::vector<tvray_kd_node_box8>& t, const Occupancy& 
 // host reference and the oracle. Returns the stats of the tree.
 TreeStats check_all(const Occupancy& o, int max_depth) {
   INFO("cells " << to_string(o.cells) << ", max depth " << max_depth);
-  const std::vector<tvray_kd_node_box8> host = build_kdtree_host(o.occ, o.cells, max_depth, KdSlabSearch::Summed);
-  const std::vector<tvray_kd_node_box8> host_scan = build_kdtree_host(o.occ, o.cells, max_depth, KdSlabSearch::Scan);
+  const std::vector<tvray_kd_node_box8> host = build_kdtree_host(o.occ, o.cells, max_depth, SlabSearch::Summed);
+  const std::vector<tvray_kd_node_box8> host_scan = build_kdtree_host(o.occ, o.cells, max_depth, SlabSearch::Scan);
   CHECK(same_bytes(host, host_scan));
   const TreeStats stats = check_tree(host, o, max_depth);
   const Uploaded u = upload(o);
   // The summed search runs a work-item per node, a work-group per node, or
   // groups for the depths with at most 3 live nodes and items below.
   struct Variant {
-    KdSlabSearch search;
+    SlabSearch search;
     uint32_t group_nodes_max;
   };
-  for (Variant var : {Variant{KdSlabSearch::Scan, 0}, Variant{KdSlabSearch::Summed, 0},
-                      Variant{KdSlabSearch::Summed, UINT32_MAX}, Variant{KdSlabSearch::Summed, 3}}) {
-    const KdSlabSearch search = var.search;
-    INFO("search " << kd_slab_search_name(search) << ", work-groups for depths of <= " << var.group_nodes_max
+  for (Variant var : {Variant{SlabSearch::Scan, 0}, Variant{SlabSearch::Summed, 0},
+                      Variant{SlabSearch::Summed, UINT32_MAX}, Variant{SlabSearch::Summed, 3}}) {
+    const SlabSearch search = var.search;
+    INFO("search " << slab_search_name(search) << ", work-groups for depths of <= " << var.group_nodes_max
                    << " live nodes");
     KdTree tree(device());
     tree.set_group_nodes_max(var.group_nodes_max);
@@ -294,8 +295,8 @@ TreeStats check_all(const Occupancy& o, int max_depth) {
     REQUIRE(tree.max_depth() == max_depth);
     REQUIRE(tree.cells() == o.cells);
     REQUIRE(tree.slot_count() == tvray_kd_slot_count(max_depth));
-    const std::vector<tvray_kd_node_box8> box8 = tree.read_back_box8();
-    const std::vector<tvray_kd_node_compact2> compact2 = tree.read_back_compact2();
+    const std::vector<tvray_kd_node_box8> box8 = kd_read_back_box8(tree);
+    const std::vector<tvray_kd_node_compact2> compact2 = kd_read_back_compact2(tree);
     INFO("first differing slot " << first_difference(box8, host));
     CHECK(same_bytes(box8, host));
     REQUIRE(compact2.size() == box8.size());
@@ -355,9 +356,9 @@ tvray_kd_split root_split(const Occupancy& o, int max_depth = 24) {
 std::vector<tvray_kd_node_box8> device_tree(const Occupancy& o, int max_depth) {
   const Uploaded u = upload(o);
   KdTree scan(device()), summed(device());
-  scan.build(u.occupied, u.summed, o.cells, max_depth, KdSlabSearch::Scan);
-  summed.build(u.occupied, u.summed, o.cells, max_depth, KdSlabSearch::Summed);
-  const std::vector<tvray_kd_node_box8> a = scan.read_back_box8(), b = summed.read_back_box8();
+  scan.build(u.occupied, u.summed, o.cells, max_depth, SlabSearch::Scan);
+  summed.build(u.occupied, u.summed, o.cells, max_depth, SlabSearch::Summed);
+  const std::vector<tvray_kd_node_box8> a = kd_read_back_box8(scan), b = kd_read_back_box8(summed);
   CHECK(same_bytes(a, b));
   CHECK(same_bytes(a, build_kdtree_host(o.occ, o.cells, max_depth)));
   return a;
@@ -400,11 +401,11 @@ TEST_CASE("kd-tree layout helpers and node sizes", "[kdtree]") {
   CHECK(tvray_kd_depth_of(0) == 0);
   CHECK(tvray_kd_depth_of(6) == 2);
   CHECK(tvray_kd_depth_of(7) == 3);
-  CHECK(parse_kd_slab_search("scan") == KdSlabSearch::Scan);
-  CHECK(parse_kd_slab_search("summed") == KdSlabSearch::Summed);
-  CHECK(std::string(kd_slab_search_name(KdSlabSearch::Scan)) == "scan");
-  CHECK(std::string(kd_slab_search_name(KdSlabSearch::Summed)) == "summed");
-  CHECK_THROWS_AS(parse_kd_slab_search("sum"), Error);
+  CHECK(parse_slab_search("scan") == SlabSearch::Scan);
+  CHECK(parse_slab_search("summed") == SlabSearch::Summed);
+  CHECK(std::string(slab_search_name(SlabSearch::Scan)) == "scan");
+  CHECK(std::string(slab_search_name(SlabSearch::Summed)) == "summed");
+  CHECK_THROWS_AS(parse_slab_search("sum"), Error);
 }
 
 TEST_CASE("kd-tree split rules on hand-worked 2-D-like boxes (figs 4.2, 4.3)", "[kdtree]") {
@@ -661,20 +662,20 @@ TEST_CASE("kd-tree from an EmptinessGrid, max depth 24", "[kdtree]") {
   const auto h = grid.read_back();
   const Occupancy o{grid.cells(), h.occupied};
   REQUIRE(h.summed == kd_summed_table(o.occ, o.cells));
-  for (KdSlabSearch search : {KdSlabSearch::Scan, KdSlabSearch::Summed}) {
+  for (SlabSearch search : {SlabSearch::Scan, SlabSearch::Summed}) {
     KdTree tree(device());
     tree.build(grid, 24, search);
     CHECK(tree.max_depth() == 24);
-    CHECK(tree.size_bytes(KdLayout::Box8) == uint64_t(tvray_kd_slot_count(24)) * 8);
-    CHECK(tree.size_bytes(KdLayout::Compact2) == uint64_t(tvray_kd_slot_count(24)) * 2);
-    const auto box8 = tree.read_back_box8();
+    CHECK(tree.size_bytes(NodeLayout::Box8) == uint64_t(tvray_kd_slot_count(24)) * 8);
+    CHECK(tree.size_bytes(NodeLayout::Compact2) == uint64_t(tvray_kd_slot_count(24)) * 2);
+    const auto box8 = kd_read_back_box8(tree);
     CHECK(same_bytes(box8, build_kdtree_host(o.occ, o.cells, 24, search)));
-    const auto compact2 = tree.read_back_compact2();
+    const auto compact2 = kd_read_back_compact2(tree);
     size_t bad = 0;
     for (size_t i = 0; i < box8.size(); ++i)
       bad += compact2[i].split_dim != box8[i].split_dim || compact2[i].split_plane != box8[i].split_plane;
     CHECK(bad == 0);
-    if (search == KdSlabSearch::Summed) check_tree(box8, o, 24);
+    if (search == SlabSearch::Summed) check_tree(box8, o, 24);
   }
 }
 
@@ -688,20 +689,20 @@ TEST_CASE("kd-tree layouts, launch records and bad input", "[kdtree]") {
   auto launches = [&](const std::string& name) { return times.count(name) ? times.at(name).second : 0; };
   const int before0 = launches("construct_depth[0]"), before1 = launches("construct_depth[1]");
   KdTree tree(device());
-  tree.build(cl::Buffer(), u.summed, o.cells, 10, KdSlabSearch::Summed, KdLayouts::Box8);
+  tree.build(cl::Buffer(), u.summed, o.cells, 10, SlabSearch::Summed, KdLayouts::Box8);
   CHECK(launches("construct_depth[0]") == before0 + 1);
   CHECK(launches("construct_depth[1]") == before1 + 1);
   CHECK(tree.times().live.at(0) == 1);
   CHECK(tree.times().total_ms() > 0);
-  CHECK(tree.has(KdLayout::Box8));
-  CHECK_FALSE(tree.has(KdLayout::Compact2));
-  CHECK(same_bytes(tree.read_back_box8(), want));
-  CHECK_THROWS_AS(tree.read_back_compact2(), Error);
+  CHECK(tree.has(NodeLayout::Box8));
+  CHECK_FALSE(tree.has(NodeLayout::Compact2));
+  CHECK(same_bytes(kd_read_back_box8(tree), want));
+  CHECK_THROWS_AS(kd_read_back_compact2(tree), Error);
 
   // Compact2 only, with only the occupancy (scan); then both again, reusing the buffers.
-  tree.build(u.occupied, cl::Buffer(), o.cells, 10, KdSlabSearch::Scan, KdLayouts::Compact2);
-  CHECK_THROWS_AS(tree.read_back_box8(), Error);
-  const auto c2 = tree.read_back_compact2();
+  tree.build(u.occupied, cl::Buffer(), o.cells, 10, SlabSearch::Scan, KdLayouts::Compact2);
+  CHECK_THROWS_AS(kd_read_back_box8(tree), Error);
+  const auto c2 = kd_read_back_compact2(tree);
   REQUIRE(c2.size() == want.size());
   size_t bad = 0;
   for (size_t i = 0; i < c2.size(); ++i)
@@ -710,18 +711,18 @@ TEST_CASE("kd-tree layouts, launch records and bad input", "[kdtree]") {
   // A second build over a different grid in the same object leaves no stale slots.
   const Occupancy other = random_occupancy({20, 9, 13}, 0.6, 1, rng);
   const Uploaded u2 = upload(other);
-  tree.build(u2.occupied, u2.summed, other.cells, 10, KdSlabSearch::Summed);
-  CHECK(same_bytes(tree.read_back_box8(), build_kdtree_host(other.occ, other.cells, 10)));
+  tree.build(u2.occupied, u2.summed, other.cells, 10, SlabSearch::Summed);
+  CHECK(same_bytes(kd_read_back_box8(tree), build_kdtree_host(other.occ, other.cells, 10)));
 
   KdTree fresh(device());
-  CHECK_THROWS_AS(fresh.read_back_box8(), Error);
-  CHECK_THROWS_AS(fresh.read_back_compact2(), Error);
-  CHECK_THROWS_AS(fresh.build(u.occupied, u.summed, o.cells, 28, KdSlabSearch::Summed), Error);
-  CHECK_THROWS_AS(fresh.build(u.occupied, u.summed, o.cells, -1, KdSlabSearch::Summed), Error);
-  CHECK_THROWS_AS(fresh.build(u.occupied, u.summed, Dims{257, 1, 1}, 10, KdSlabSearch::Summed), Error);
-  CHECK_THROWS_AS(fresh.build(u.occupied, u.summed, Dims{0, 4, 4}, 10, KdSlabSearch::Summed), Error);
-  CHECK_THROWS_AS(fresh.build(u.occupied, cl::Buffer(), o.cells, 10, KdSlabSearch::Summed), Error);
-  CHECK_THROWS_AS(fresh.build(cl::Buffer(), u.summed, o.cells, 10, KdSlabSearch::Scan), Error);
+  CHECK_THROWS_AS(kd_read_back_box8(fresh), Error);
+  CHECK_THROWS_AS(kd_read_back_compact2(fresh), Error);
+  CHECK_THROWS_AS(fresh.build(u.occupied, u.summed, o.cells, 28, SlabSearch::Summed), Error);
+  CHECK_THROWS_AS(fresh.build(u.occupied, u.summed, o.cells, -1, SlabSearch::Summed), Error);
+  CHECK_THROWS_AS(fresh.build(u.occupied, u.summed, Dims{257, 1, 1}, 10, SlabSearch::Summed), Error);
+  CHECK_THROWS_AS(fresh.build(u.occupied, u.summed, Dims{0, 4, 4}, 10, SlabSearch::Summed), Error);
+  CHECK_THROWS_AS(fresh.build(u.occupied, cl::Buffer(), o.cells, 10, SlabSearch::Summed), Error);
+  CHECK_THROWS_AS(fresh.build(cl::Buffer(), u.summed, o.cells, 10, SlabSearch::Scan), Error);
   CHECK_THROWS_AS(build_kdtree_host(o.occ, o.cells, 28), Error);
   CHECK_THROWS_AS(build_kdtree_host(o.occ, Dims{20, 9, 12}, 10), Error);
   CHECK_THROWS_AS(build_kdtree_host(std::vector<uint8_t>(300, 1), Dims{300, 1, 1}, 10), Error);
@@ -748,10 +749,10 @@ TEST_CASE("kd-tree of 128^3 cells at max depth 24 equals the host's, both search
   const Occupancy o = random_occupancy(d, 0.4, 4, rng);
   const Uploaded u = upload(o);
   const auto want = build_kdtree_host(o.occ, o.cells, 24);
-  for (KdSlabSearch search : {KdSlabSearch::Scan, KdSlabSearch::Summed}) {
+  for (SlabSearch search : {SlabSearch::Scan, SlabSearch::Summed}) {
     KdTree tree(device());
     tree.build(u.occupied, u.summed, d, 24, search);
-    INFO(kd_slab_search_name(search) << " search");
-    CHECK(same_bytes(tree.read_back_box8(), want));
+    INFO(slab_search_name(search) << " search");
+    CHECK(same_bytes(kd_read_back_box8(tree), want));
   }
 }

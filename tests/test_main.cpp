@@ -5,7 +5,7 @@
 
 #include <cstdio>
 
-#include "tvray/opencl.hpp"
+#include "tvray/device/opencl.hpp"
 
 int main(int argc, char** argv) {
   Catch::Session session;

@@ -9,13 +9,13 @@
 #include <random>
 #include <string>
 
+#include "device_test_util.hpp"
 #include "kernels/octree.h"
 #include "occupancy_test_util.hpp"
 #include "render_test_util.hpp"
-#include "tvray/emptiness_grid.hpp"
-#include "tvray/error.hpp"
-#include "tvray/octree.hpp"
-#include "device_test_util.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/skip/emptiness_grid.hpp"
+#include "tvray/skip/octree.hpp"
 
 using namespace tvray;
 using test::Occupancy;

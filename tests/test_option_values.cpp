@@ -1,11 +1,11 @@
-// The option values the CLI parses itself (host/cli/option_values.cpp): --size,
+// The option values the CLI parses itself (host/cli/options/option_values.cpp): --size,
 // --sizes and the comma lists. --time, --dims and --type are in test_volume_io.
 #include <catch2/catch.hpp>
 #include <string>
 #include <utility>
 
-#include "host/cli/option_values.hpp"
-#include "tvray/error.hpp"
+#include "host/cli/options/option_values.hpp"
+#include "tvray/base/error.hpp"
 
 using namespace tvray;
 using Catch::Contains;

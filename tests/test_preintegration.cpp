@@ -9,7 +9,7 @@
 //    double reference, pre-integrated segments at 4x the step beat point
 //    samples at the default step;
 //  - every skipping structure renders bitwise the naive image with
-//    pre-integration (test_ess's scenes, the classification's edges included);
+//    pre-integration (test_skip's scenes, the classification's edges included);
 //  - errors: with adaptive sampling, bad configuration values.
 #include <catch2/catch.hpp>
 
@@ -22,13 +22,13 @@
 #include <vector>
 
 #include "device_test_util.hpp"
-#include "ess_bitwise.hpp"
 #include "render_test_util.hpp"
-#include "tvray/error.hpp"
-#include "tvray/ess.hpp"
-#include "tvray/image_metrics.hpp"
-#include "tvray/preintegration.hpp"
-#include "tvray/quality.hpp"
+#include "skip_bitwise.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/render/preintegration.hpp"
+#include "tvray/skip/skipping.hpp"
+#include "tvray/tools/image_metrics.hpp"
+#include "tvray/tools/quality.hpp"
 
 using namespace tvray;
 using namespace tvray::test;
@@ -238,10 +238,10 @@ TEST_CASE("a TF spike narrower than a step: pre-integration at 4x the step beats
 }
 
 TEST_CASE("every skipping structure renders bitwise the naive image with pre-integration",
-          "[preint][ess][exact]") {
+          "[preint][skip][exact]") {
   // A segment that no interval composites lies wholly in empty cells, whose
   // values the TF maps to opacity 0 through every table entry the lookup
-  // weights: test_ess's scenes, made to hit the classification's edges too.
+  // weights: test_skip's scenes, made to hit the classification's edges too.
   // At the default step (0.2 voxels) the samples beside an interval's ends
   // lie within the empty neighbour's half-voxel apron, so the segments that
   // leave and enter intervals blend 0 anyway; at 8x the step (1.6 voxels)
@@ -252,7 +252,7 @@ TEST_CASE("every skipping structure renders bitwise the naive image with pre-int
 }
 
 TEST_CASE("segments that enter and leave an interval: a step one voxel inside a non-empty cell",
-          "[preint][ess][exact]") {
+          "[preint][skip][exact]") {
   // Cells of 4 voxels; voxels 9..14 along x are 255, the rest 0; opacity
   // 0.02 above half the range (so that rays come out of the slab). Cell 1 (voxels 4..7, apron 3..8) is empty, cell 2
   // (8..11) is not, yet its samples within half a voxel of x = 8 read only
@@ -270,8 +270,8 @@ TEST_CASE("segments that enter and leave an interval: a step one voxel inside a 
   const TransferFunction tf = table_tf(TransferFunction::kTableSize, [](int i) -> std::array<float, 4> {
     return {0.9f, 0.5f, 0.2f, i >= TransferFunction::kTableSize / 2 ? 0.02f : 0.0f};  // rays leave the slab
   });
-  std::vector<EssConfig> configs;
-  for (const EssConfig& cfg : all_configs({24, 3}))
+  std::vector<SkipConfig> configs;
+  for (const SkipConfig& cfg : all_configs({24, 3}))
     if (cfg.structure != Structure::Naive && !(cfg.structure == Structure::KdTree && cfg.slab_search == SlabSearch::Scan))
       configs.push_back(cfg);
   std::mt19937 rng(99);
@@ -287,16 +287,16 @@ TEST_CASE("segments that enter and leave an interval: a step one voxel inside a 
     Renderer r(device(), SamplerKind::Buffer);
     r.upload(vol);
     r.set_transfer_function(tf);
-    EmptySpaceSkipping ess(device(), 4);
-    ess.build_grid(vol);
-    ess.classify(tf, st, r.sampler());
-    const auto occ = ess.grid().read_back().occupied;
+    EmptySpaceSkipping structures(device(), 4);
+    structures.build_grid(vol);
+    structures.classify(tf, st, r.sampler());
+    const auto occ = structures.grid().read_back().occupied;
     REQUIRE(occ[1] == 0);  // cell (1, 0, 0) is empty, (2, 0, 0) is not
     REQUIRE(occ[2] == 1);
     std::vector<SkipView> views(configs.size());
     for (size_t k = 0; k < configs.size(); ++k) {
-      ess.prepare(configs[k]);
-      REQUIRE(ess.view(configs[k], views[k]));
+      structures.prepare(configs[k]);
+      REQUIRE(structures.view(configs[k], views[k]));
     }
     for (size_t c = 0; c < cams.size(); ++c) {
       const Image naive = r.render(cams[c], st);

@@ -3,8 +3,8 @@
 #include <catch2/catch.hpp>
 #include <string>
 
-#include "tvray/error.hpp"
-#include "tvray/printable_text.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/base/printable_text.hpp"
 
 using tvray::printable_text;
 

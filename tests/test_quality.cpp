@@ -11,9 +11,9 @@
 
 #include "device_test_util.hpp"
 #include "render_test_util.hpp"
-#include "tvray/error.hpp"
-#include "tvray/image_metrics.hpp"
-#include "tvray/quality.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/tools/image_metrics.hpp"
+#include "tvray/tools/quality.hpp"
 
 using namespace tvray;
 

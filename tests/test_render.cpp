@@ -7,9 +7,10 @@
 #include <random>
 
 #include "device_test_util.hpp"
-#include "host/core/render_math.hpp"
+#include "host/base/kernel_math.hpp"
+#include "kernels/tvray_skip_params.h"
 #include "render_test_util.hpp"
-#include "tvray/error.hpp"
+#include "tvray/base/error.hpp"
 
 using namespace tvray;
 using namespace tvray::test;
@@ -74,11 +75,11 @@ TEST_CASE("shared structs have the same layout on host and device", "[layout]") 
   cl_int err = CL_SUCCESS;
   cl::Kernel k(device().program("layout_probe.cl"), "layout_probe", &err);
   REQUIRE(err == CL_SUCCESS);
-  cl::Buffer out(device().context(), CL_MEM_WRITE_ONLY, 16 * sizeof(cl_uint));
+  cl::Buffer out(device().context(), CL_MEM_WRITE_ONLY, 17 * sizeof(cl_uint));
   k.setArg(0, out);
   REQUIRE(device().queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(1)) == CL_SUCCESS);
-  std::vector<cl_uint> got(16);
-  REQUIRE(device().queue().enqueueReadBuffer(out, CL_TRUE, 0, 16 * sizeof(cl_uint), got.data()) == CL_SUCCESS);
+  std::vector<cl_uint> got(17);
+  REQUIRE(device().queue().enqueueReadBuffer(out, CL_TRUE, 0, 17 * sizeof(cl_uint), got.data()) == CL_SUCCESS);
   CHECK(got[0] == sizeof(tvray_render_params));
   CHECK(got[1] == offsetof(tvray_render_params, eye));
   CHECK(got[2] == offsetof(tvray_render_params, forward));
@@ -94,6 +95,10 @@ TEST_CASE("shared structs have the same layout on host and device", "[layout]") 
   CHECK(got[12] == offsetof(tvray_render_params, ambient));
   CHECK(got[13] == offsetof(tvray_render_params, specular_power));
   CHECK(sizeof(tvray_render_params) == 192);
+  CHECK(got[14] == sizeof(tvray_skip_params));
+  CHECK(got[15] == offsetof(tvray_skip_params, cells));
+  CHECK(got[16] == offsetof(tvray_skip_params, mixed_dda));
+  CHECK(sizeof(tvray_skip_params) == 32);
 }
 
 TEST_CASE("ray-box test is IEEE-robust for zero directions and origins on slab planes", "[math][hard]") {

@@ -21,8 +21,8 @@
 #include "device_test_util.hpp"
 #include "hard_cameras.hpp"
 #include "render_test_util.hpp"
-#include "tvray/error.hpp"
-#include "tvray/ess.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/skip/skipping.hpp"
 
 using namespace tvray;
 using namespace tvray::test;
@@ -190,7 +190,7 @@ TEST_CASE("a ramp seen head-on and at an angle is lit in closed form", "[shading
   }
 }
 
-TEST_CASE("every skipping structure renders bitwise the naive image with shading on", "[shading][ess][exact]") {
+TEST_CASE("every skipping structure renders bitwise the naive image with shading on", "[shading][skip][exact]") {
   // Lighting reads +-1 voxel beyond a sample but only for samples that show,
   // which every structure composites; emptiness depends on opacity only.
   struct Scene {
@@ -207,8 +207,8 @@ TEST_CASE("every skipping structure renders bitwise the naive image with shading
   TransferFunction tf = with_material(ramp_tf(0.6f), kLit);
   for (int i = 0; i < TransferFunction::kTableSize; ++i)
     if (i < 0.3 * (TransferFunction::kTableSize - 1)) tf.table[size_t(i)][3] = 0.0f;
-  std::vector<EssConfig> configs;
-  for (const EssConfig& cfg : all_configs({24, 3}))
+  std::vector<SkipConfig> configs;
+  for (const SkipConfig& cfg : all_configs({24, 3}))
     if (cfg.structure != Structure::Naive && !(cfg.structure == Structure::KdTree && cfg.slab_search == SlabSearch::Scan))
       configs.push_back(cfg);
   std::vector<SamplerKind> samplers = {SamplerKind::Buffer};
@@ -223,13 +223,13 @@ TEST_CASE("every skipping structure renders bitwise the naive image with shading
       Renderer r(device(), sampler);
       r.upload(sc.volume);
       r.set_transfer_function(tf);
-      EmptySpaceSkipping ess(device(), 4);
-      ess.build_grid(sc.volume);
-      ess.classify(tf, st, r.sampler());
+      EmptySpaceSkipping structures(device(), 4);
+      structures.build_grid(sc.volume);
+      structures.classify(tf, st, r.sampler());
       std::vector<SkipView> views(configs.size());
       for (size_t k = 0; k < configs.size(); ++k) {
-        ess.prepare(configs[k]);
-        REQUIRE(ess.view(configs[k], views[k]));
+        structures.prepare(configs[k]);
+        REQUIRE(structures.view(configs[k], views[k]));
       }
       for (size_t c = 0; c < cams.size(); ++c) {
         FrameStats naive_stats;

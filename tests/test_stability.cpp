@@ -15,8 +15,8 @@
 #include <limits>
 
 #include "device_test_util.hpp"
-#include "host/core/render_math.hpp"
-#include "host/core/render_setup.hpp"
+#include "host/base/kernel_math.hpp"
+#include "host/render/render_setup.hpp"
 #include "render_test_util.hpp"
 
 using namespace tvray;

@@ -7,8 +7,8 @@
 #include <numeric>
 #include <random>
 
-#include "tvray/error.hpp"
-#include "tvray/step_split.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/tools/step_split.hpp"
 
 using namespace tvray;
 

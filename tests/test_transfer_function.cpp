@@ -13,9 +13,9 @@
 #include <string>
 #include <vector>
 
-#include "host/core/render_math.hpp"
-#include "tvray/error.hpp"
-#include "tvray/transfer_function.hpp"
+#include "host/base/kernel_math.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/base/transfer_function.hpp"
 
 using tvray::TransferFunction;
 

@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "tvray/error.hpp"
-#include "tvray/volume.hpp"
 #include "file_test_util.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/volume/volume.hpp"
 
 using namespace tvray;
 using Catch::Contains;

@@ -1,14 +1,16 @@
-// `tvray generate`: the generated data sets of include/tvray/generate.hpp,
+// `tvray generate`: the generated data sets of include/tvray/tools/generate.hpp,
 // written step by step as raw + JSON sidecar.
 #include <chrono>
 #include <cstdio>
 #include <memory>
 #include <string>
 
-#include "host/cli/commands.hpp"
-#include "tvray/error.hpp"
-#include "tvray/generate.hpp"
-#include "tvray/image_io.hpp"
+#include "host/cli/command.hpp"
+#include "host/cli/options/device_options.hpp"
+#include "host/cli/options/option_values.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/io/image_io.hpp"
+#include "tvray/tools/generate.hpp"
 
 namespace tvray {
 
@@ -25,19 +27,30 @@ std::string dataset_help() {
   return s;
 }
 
-}  // namespace
+class GenerateCommand : public Command {
+ public:
+  explicit GenerateCommand(CLI::App& app);
+  int run() override;
 
-GenerateCommand::GenerateCommand(CLI::App& app) {
-  cmd_ = app.add_subcommand("generate", "Write a generated time series (raw + JSON sidecar)");
-  cmd_->add_option("name", name_, dataset_help());
-  cmd_->add_option("--dims", dims_, "Dims X,Y,Z (default: the data set's)");
-  cmd_->add_option("--steps", steps_, "Time steps (default: the data set's)");
-  cmd_->add_option("--seed", seed_, "Random seed (same seed and device, same bytes)")->capture_default_str();
-  cmd_->add_option("--time", time_, "Write only steps FIRST:LAST[:STRIDE] of the series (needs a per-step --out pattern)");
-  cmd_->add_option("--out", out_, "One .raw file for all steps, or a pattern (step_%03d.raw, step_###.raw) for one per step");
-  device_.add(cmd_, false);
-  cmd_->add_flag("--list", list_, "List the data sets and exit");
-  cmd_->footer(
+ private:
+  std::string time_, name_, dims_, out_;
+  DeviceOptions device_;
+  int steps_ = 0;  // 0: the data set's default
+  uint32_t seed_ = 1;
+  bool list_ = false;
+};
+
+GenerateCommand::GenerateCommand(CLI::App& app)
+    : Command(app.add_subcommand("generate", "Write a generated time series (raw + JSON sidecar)")) {
+  app_->add_option("name", name_, dataset_help());
+  app_->add_option("--dims", dims_, "Dims X,Y,Z (default: the data set's)");
+  app_->add_option("--steps", steps_, "Time steps (default: the data set's)");
+  app_->add_option("--seed", seed_, "Random seed (same seed and device, same bytes)")->capture_default_str();
+  app_->add_option("--time", time_, "Write only steps FIRST:LAST[:STRIDE] of the series (needs a per-step --out pattern)");
+  app_->add_option("--out", out_, "One .raw file for all steps, or a pattern (step_%03d.raw, step_###.raw) for one per step");
+  device_.add(app_, false);
+  app_->add_flag("--list", list_, "List the data sets and exit");
+  app_->footer(
       "Sidecars name the data set's transfer function (\"transfer_function\") and the generator settings.\n"
       "Examples:\n"
       "  tvray generate blobs --dims 96,96,96 --steps 8 --out data/generated/blobs_96x96x96x8_uint8.raw\n"
@@ -53,7 +66,7 @@ int GenerateCommand::run() {
   if (name_.empty()) throw Error("generate: give a data set name (--list lists them)");
   if (out_.empty()) throw Error("generate: --out is required");
   const GeneratedDataset& ds = find_generated_dataset(name_);
-  if (steps_ < 0 || (cmd_->count("--steps") && steps_ < 1)) throw Error("generate: --steps must be >= 1");
+  if (steps_ < 0 || (app_->count("--steps") && steps_ < 1)) throw Error("generate: --steps must be >= 1");
   GenerateParams p;
   p.name = ds.name;
   if (!dims_.empty()) p.dims = parse_dims(dims_, "--dims");
@@ -98,5 +111,9 @@ int GenerateCommand::run() {
                to_string(gp.dims).c_str(), gp.steps, voxel_type_name(ds.type), ds.transfer_function.c_str(), total);
   return 0;
 }
+
+}  // namespace
+
+std::unique_ptr<Command> make_generate_command(CLI::App& app) { return std::make_unique<GenerateCommand>(app); }
 
 }  // namespace tvray

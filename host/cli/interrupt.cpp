@@ -4,7 +4,7 @@
 // the run ends with status 128 + signal. The core installs no handler.
 #include <csignal>
 
-#include "host/cli/commands.hpp"
+#include "host/cli/interrupt.hpp"
 
 namespace tvray {
 namespace {

@@ -3,14 +3,31 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 
-#include "host/cli/commands.hpp"
-#include "tvray/error.hpp"
-#include "tvray/quality.hpp"
+#include "host/cli/bench/bench_runs.hpp"
+#include "host/cli/command.hpp"
+#include "host/cli/options/device_options.hpp"
+#include "host/cli/json_output.hpp"
+#include "host/cli/options/option_values.hpp"
+#include "host/cli/options/series_options.hpp"
+#include "tvray/io/image_io.hpp"
+#include "tvray/tools/quality.hpp"
+
+namespace fs = std::filesystem;
 
 namespace tvray {
+namespace {
 
 using nlohmann::json;
+
+// The options beyond the series, transfer function and sampling ones.
+struct QualityOptions {
+  DeviceOptions device;
+  std::string input, configs = "default", sizes = "256x256", cameras_file, sampler = "auto", images_dir, json_path;
+  int orbit = 1, repeat = 3, reference_factor = 4, cell_size = 8;
+  void add(CLI::App* cmd);
+};
 
 void QualityOptions::add(CLI::App* cmd) {
   cmd->add_option("--configs", configs,
@@ -50,12 +67,11 @@ json run_quality(const QualityOptions& o, const VolumeSeries& series, const Tran
   spec.height = sizes[0].second;
   spec.cameras = bench_cameras(o.cameras_file, o.orbit, fit_distance);
   for (int i = 0; i < series.step_count(); ++i) spec.steps.push_back(i);
-  spec.sampler = parse_sampler(o.sampler);
+  spec.sampler = parse_sampler(o.sampler, "--sampler");
   spec.repeat = o.repeat;
   spec.reference_factor = o.reference_factor;
   spec.cell_size = o.cell_size;
   if (!o.json_path.empty()) ensure_output_folder(o.json_path);
-  namespace fs = std::filesystem;
   if (!o.images_dir.empty()) ensure_output_folder((fs::path(o.images_dir) / "x").string());
   ClContext cl = o.device.context();
 
@@ -101,5 +117,49 @@ json run_quality(const QualityOptions& o, const VolumeSeries& series, const Tran
   if (!images.empty()) doc["images"] = images;
   return doc;
 }
+
+class QualityCommand : public Command {
+ public:
+  explicit QualityCommand(CLI::App& app)
+      : Command(app.add_subcommand(
+            "quality", "Speed against error: configurations beside the double-precision reference (PSNR, SSIM, max error)")) {
+    CLI::App* quality = app_;
+    series_.add(quality);
+    quality->add_option("--tf", tf_, "Transfer function (default: the sidecar's suggestion, else grayscale)");
+    quality->add_option("--range", range_, "Value range the TF spans: auto (all steps) or LO:HI")->capture_default_str();
+    add_sampling_options(quality, settings_);
+    add_transfer_options(quality, settings_);
+    quality_.add(quality);
+    quality->footer(
+        "Example:\n"
+        "  tvray quality data/generated/supernova_256x256x256x1_float32.raw --sizes 512x512 \\\n"
+        "      --configs default,step=2,step=4,sampler=image,structure=naive,ert=0.99,precision=8 \\\n"
+        "      --json out/quality.json --images out/quality\n"
+        "  python3 scripts/plot_quality.py out/quality.json --out out/quality-plots\n"
+        "A configuration is 'default' or the settings that differ from it, key=value joined by '+'. The reference\n"
+        "is the double-precision host renderer without early termination at a step several times finer.");
+  }
+
+  int run() override {
+    VolumeSeries series = VolumeSeries::open(series_.spec());
+    const TransferFunction tf = TransferFunction::load(default_tf(tf_, series));
+    RenderSettings base = settings_;
+    base.range = range_ == "auto" ? series.scan_range() : parse_range(range_);
+    quality_.input = series_.input;
+    const json doc = run_quality(quality_, series, tf, base, fit_distance(series, 30.0));
+    if (!quality_.json_path.empty()) write_json_atomically(doc, quality_.json_path);
+    return 0;
+  }
+
+ private:
+  SeriesOptions series_;
+  QualityOptions quality_;
+  std::string tf_, range_ = "auto";
+  RenderSettings settings_;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> make_quality_command(CLI::App& app) { return std::make_unique<QualityCommand>(app); }
 
 }  // namespace tvray

@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
-#include "tvray/error.hpp"
+#include "tvray/base/error.hpp"
 
 namespace tvray {
 

@@ -11,11 +11,11 @@
 #include <string>
 #include <vector>
 
-#include "tvray/ess.hpp"
-#include "tvray/opencl.hpp"
-#include "tvray/renderer.hpp"
-#include "tvray/transfer_function.hpp"
-#include "tvray/volume.hpp"
+#include "tvray/base/transfer_function.hpp"
+#include "tvray/device/opencl.hpp"
+#include "tvray/render/renderer.hpp"
+#include "tvray/skip/skipping.hpp"
+#include "tvray/volume/volume.hpp"
 
 namespace tvray {
 
@@ -34,7 +34,7 @@ struct StepTimes {
 struct PipelineOptions {
   SamplerKind sampler = SamplerKind::Auto;
   VolumeLayout layout = VolumeLayout::Auto;
-  EssConfig structure;   // naive: no structure (and no grid unless `grid`)
+  SkipConfig structure;   // naive: no structure (and no grid unless `grid`)
   bool auto_structure = false;  // replace `structure` by auto_config() for this device and series
   int cell_size = 8;
   bool grid = false;     // build and classify the emptiness grid even for naive (`tvray info`)
@@ -72,7 +72,7 @@ class StepPipeline {
   const StepTimes& finish_step();
   const StepTimes& times() const;
 
-  const EssConfig& structure() const;  // normalized
+  const SkipConfig& structure() const;  // normalized
   const BuildReport& build_report() const;  // the current step's grid and structure phases
   Renderer& renderer();
   EmptySpaceSkipping* skipping();  // nullptr without a grid

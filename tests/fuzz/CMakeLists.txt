@@ -7,17 +7,17 @@ endif()
 set(TVRAY_FUZZ_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
 
 add_library(tvray_fuzz_parsers STATIC
-  ${CMAKE_SOURCE_DIR}/host/core/printable_text.cpp
-  ${CMAKE_SOURCE_DIR}/host/core/volume.cpp
-  ${CMAKE_SOURCE_DIR}/host/core/volume_format.cpp
-  ${CMAKE_SOURCE_DIR}/host/core/volume_raw.cpp
-  ${CMAKE_SOURCE_DIR}/host/core/volume_sidecar.cpp
-  ${CMAKE_SOURCE_DIR}/host/core/volume_nrrd.cpp
-  ${CMAKE_SOURCE_DIR}/host/core/volume_nifti.cpp
-  ${CMAKE_SOURCE_DIR}/host/core/raw_series_writer.cpp
-  ${CMAKE_SOURCE_DIR}/host/core/transfer_function.cpp
-  ${CMAKE_SOURCE_DIR}/host/core/camera.cpp
-  ${CMAKE_SOURCE_DIR}/host/cli/option_values.cpp)
+  ${CMAKE_SOURCE_DIR}/host/base/printable_text.cpp
+  ${CMAKE_SOURCE_DIR}/host/volume/volume.cpp
+  ${CMAKE_SOURCE_DIR}/host/volume/format.cpp
+  ${CMAKE_SOURCE_DIR}/host/volume/raw.cpp
+  ${CMAKE_SOURCE_DIR}/host/volume/sidecar.cpp
+  ${CMAKE_SOURCE_DIR}/host/volume/nrrd.cpp
+  ${CMAKE_SOURCE_DIR}/host/volume/nifti.cpp
+  ${CMAKE_SOURCE_DIR}/host/volume/raw_series_writer.cpp
+  ${CMAKE_SOURCE_DIR}/host/base/transfer_function.cpp
+  ${CMAKE_SOURCE_DIR}/host/render/camera.cpp
+  ${CMAKE_SOURCE_DIR}/host/cli/options/option_values.cpp)
 target_include_directories(tvray_fuzz_parsers PUBLIC ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR})
 target_compile_options(tvray_fuzz_parsers PUBLIC ${TVRAY_FUZZ_FLAGS} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_options(tvray_fuzz_parsers PUBLIC -fsanitize=address,undefined)

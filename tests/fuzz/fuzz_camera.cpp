@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "tests/fuzz/fuzz_util.hpp"
-#include "tvray/camera.hpp"
+#include "tvray/render/camera.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace tvray::fuzz;

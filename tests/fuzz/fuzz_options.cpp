@@ -2,9 +2,9 @@
 // --type. Accepted values must be what the options promise.
 #include <climits>
 
-#include "host/cli/option_values.hpp"
+#include "host/cli/options/option_values.hpp"
 #include "tests/fuzz/fuzz_util.hpp"
-#include "tvray/volume.hpp"
+#include "tvray/volume/volume.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace tvray::fuzz;

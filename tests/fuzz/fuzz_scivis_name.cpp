@@ -1,7 +1,7 @@
 // Open SciVis file names (NAME_XxYxZ[xT]_TYPE.raw): the input is the path.
 #include <climits>
 
-#include "host/core/volume_format.hpp"
+#include "host/volume/format.hpp"
 #include "tests/fuzz/fuzz_util.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

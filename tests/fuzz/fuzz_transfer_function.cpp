@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "tests/fuzz/fuzz_util.hpp"
-#include "tvray/transfer_function.hpp"
+#include "tvray/base/transfer_function.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace tvray::fuzz;

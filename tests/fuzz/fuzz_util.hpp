@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "tvray/error.hpp"
-#include "tvray/printable_text.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/base/printable_text.hpp"
 
 namespace tvray::fuzz {
 

@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "tests/fuzz/fuzz_util.hpp"
-#include "tvray/volume.hpp"
+#include "tvray/volume/volume.hpp"
 
 namespace tvray::fuzz {
 

@@ -1,0 +1,291 @@
+// `tvray render INPUT`: one image per time step, through the step pipeline,
+// with resume, stats records, Ctrl-C and MPI ranks.
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <tuple>
+
+#include "host/cli/command.hpp"
+#include "host/cli/options/device_options.hpp"
+#include "host/cli/interrupt.hpp"
+#include "host/cli/options/option_values.hpp"
+#include "host/cli/progress.hpp"
+#include "host/cli/render_frames.hpp"
+#include "host/cli/options/series_options.hpp"
+#include "host/cli/options/skip_options.hpp"
+#include "host/cli/stats_log.hpp"
+#include "host/ranks/rank_launch.hpp"
+#include "tvray/io/image_io.hpp"
+#include "tvray/tools/quality.hpp"
+
+namespace fs = std::filesystem;
+
+namespace tvray {
+namespace {
+
+struct RenderOptions {
+  SeriesOptions series;
+  DeviceOptions device;
+  std::string sampler = "auto", layout = "auto", range = "auto", tf, size = "512x512";
+  std::string camera_file, eye, target, up, out, stats, background = "0,0,0";
+  double azimuth = 30, elevation = 20, distance = 0, fov = 30, orbit_step = 0;
+  bool ortho = false, force = false, no_progress = false;
+  std::string quality = "default";
+  double quality_target = 50;
+  RenderSettings settings;
+  SkipOptions skip;
+  int ranks = 1;                  // --ranks: start mpirun with this many ranks
+  std::vector<std::string> args;  // the command line, for --ranks to pass on
+};
+
+Camera make_camera(const RenderOptions& o, const VolumeSeries& series) {
+  if (!o.camera_file.empty()) return Camera::from_json_file(o.camera_file);
+  Camera cam;
+  if (!o.eye.empty()) {
+    cam.eye = parse_vec3(o.eye, "--eye");
+    if (!o.target.empty()) cam.target = parse_vec3(o.target, "--target");
+    if (!o.up.empty()) cam.up = parse_vec3(o.up, "--up");
+    cam.fov_deg = o.fov;
+    cam.orthographic = o.ortho;
+  } else {
+    cam = Camera::orbit(o.azimuth, o.elevation, o.distance > 0 ? o.distance : fit_distance(series, o.fov), o.fov,
+                        o.ortho);
+  }
+  camera_frame(cam, 16, 16);  // validates eye/target/up now, before any work
+  return cam;
+}
+
+// --quality auto: the cheapest candidate within the target on a probe of the
+// first step. Returns the configuration's name.
+std::string choose_render_quality(ClContext& cl, const VolumeSeries& series, const TransferFunction& tf,
+                                  const Camera& camera, RenderOptions& o, PipelineOptions& po) {
+  QualityAutoSpec qa;
+  qa.target_psnr_db = o.quality_target;
+  qa.sampler = po.sampler;
+  const QualityChoice choice = choose_quality(cl, series, tf, o.settings, camera, qa);
+  o.settings = quality_settings(choice.config, o.settings, series.dims());
+  if (choice.config.sampler) po.sampler = *choice.config.sampler;
+  std::fprintf(stderr, "tvray: --quality auto picked '%s': PSNR %.1f dB against the reference on a %dx%d probe of "
+                       "the first step (target %.1f dB%s), %.2f ms there\n",
+               choice.config.name.c_str(), choice.psnr_db, qa.probe_width, qa.probe_height, qa.target_psnr_db,
+               choice.reached ? "" : ", not reached by any candidate: the most accurate taken", choice.render_ms);
+  return choice.config.name;
+}
+
+int run_render(RenderOptions& o) {
+  RankGroup& world = RankGroup::world();
+  if (o.ranks > 1 && !world.distributed()) return run_ranks(o.ranks, without_option(o.args, "--ranks"));
+  const bool root = world.rank() == 0;
+  if (world.distributed()) separate_kernel_caches(world);
+  catch_interrupts();  // from here a Ctrl-C finishes the frame in progress
+  if (o.quality != "default" && o.quality != "auto")
+    throw Error("--quality: expected default or auto, got '" + o.quality + "'");
+  if (world.distributed() && o.quality == "auto")
+    throw Error("--quality auto: not with several ranks (each would probe on its own); run it once with one rank "
+                "and pass the settings it picked");
+  std::tie(o.settings.width, o.settings.height) = parse_image_size(o.size, "--size");
+  float background[3];
+  {
+    auto bg = parse_vec3(o.background, "--background");
+    for (int i = 0; i < 3; ++i) background[i] = float(bg[i]);
+  }
+  VolumeSeries series = VolumeSeries::open(o.series.spec());
+  const TransferFunction tf = TransferFunction::load(default_tf(o.tf, series));
+  const Camera base_camera = make_camera(o, series);
+  const bool is_series = series.step_count() > 1;
+  if (o.out.empty()) o.out = image_format_supported("png") ? "out/frame_####.png" : "out/frame_####.raw";
+  const std::string first_out = check_output(o.out, series, is_series);
+  // Options first, so a bad one leaves nothing behind.
+  PipelineOptions po;
+  po.structure = o.skip.config();
+  po.auto_structure = o.skip.is_auto();
+  po.cell_size = o.skip.cell_size;
+  po.sampler = parse_sampler(o.sampler, "--sampler");
+  po.layout = parse_layout(o.layout, "--layout");
+  if (o.skip.view == "boxes" && !po.auto_structure && po.structure.structure == Structure::Naive)
+    throw Error("--view boxes needs a --structure other than naive");
+  ensure_output_folder(first_out);
+  // A killed run may have left the temporaries of the images it was writing.
+  const std::string out_folder = fs::path(first_out).parent_path().empty() ? "." : fs::path(first_out).parent_path().string();
+  if (root)
+    if (const int stale = remove_stale_temporaries(out_folder))
+      std::fprintf(stderr, "tvray: removed %d temporary file(s) of an interrupted run from %s\n", stale,
+                   out_folder.c_str());
+  o.settings.range = render_range(o.range, series, world);
+
+  // Rank 0 writes the stats file; with several ranks each writes a part of
+  // its own, which rank 0 merges in step order at the end.
+  std::string stats_path = o.stats.empty() ? (fs::path(first_out).parent_path() / "stats.jsonl").string() : o.stats;
+  const std::string part_base = stats_path == "-" ? (fs::path(out_folder) / ".tvray-stats.jsonl").string() : stats_path;
+  std::unique_ptr<StatsLog> main_log;
+  if (root) {
+    main_log = std::make_unique<StatsLog>(stats_path);
+    if (main_log->dropped_bytes() > 0)
+      std::fprintf(stderr, "tvray: removed the unfinished last line (%ld bytes) of an interrupted run from %s\n",
+                   main_log->dropped_bytes(), stats_path.c_str());
+    if (const int merged = merge_rank_parts(part_base, *main_log))
+      std::fprintf(stderr, "tvray: merged %d stats record(s) that the ranks of an interrupted run left into %s\n",
+                   merged, stats_path.c_str());
+  }
+
+  // A rerun resumes where it stopped: steps whose image exists are kept.
+  const RenderPlan plan = plan_render(series, o.out, is_series, o.force, stats_path, world);
+  const std::vector<int>& todo = plan.todo;
+  std::unique_ptr<StatsLog> part_log;
+  if (world.distributed()) part_log = std::make_unique<StatsLog>(rank_part_path(part_base, world.rank()));
+  StatsLog& stats_log = part_log ? *part_log : *main_log;
+  ClContext cl(rank_device(o.device, world), o.device.developer_options());
+  std::string quality_config;
+  if (o.quality == "auto" && !todo.empty()) quality_config = choose_render_quality(cl, series, tf, base_camera, o, po);
+  po.stop_requested = [] { return interrupt_signal() != 0; };
+  StepPipeline pipeline(cl, series, todo, tf, o.settings, po);
+  if (o.skip.view == "boxes" && pipeline.structure().structure == Structure::Naive)
+    throw Error("--view boxes needs a skipping structure (--structure auto chose naive)");
+
+  Progress progress(int(plan.total), !o.no_progress && root);
+  bool warned = false;
+  int rendered = 0, others_rendered = 0;  // this rank's frames, and (rank 0) the other ranks'
+  std::string last_frame;
+  const auto other_frame = [&](int) {
+    ++others_rendered;
+    progress.update(rendered + others_rendered, last_frame);
+  };
+  int current_step = -1;  // the time index a failing rank names: the one next() reads or the one rendered
+  try {
+    for (;;) {
+      current_step = size_t(rendered) < todo.size() ? series.time_index(todo[size_t(rendered)]) : -1;
+      if (!pipeline.next()) break;
+      const int i = pipeline.index();
+      current_step = series.time_index(i);
+      const std::string out = expand_output_pattern(o.out, series.time_index(i), is_series);
+      last_frame = fs::path(out).filename().string();
+      progress.update(rendered + others_rendered, last_frame);
+      const Volume& vol = pipeline.volume();
+      warn_nonfinite(vol, warned);
+      FrameStats st;
+      st.keep_pixel_counts = o.skip.view != "image";
+      const Camera cam = o.orbit_step != 0 ? base_camera.orbited(o.orbit_step * i) : base_camera;
+      Image img = pipeline.render(cam, o.settings, &st);
+      if (o.skip.view != "image") img = debug_view_of(st, img, vol, o.skip.view, o.settings.step);
+      if (rendered == 0 && !pipeline.renderer().fallback().empty())
+        std::fprintf(stderr, "tvray: note: %s\n", pipeline.renderer().fallback().c_str());
+      write_image(img, out, background);
+      const StepTimes& t = pipeline.finish_step();
+      nlohmann::json rec = frame_record(t, st, pipeline, cl, series, out, img, o.settings, tf, po.auto_structure);
+      if (!quality_config.empty()) rec["quality_config"] = quality_config;
+      if (world.distributed()) rec["rank"] = world.rank();
+      stats_log.append(rec.dump());
+      if (st.bound_hits > 0)
+        std::fprintf(stderr, "tvray: warning: step %d: %llu rays hit the per-ray sample bound\n", t.step,
+                     (unsigned long long)st.bound_hits);
+      ++rendered;
+      if (root)
+        world.poll(other_frame);
+      else
+        world.report_frame();
+    }
+  } catch (const std::exception& e) {
+    if (!world.distributed()) throw;
+    // One rank's failure ends the whole job: frames already written are whole.
+    std::fprintf(stderr, "tvray: rank %d: %s%s\n", world.rank(),
+                 current_step >= 0 ? ("step " + std::to_string(current_step) + ": ").c_str() : "",
+                 printable_text(e.what()).c_str());
+    world.abort(1);
+  }
+  const int sig = pipeline.stopped() ? interrupt_signal() : 0;
+  int status = sig ? 128 + sig : 0;
+  if (world.distributed()) {
+    if (!root) {
+      world.report_done(status);
+      return status;
+    }
+    status = std::max(status, world.wait_done(other_frame));
+    part_log.reset();
+    merge_rank_parts(part_base, *main_log);
+  }
+  const int written = rendered + others_rendered;
+  if (status != 0) {
+    progress.finish();
+    std::fprintf(stderr, "tvray: interrupted (%s) after frame %d of %d; rerun to resume\n",
+                 sig == SIGTERM || status == 128 + SIGTERM ? "SIGTERM" : "SIGINT", plan.kept + written,
+                 series.step_count());
+    return status;
+  }
+  progress.update(int(plan.total), "done");
+  progress.finish();
+  std::fprintf(stderr, "tvray: %d image(s) written%s, e.g. %s; stats in %s\n", written,
+               plan.kept ? (", " + std::to_string(plan.kept) + " kept (use --force to redo)").c_str() : "",
+               first_out.c_str(), stats_path.c_str());
+  return 0;
+}
+
+class RenderCommand : public Command {
+ public:
+  RenderCommand(CLI::App& app, const std::vector<std::string>& args)
+      : Command(app.add_subcommand("render", "Render one image per time step")) {
+    RenderOptions& o = o_;
+    CLI::App* render = app_;
+    o.args = args;
+    o.series.add(render);
+    render->add_option("--out", o.out, "Output pattern: #### or %04d is the step (.png, .exr, .raw)");
+    render->add_option("--tf", o.tf,
+                       "Transfer function: preset name or ParaView colormap JSON (default: the sidecar's suggestion, "
+                       "else grayscale)");
+    render->add_option("--range", o.range, "Value range the TF spans: auto (all steps) or LO:HI")
+        ->capture_default_str();
+    render->add_option("--size", o.size, "Image size WxH")->capture_default_str();
+    render->add_option("--camera", o.camera_file, "Camera JSON file (look-at or orbit form)");
+    render->add_option("--azimuth", o.azimuth, "Orbit azimuth in degrees")->capture_default_str();
+    render->add_option("--elevation", o.elevation, "Orbit elevation in degrees")->capture_default_str();
+    render->add_option("--distance", o.distance, "Orbit distance (volume spans [-1,1]; default: fit the whole box)");
+    render->add_option("--fov", o.fov, "Vertical field of view in degrees")->capture_default_str();
+    render->add_flag("--ortho", o.ortho, "Orthographic projection");
+    render->add_option("--eye", o.eye, "Look-at form: eye X,Y,Z (with --target, --up)");
+    render->add_option("--target", o.target, "Look-at target X,Y,Z (default 0,0,0)");
+    render->add_option("--up", o.up, "Look-at up X,Y,Z (default 0,0,1)");
+    render->add_option("--orbit-step", o.orbit_step, "Degrees the camera orbits per time step");
+    add_sampling_options(render, o.settings);
+    add_transfer_options(render, o.settings);
+    render->add_option("--background", o.background, "PNG background R,G,B in [0,1]")->capture_default_str();
+    render->add_option("--sampler", o.sampler, "auto|image|buffer (auto: image on GPUs, buffer on CPUs)")
+        ->capture_default_str();
+    render->add_option("--layout", o.layout, "Buffer layout: auto (padded on CPUs, linear elsewhere) | linear | bricked (8^3 bricks) | padded (a one-voxel border)")->capture_default_str();
+    o.device.add(render);
+    o.skip.add(render, true);
+    render->add_option("--quality", o.quality,
+                       "default (the settings given), or auto: the cheapest step, early termination and sampler whose "
+                       "PSNR against the double reference reaches --quality-target on a probe of the first step")
+        ->capture_default_str();
+    render->add_option("--quality-target", o.quality_target, "PSNR in dB that --quality auto must reach")
+        ->capture_default_str()
+        ->check(CLI::Range(1.0, 200.0));
+    render->add_option("--stats", o.stats, "JSON-lines stats file, '-' for stdout (default OUTDIR/stats.jsonl)");
+    render->add_flag("--force", o.force, "Overwrite existing images (default: keep them, so reruns resume)");
+    render->add_flag("--no-progress", o.no_progress, "No progress bar on stderr");
+    render->add_option("--ranks", o.ranks,
+                       "Render over N MPI ranks: starts mpirun -n N with this command (each rank takes a contiguous "
+                       "range of steps and its own device)")
+        ->check(CLI::Range(1, 4096));
+    render->footer(
+        "Example:\n"
+        "  tvray render data/generated/blobs_96x96x96x8_uint8.raw --tf blobs --size 512x512 \\\n"
+        "      --orbit-step 5 --out out/blobs_####.png\n"
+        "  tvray render scan_%03d.nrrd --time 0:40:2 --range 0:4095 --tf ct-bone --out frames/%04d.png");
+  }
+
+  int run() override { return run_render(o_); }
+
+ private:
+  RenderOptions o_;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> make_render_command(CLI::App& app, const std::vector<std::string>& args) {
+  return std::make_unique<RenderCommand>(app, args);
+}
+
+}  // namespace tvray

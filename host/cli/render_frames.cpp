@@ -1,0 +1,195 @@
+#include "host/cli/render_frames.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "host/cli/options/series_options.hpp"
+#include "host/cli/options/skip_options.hpp"
+#include "tvray/base/error.hpp"
+#include "tvray/io/image_io.hpp"
+#include "tvray/tools/step_split.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace tvray {
+
+namespace {
+
+// This process's resident memory in KiB (/proc/self/status VmRSS; -1 where
+// there is none), for the stats a long series is checked with.
+long host_rss_kib() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+
+}  // namespace
+
+// The device a rank of a multi-rank run takes unless --device or
+// $TVRAY_DEVICE names one: its rank on the host modulo the host's GPUs
+// (none: the default device, PoCL on a CPU).
+std::string rank_device(const DeviceOptions& d, const RankGroup& world) {
+  const std::string given = d.selector();
+  if (!given.empty() || !world.distributed()) return given;
+  std::vector<int> gpus;
+  for (const DeviceInfo& info : list_devices())
+    if (info.type.find("GPU") != std::string::npos) gpus.push_back(info.index);
+  if (gpus.empty()) return given;
+  return std::to_string(gpus[size_t(world.local_rank()) % gpus.size()]);
+}
+
+// PoCL's kernel cache is not safe for processes that compile into it at
+// once (a rank's build fails renaming its temporaries): one per rank on
+// the host, set before OpenCL starts. Other drivers ignore it.
+void separate_kernel_caches(const RankGroup& world) {
+  const char* given = std::getenv("POCL_CACHE_DIR");
+  const char* home = std::getenv("HOME");
+  const std::string base = given ? given : std::string(home ? home : "/tmp") + "/.cache/pocl/kcache";
+  ::setenv("POCL_CACHE_DIR", (base + "/rank-" + std::to_string(world.local_rank())).c_str(), 1);
+}
+
+// Checks the output pattern before any work: a format this build writes,
+// and one file per step. Returns the first step's file.
+std::string check_output(const std::string& pattern, const VolumeSeries& series, bool is_series) {
+  const std::string first_out = expand_output_pattern(pattern, series.time_index(0), is_series);
+  std::string ext = fs::path(first_out).extension().string();
+  if (!ext.empty()) ext = ext.substr(1);
+  if (!image_format_supported(ext))
+    throw Error(first_out + ": this build cannot write '" + ext + "' images" +
+                (image_format_supported("png") ? " (use .png, .exr or .raw)" : " (built without OpenImageIO: use .raw)"));
+  if (is_series && expand_output_pattern(pattern, series.time_index(0), true) ==
+                       expand_output_pattern(pattern, series.time_index(series.step_count() - 1), true))
+    throw Error("--out: pattern '" + pattern + "' gives every step the same file name");
+  return first_out;
+}
+
+// --range, or (auto) every step's range, read by rank 0 alone, which tells the others.
+ValueRange render_range(const std::string& range, const VolumeSeries& series, RankGroup& world) {
+  if (range != "auto") return parse_range(range);
+  std::vector<double> r;
+  if (world.rank() == 0) {
+    const ValueRange scanned = series.scan_range();
+    r = {scanned.lo, scanned.hi};
+  }
+  world.broadcast(r);
+  return ValueRange{r.at(0), r.at(1)};
+}
+
+// The debug views (--view boxes|heat) instead of the image: heat is white at
+// the lattice samples of the box's diagonal, the same for every structure.
+Image debug_view_of(const FrameStats& st, const Image& img, const Volume& vol, const std::string& view,
+                    double step_setting) {
+  const VolumeBox b = volume_box(vol.dims, vol.spacing);
+  double diag = 0;
+  for (int a = 0; a < 3; ++a) diag += (b.max[a] - b.min[a]) * (b.max[a] - b.min[a]);
+  const double step = step_setting > 0 ? step_setting : default_step(vol.dims);
+  return debug_view(st, img.width, img.height, view, std::sqrt(diag) / step);
+}
+
+RenderPlan plan_render(const VolumeSeries& series, const std::string& out_pattern, bool is_series, bool force,
+                       const std::string& stats_path, RankGroup& world) {
+  RenderPlan p;
+  std::vector<int> plan;
+  if (world.rank() == 0) {
+    for (int i = 0; i < series.step_count(); ++i) {
+      if (!force && fs::exists(expand_output_pattern(out_pattern, series.time_index(i), is_series)))
+        ++p.kept;
+      else
+        p.todo.push_back(i);
+    }
+    plan = p.todo;
+    if (world.distributed()) {
+      std::vector<int> time_indices;
+      for (int i : p.todo) time_indices.push_back(series.time_index(i));
+      std::string basis;
+      const std::vector<StepRange> ranges =
+          split_steps(predicted_step_costs(time_indices, stats_path == "-" ? "" : stats_path, &basis), world.size());
+      std::string sizes;
+      for (const StepRange& r : ranges) {
+        plan.push_back(int(r.begin));
+        plan.push_back(int(r.end));
+        sizes += (sizes.empty() ? "" : "+") + std::to_string(r.size());
+      }
+      plan.push_back(p.kept);
+      std::fprintf(stderr, "tvray: %d ranks over %zu step(s), split by %s: %s\n", world.size(), p.todo.size(),
+                   basis.c_str(), sizes.c_str());
+    }
+  }
+  if (!world.distributed()) {
+    p.total = p.todo.size();
+    return p;
+  }
+  world.broadcast(plan);
+  // plan: the steps to render, a [begin, end) pair per rank, the kept count
+  const size_t n = plan.size() - 2 * size_t(world.size()) - 1;
+  const size_t begin = size_t(plan[n + 2 * size_t(world.rank())]), end = size_t(plan[n + 2 * size_t(world.rank()) + 1]);
+  p.kept = plan.back();
+  p.todo.assign(plan.begin() + long(begin), plan.begin() + long(end));
+  p.total = n;
+  return p;
+}
+
+json frame_record(const StepTimes& t, const FrameStats& st, StepPipeline& pipeline, ClContext& cl,
+                  const VolumeSeries& series, const std::string& out, const Image& img,
+                  const RenderSettings& settings, const TransferFunction& tf, bool auto_structure) {
+  const SkipConfig& structure = pipeline.structure();
+  json phases = json::object();
+  for (const auto& ph : pipeline.build_report().phases) phases[ph.first] = ph.second;
+  json rec = {{"step", t.step},
+              {"input", series.step_file(pipeline.index())},
+              {"output", out},
+              {"device", cl.info().name},
+              {"platform", cl.info().platform},
+              {"sampler", sampler_name(pipeline.renderer().sampler())},
+              {"layout", layout_name(pipeline.renderer().layout())},
+              {"width", img.width},
+              {"height", img.height},
+              {"structure", structure.label()},
+              {"structure_choice", auto_structure ? "auto" : "given"},
+              {"traversal", traversal_name(structure.traversal)},
+              {"shading", shading_on(settings.shade, tf.material)},
+              {"read_ms", t.read_ms},
+              {"upload_ms", t.upload_ms},
+              {"grid_ms", t.grid_ms},
+              {"build_ms", t.build_ms},
+              {"render_ms", t.render_ms},
+              {"readback_ms", t.readback_ms},
+              {"wall_ms", t.wall_ms},
+              {"wait_ms", t.wait_ms},
+              {"upload_hidden_fraction", t.upload_hidden_fraction},
+              {"build_phases", phases},
+              {"samples", st.samples},
+              {"bound_hits", st.bound_hits},
+              {"visited", st.visited},
+              {"adaptive", adaptive_name(settings.adaptive)},
+              {"adaptive_tolerance", settings.adaptive_tolerance},
+              {"max_stride", st.max_stride},
+              {"preintegrated", settings.preintegrated},
+              {"preintegrate_ms", st.preintegrate_ms},
+              {"sample_mask_ms", st.sample_mask_ms}};
+  // What a long series must keep flat: tvray's live device memory objects
+  // and bytes, and the process's resident memory.
+  const ClContext::Allocations live = cl.live_allocations();
+  rec["device_objects"] = live.objects;
+  rec["device_bytes"] = live.bytes;
+  rec["host_rss_kib"] = host_rss_kib();
+  const BuildReport& br = pipeline.build_report();
+  if (br.has_kd_stats) {
+    rec["update"] = structure.update.name();
+    rec["update_action"] = br.update_action;
+    if (!br.update_reason.empty()) rec["update_reason"] = br.update_reason;
+    rec["empty_leaf_violations"] = br.kd_stats.violations;
+    rec["filled_per_occupied"] = br.kd_stats.filled_per_occupied();
+    rec["local_rebuilds"] = br.kd_stats.local_rebuilds;
+  }
+  if (pipeline.skipping()) rec["occupied_cells"] = pipeline.skipping()->grid().occupied_cells();
+  return rec;
+}
+
+}  // namespace tvray
