@@ -74,7 +74,7 @@ TEST_CASE("an emptiness grid larger than the device's largest allocation: one li
                       kLowMemory);
   require_one_line_error(r, "emptiness grid: 416x416x416 cells");
   CHECK_THAT(r.err, Catch::Contains("287965184 bytes") && Catch::Contains(kMaxAlloc) &&
-                        Catch::Contains("use a larger --cell-size"));
+                        Catch::Contains("use larger cells"));
   require_no_images(dir);
   fs::remove(volume);
 }
@@ -91,7 +91,7 @@ TEST_CASE("a kd-tree larger than the device's largest allocation: one line with 
   // (2^28 - 1) slots of 8-byte box8 nodes; depth 24's 2^25 - 1 slots fit.
   require_one_line_error(r, "kd-tree: 2147483640 bytes");
   CHECK_THAT(r.err, Catch::Contains("max depth 27") && Catch::Contains(kMaxAlloc) &&
-                        Catch::Contains("--max-depth 24 fits"));
+                        Catch::Contains("max depth 24 fits"));
   require_no_images(dir);
 }
 

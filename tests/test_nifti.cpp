@@ -316,9 +316,11 @@ TEST_CASE("NIfTI header details: vox_offset, pixdim, extensions, options") {
     spec.dims = Dims{6, 5, 4};
     CHECK(VolumeSeries::open(spec).type() == VoxelType::Int16);
     spec.type = VoxelType::UInt8;
-    REQUIRE_THROWS_WITH(VolumeSeries::open(spec), Contains(path) && Contains("--type uint8") && Contains("int16"));
+    REQUIRE_THROWS_WITH(VolumeSeries::open(spec), Contains(path) && Contains("voxel type uint8") && Contains("int16"));
     spec = spec_of(path);
     spec.dims = Dims{6, 5, 3};
+    REQUIRE_THROWS_WITH(VolumeSeries::open(spec), Contains(path) && Contains("dims 6x5x3"));
+    spec.names.dims = "--dims";  // the CLI's name for the field
     REQUIRE_THROWS_WITH(VolumeSeries::open(spec), Contains(path) && Contains("--dims 6x5x3"));
   }
   SECTION("a longer file than needed is fine") {

@@ -4,6 +4,7 @@
 #include <string>
 #include <utility>
 
+#include "host/cli/options/flag_names.hpp"
 #include "host/cli/options/option_values.hpp"
 #include "tvray/base/error.hpp"
 
@@ -37,4 +38,16 @@ TEST_CASE("comma lists drop empty items", "[options]") {
   REQUIRE(split_list("a,b,,c") == std::vector<std::string>{"a", "b", "c"});
   REQUIRE(split_list("").empty());
   REQUIRE(split_list(",") .empty());
+}
+
+TEST_CASE("the CLI says the core's setting names as its flags", "[options]") {
+  CHECK(with_flag_names("update policy adapt: only the kd-tree follows a series") ==
+        "--update adapt: only the kd-tree follows a series");
+  CHECK(with_flag_names("image size 8192x8192: the image's per-pixel buffers need ...") ==
+        "--size 8192x8192: the image's per-pixel buffers need ...");
+  CHECK(with_flag_names("pre-integration does not combine with adaptive sampling (a segment is one step)") ==
+        "--preintegrated does not combine with --adaptive (a segment is one step)");
+  // Only a leading name: a file's error, or the name inside a sentence, is left alone.
+  CHECK(with_flag_names("a.raw: unknown dims: give --dims X,Y,Z") == "a.raw: unknown dims: give --dims X,Y,Z");
+  CHECK(with_flag_names("the update policy adapt") == "the update policy adapt");
 }

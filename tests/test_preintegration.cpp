@@ -327,9 +327,9 @@ TEST_CASE("pre-integration errors", "[preint][errors]") {
   Renderer r(device());
   r.upload(vol);
   r.set_transfer_function(tf);
-  CHECK_THROWS_WITH(r.render(Camera::orbit(0, 0, 3), st), Catch::Contains("--preintegrated") &&
-                                                              Catch::Contains("--adaptive"));
-  CHECK_THROWS_WITH(render_reference(vol, tf, Camera::orbit(0, 0, 3), st), Catch::Contains("--preintegrated"));
+  CHECK_THROWS_WITH(r.render(Camera::orbit(0, 0, 3), st), Catch::Contains("pre-integration") &&
+                                                              Catch::Contains("adaptive sampling"));
+  CHECK_THROWS_WITH(render_reference(vol, tf, Camera::orbit(0, 0, 3), st), Catch::Contains("pre-integration"));
   CHECK(parse_quality_config("preintegrated=on").preintegrated == true);
   CHECK(parse_quality_config("step=2+preintegrated=off").preintegrated == false);
   CHECK_THROWS_WITH(parse_quality_config("preintegrated=yes"), Catch::Contains("preintegrated=yes"));

@@ -156,7 +156,8 @@ TEST_CASE("parse_dims, parse_voxel_type, parse_time_range, to_string", "[volume]
 
   REQUIRE(parse_time_range("0:11") == std::array<int, 3>{0, 11, 1});
   REQUIRE(parse_time_range("2:10:4") == std::array<int, 3>{2, 10, 4});
-  REQUIRE_THROWS_WITH(parse_time_range("5:2"), Contains("--time") && Contains("5:2"));
+  REQUIRE_THROWS_WITH(parse_time_range("5:2"), Contains("time range '5:2'"));
+  REQUIRE_THROWS_WITH(parse_time_range("5:2", "--time"), Contains("--time '5:2'"));
   REQUIRE_THROWS_WITH(parse_time_range("1:3:0"), Contains("STRIDE"));
   REQUIRE_THROWS_WITH(parse_time_range("abc"), Contains("FIRST:LAST"));
   REQUIRE_THROWS_WITH(parse_time_range("3"), Contains("FIRST:LAST"));
@@ -559,10 +560,13 @@ TEST_CASE("bad input: missing files and raw sizes", "[volume][errors]") {
   REQUIRE_THROWS_WITH(VolumeSeries::open(spec), Contains("vol.raw") && Contains("1000 bytes") && Contains("2000"));
 
   // No dims or type from anywhere.
-  REQUIRE_THROWS_WITH(VolumeSeries::open(spec_of(vol)), Contains("vol.raw") && Contains("--dims"));
+  REQUIRE_THROWS_WITH(VolumeSeries::open(spec_of(vol)), Contains("vol.raw") && Contains("unknown dims: give dims X,Y,Z"));
+  SeriesSpec named = spec_of(vol);
+  named.names = {"--dims", "--type", "--spacing", "--time"};  // what the CLI passes
+  REQUIRE_THROWS_WITH(VolumeSeries::open(named), Contains("vol.raw") && Contains("give --dims X,Y,Z"));
   SeriesSpec dims_only = spec_of(vol);
   dims_only.dims = Dims{10, 10, 10};
-  REQUIRE_THROWS_WITH(VolumeSeries::open(dims_only), Contains("vol.raw") && Contains("--type"));
+  REQUIRE_THROWS_WITH(VolumeSeries::open(dims_only), Contains("vol.raw") && Contains("give voxel type uint8|"));
 
   // A 4-D name whose step count does not fit the file.
   std::string four = tmp("short_10x10x5x3_uint8.raw");
@@ -590,6 +594,8 @@ TEST_CASE("bad input: zero and overflowing dims, unknown types", "[volume][error
   SeriesSpec zs = spec_of(zero);
   zs.dims = Dims{0, 1, 1};
   zs.type = VoxelType::UInt8;
+  REQUIRE_THROWS_WITH(VolumeSeries::open(zs), Contains("dims") && Contains("zero"));
+  zs.names.dims = "--dims";
   REQUIRE_THROWS_WITH(VolumeSeries::open(zs), Contains("--dims") && Contains("zero"));
 
   std::string f64 = tmp("vol_4x4x4_float64.raw");
@@ -763,7 +769,7 @@ TEST_CASE("bad input: time ranges outside the series and patterns without --time
   REQUIRE_THROWS_AS(s.load(3), tvray::Error);
 
   SeriesSpec pattern = spec_of(tmp("series_%03d.raw"));
-  REQUIRE_THROWS_WITH(VolumeSeries::open(pattern), Contains("series_%03d.raw") && Contains("--time"));
+  REQUIRE_THROWS_WITH(VolumeSeries::open(pattern), Contains("series_%03d.raw") && Contains("needs time range FIRST:LAST"));
   SeriesSpec two = spec_of(tmp("series_%03d_%d.raw"));
   two.time = parse_time_range("0:1");
   REQUIRE_THROWS_WITH(VolumeSeries::open(two), Contains("exactly one integer conversion"));

@@ -49,7 +49,7 @@ RenderSettings quality_settings(const QualityConfig& config, const RenderSetting
 
 QualityChoice choose_quality(ClContext& cl, const VolumeSeries& series, const TransferFunction& tf,
                              const RenderSettings& base, const Camera& camera, const QualityAutoSpec& spec) {
-  if (!(spec.target_psnr_db > 0)) throw Error("--quality-target must be a PSNR in dB > 0");
+  if (!(spec.target_psnr_db > 0)) throw Error("quality auto: the target must be a PSNR in dB > 0");
   QualitySpec q;
   q.input = "probe";
   q.steps = {0};
@@ -64,7 +64,7 @@ QualityChoice choose_quality(ClContext& cl, const VolumeSeries& series, const Tr
   for (const std::string& n : names) {
     QualityConfig c = parse_quality_config(n);
     if (c.precision != DataPrecision::Native || c.structure)
-      throw Error("--quality auto: candidate '" + n + "' changes the data or the structure, which it does not pick");
+      throw Error("quality auto: candidate '" + n + "' changes the data or the structure, which it does not pick");
     q.configs.push_back(c);
   }
   QualityChoice best;

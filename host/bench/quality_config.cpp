@@ -131,11 +131,11 @@ std::vector<QualityConfig> parse_quality_configs(const std::string& list_or_file
       begin = end + 1;
     }
   }
-  if (names.empty()) throw Error("--configs: no configuration given");
+  if (names.empty()) throw Error("quality configurations: none given");
   std::vector<QualityConfig> configs;
   std::set<std::string> seen;
   for (const std::string& n : names) {
-    if (!seen.insert(n).second) throw Error("--configs: '" + n + "' given twice");
+    if (!seen.insert(n).second) throw Error("quality configurations: '" + n + "' given twice");
     configs.push_back(parse_quality_config(n));
   }
   return configs;

@@ -71,12 +71,12 @@ struct ConfigTotals {
 
 json bench_quality(ClContext& cl, const VolumeSeries& series, const TransferFunction& tf, const RenderSettings& base,
                    const QualitySpec& spec, const QualityListener& listener) {
-  if (spec.repeat < 1) throw Error("quality: --repeat must be >= 1");
+  if (spec.repeat < 1) throw Error("quality report: repeat must be >= 1");
   if (spec.cameras.empty()) throw Error("quality: no camera");
   if (spec.configs.empty()) throw Error("quality: no configuration");
   if (spec.steps.empty()) throw Error("quality: no step");
   if (spec.reference_factor < 1 || spec.reference_factor > spec.max_reference_factor)
-    throw Error("quality: --reference-factor must be 1 .. " + std::to_string(spec.max_reference_factor));
+    throw Error("quality report: the reference factor must be 1 .. " + std::to_string(spec.max_reference_factor));
   const Dims dims = series.dims();
   RenderSettings st = base;
   st.width = spec.width;

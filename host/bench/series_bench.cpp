@@ -31,9 +31,9 @@ struct Rendered {
 
 json bench_series(ClContext& cl, const VolumeSeries& series, const TransferFunction& tf, const RenderSettings& base,
                   const SeriesBench& spec, const SeriesListener& listener) {
-  if (spec.repeat < 1) throw Error("bench: --repeat must be >= 1");
+  if (spec.repeat < 1) throw Error("series bench: repeat must be >= 1");
   if (spec.cameras.empty()) throw Error("bench: no camera");
-  if (spec.updates.empty()) throw Error("bench: --updates names no policy");
+  if (spec.updates.empty()) throw Error("series bench: no update policy given");
   if (series.step_count() < 1) throw Error("bench: the series has no step");
   RenderSettings st = base;
   st.width = spec.width;

@@ -46,8 +46,8 @@ double simd_count(const FrameStats& fs, const std::vector<uint32_t>& per_pixel, 
 
 json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferFunction& tf, RenderSettings base,
                       const StructureBench& spec, const BenchListener& listener) {
-  if (spec.repeat < 1 || spec.build_repeat < 1) throw Error("bench: --repeat and --build-repeat must be >= 1");
-  if (spec.sizes.empty()) throw Error("--sizes: no image size given");
+  if (spec.repeat < 1 || spec.build_repeat < 1) throw Error("structure bench: repeat and build repeat must be >= 1");
+  if (spec.sizes.empty()) throw Error("structure bench: no image size given");
   if (spec.cameras.empty()) throw Error("bench: no camera");
   if (spec.configs.empty()) throw Error("bench: no configuration");
   const std::vector<SkipConfig>& configs = spec.configs;
@@ -301,7 +301,7 @@ json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferF
 
 json bench_baseline(ClContext& cl, const Volume& vol, const TransferFunction& tf, const RenderSettings& base,
                     const BaselineBench& spec, const BenchListener& listener) {
-  if (spec.repeat < 1) throw Error("bench: --repeat must be >= 1");
+  if (spec.repeat < 1) throw Error("baseline bench: repeat must be >= 1");
   if (spec.cameras.empty()) throw Error("bench: no camera");
   json results = json::array();
   for (const SamplerKind kind : spec.samplers) {

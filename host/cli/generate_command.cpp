@@ -92,7 +92,7 @@ int GenerateCommand::run() {
     // Writing a few steps of a long series (e.g. to time one late step) needs
     // one file per step, named by the step's number in the whole series.
     if (!per_step_files) throw Error("generate: --time needs an --out pattern with %d or # (one file per step)");
-    const auto r = parse_time_range(time_);
+    const auto r = parse_time_range(time_, "--time");
     first = r[0], last = r[1], stride = r[2];
     if (first < 0 || last >= gp.steps)
       throw Error("generate: --time " + time_ + " is outside the series' steps 0.." + std::to_string(gp.steps - 1));

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "host/cli/command.hpp"
+#include "host/cli/options/flag_names.hpp"
 #include "host/ranks/rank_group.hpp"
 #include "tvray/base/printable_text.hpp"
 
@@ -39,13 +40,15 @@ int main(int argc, char** argv) {
     for (const auto& command : commands)
       if (command->parsed()) return command->run();
   } catch (const std::exception& e) {
-    // tvray::Error is escaped already; others (filesystem, JSON) may quote raw paths.
+    // tvray::Error is escaped already; others (filesystem, JSON) may quote raw
+    // paths. The core names settings in its own terms; the user typed flags.
+    const std::string message = printable_text(with_flag_names(e.what()));
     if (RankGroup::world().distributed()) {
       // A rank that returned would leave rank 0 waiting for it: end the job.
-      std::fprintf(stderr, "tvray: rank %d: error: %s\n", RankGroup::world().rank(), printable_text(e.what()).c_str());
+      std::fprintf(stderr, "tvray: rank %d: error: %s\n", RankGroup::world().rank(), message.c_str());
       RankGroup::world().abort(1);
     }
-    std::fprintf(stderr, "tvray: error: %s\n", printable_text(e.what()).c_str());
+    std::fprintf(stderr, "tvray: error: %s\n", message.c_str());
     return 1;
   }
   return 1;

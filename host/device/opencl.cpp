@@ -94,8 +94,8 @@ void cl_check(cl_int code, const char* call, const std::string& detail) {
   msg << call << " failed: " << cl_error_name(code) << " (" << code << ")";
   if (!detail.empty()) msg << ": " << detail;
   if (is_out_of_memory(code))
-    msg << " (the device ran out of memory or resources: a smaller --size, volume, --max-depth or a larger "
-           "--cell-size needs less)";
+    msg << " (the device ran out of memory or resources: a smaller image, volume or kd-tree depth, or larger "
+           "emptiness cells, need less)";
   throw Error(msg.str());
 }
 

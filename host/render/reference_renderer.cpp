@@ -107,7 +107,7 @@ Image render_reference(const Volume& volume, const TransferFunction& tf, const C
   std::vector<std::array<float, 4>> preintegrated;
   if (settings.preintegrated) {
     if (settings.adaptive != AdaptiveMode::Off)
-      throw Error("--preintegrated: does not combine with --adaptive (a pre-integrated segment is one step)");
+      throw Error("pre-integration does not combine with adaptive sampling (a pre-integrated segment is one step)");
     preintegrated = preintegrated_table(tf, settings.density, rs.opacity_exponent);
     s.preintegrated = 1;
   }

@@ -27,7 +27,7 @@ double default_step(const Dims& dims) {
 RenderSetup make_render_setup(const Dims& dims, const std::array<double, 3>& spacing, const Camera& camera,
                               const RenderSettings& settings) {
   if (settings.width <= 0 || settings.height <= 0) throw Error("image size must be positive");
-  if (!(settings.step >= 0) || !(settings.opacity_unit >= 0)) throw Error("--step and --opacity-unit must be >= 0");
+  if (!(settings.step >= 0) || !(settings.opacity_unit >= 0)) throw Error("the step and the opacity unit must be >= 0");
   RenderSetup s;
   s.box = volume_box(dims, spacing);
   const uint32_t n[3] = {dims.x, dims.y, dims.z};

@@ -42,7 +42,7 @@ int effective_max_stride(const RenderSettings& settings, double step, const doub
   if (settings.adaptive == AdaptiveMode::Off) return 1;
   const int requested = check_adaptive_max_stride(settings.adaptive_max_stride);
   if (!(settings.adaptive_tolerance >= 0))
-    throw Error("--adaptive-tolerance: expected a value >= 0, got " + std::to_string(settings.adaptive_tolerance));
+    throw Error("adaptive tolerance: expected a value >= 0, got " + std::to_string(settings.adaptive_tolerance));
   if (settings.adaptive != AdaptiveMode::Bounded) return requested;
   const double cells_edge =
       double(cell_size) / std::max(voxels_per_unit[0], std::max(voxels_per_unit[1], voxels_per_unit[2]));
@@ -271,7 +271,7 @@ struct Renderer::Impl {
 Renderer::Renderer(ClContext& cl, SamplerKind sampler, VolumeLayout layout)
     : impl_(std::make_unique<Impl>(cl, sampler, layout)) {
   if (sampler == SamplerKind::Image && !cl.info().image_support)
-    throw Error("--sampler image: device '" + cl.info().name + "' has no image support");
+    throw Error("image sampler: device '" + cl.info().name + "' has no image support");
 }
 
 Renderer::~Renderer() = default;
@@ -514,7 +514,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     const Dims want{(m.dims.x + cs - 1) / cs, (m.dims.y + cs - 1) / cs, (m.dims.z + cs - 1) / cs};
     if (!m.stride_limits() || m.stride_cell_size < 1 || want.x != m.stride_cells.x || want.y != m.stride_cells.y ||
         want.z != m.stride_cells.z)
-      throw Error("--adaptive bounded: the renderer has no stride limits for this volume (the step pipeline builds "
+      throw Error("bounded adaptive sampling: the renderer has no stride limits for this volume (the step pipeline builds "
                   "them from the emptiness grid)");
   }
   p.max_stride = effective_max_stride(settings, s.step, s.voxels_per_unit, std::max(m.stride_cell_size, 1));
@@ -541,7 +541,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     // The per-pixel counts are the largest of the image's buffers.
     const uint64_t largest = uint64_t(pixels) * 4 * sizeof(cl_uint);
     if (largest > m.cl.info().max_alloc)
-      throw Error("--size " + std::to_string(settings.width) + "x" + std::to_string(settings.height) + ": the image's " +
+      throw Error("image size " + std::to_string(settings.width) + "x" + std::to_string(settings.height) + ": the image's " +
                   "per-pixel buffers need " + human_bytes(largest) + " each but device '" + m.cl.info().name +
                   "' allows at most " + human_bytes(m.cl.info().max_alloc) + " in one allocation");
     m.image_buffer = m.cl.buffer(CL_MEM_WRITE_ONLY, pixels * 4 * sizeof(float), "image");
@@ -558,7 +558,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   double preintegrate_ms = 0;
   if (settings.preintegrated) {
     if (adaptive != TVRAY_ADAPTIVE_OFF)
-      throw Error("--preintegrated: does not combine with --adaptive (a pre-integrated segment is one step)");
+      throw Error("pre-integration does not combine with adaptive sampling (a pre-integrated segment is one step)");
     preintegrate_ms = m.preintegrate(p.density, p.opacity_exponent);
   }
   const int method = skip ? skip->method : TVRAY_SKIP_NONE;

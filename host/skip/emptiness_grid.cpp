@@ -49,7 +49,7 @@ void EmptinessGrid::build(const cl::Buffer& volume, const Dims& dims, VoxelType 
   if (uint64_t(n) * sizeof(float) > cl_.info().max_alloc)
     throw Error("emptiness grid: " + to_string(cells_) + " cells of " + std::to_string(cell_size_) + "^3 voxels need " +
                 human_bytes(uint64_t(n) * sizeof(float)) + " per min/max array but device '" + cl_.info().name +
-                "' allows at most " + human_bytes(cl_.info().max_alloc) + " in one allocation (use a larger --cell-size)");
+                "' allows at most " + human_bytes(cl_.info().max_alloc) + " in one allocation (use larger cells)");
   if (n != allocated_cells_) {  // a series keeps its grid: allocated once
     min_ = cl_.buffer(CL_MEM_READ_WRITE, n * sizeof(float), "cell min");
     max_ = cl_.buffer(CL_MEM_READ_WRITE, n * sizeof(float), "cell max");

@@ -102,7 +102,7 @@ SkipConfig normalized(SkipConfig c) {
   if (!ok) {
     std::string all;
     for (Traversal t : allowed) all += (all.empty() ? "" : ", ") + std::string(traversal_name(t));
-    throw Error(std::string("--traversal ") + traversal_name(c.traversal) + " does not exist for structure " +
+    throw Error(std::string("traversal ") + traversal_name(c.traversal) + " does not exist for structure " +
                 structure_name(c.structure) + " (" + all + ")");
   }
   if (c.structure == Structure::KdTree) {
@@ -111,7 +111,7 @@ SkipConfig normalized(SkipConfig c) {
     if (c.max_depth == 0) c.max_depth = 24;
     if (c.mixed_leaves == MixedLeaves::None) c.mixed_leaves = MixedLeaves::Composite;
     if (c.max_depth < 1 || c.max_depth > 27)
-      throw Error("--max-depth " + std::to_string(c.max_depth) + ": a kd-tree's depth must be 1 .. 27");
+      throw Error("kd-tree max depth " + std::to_string(c.max_depth) + ": must be 1 .. 27");
   } else {
     c.node_layout = NodeLayout::None;
     c.slab_search = SlabSearch::None;
@@ -119,8 +119,8 @@ SkipConfig normalized(SkipConfig c) {
     c.mixed_leaves = MixedLeaves::None;
     if (c.update.mode == UpdateMode::Auto) c.update.mode = UpdateMode::Rebuild;
     if (c.update.mode != UpdateMode::Rebuild)
-      throw Error("--update " + c.update.name() + ": only the kd-tree follows a series (thesis 4.4); " +
-                  structure_name(c.structure) + " is rebuilt every step (--update rebuild)");
+      throw Error("update policy " + c.update.name() + ": only the kd-tree follows a series (thesis 4.4); " +
+                  structure_name(c.structure) + " is rebuilt every step (update policy rebuild)");
   }
   return c;
 }

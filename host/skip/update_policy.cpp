@@ -16,7 +16,7 @@ std::string UpdatePolicy::name() const {
   return "rebuild";
 }
 
-UpdatePolicy parse_update(const std::string& name) {
+UpdatePolicy parse_update(const std::string& name, const std::string& what) {
   UpdatePolicy p;
   if (name == "rebuild") p.mode = UpdateMode::Rebuild;
   else if (name == "adapt") p.mode = UpdateMode::Adapt;
@@ -33,11 +33,11 @@ UpdatePolicy parse_update(const std::string& name) {
       used = 0;
     }
     if (k.empty() || used != k.size() || v < 1 || v > 4096)
-      throw Error("--update " + name + ": the window must be a step count 1 .. 4096 (window:4)");
+      throw Error(what + " " + name + ": the window must be a step count 1 .. 4096 (window:4)");
     p.mode = UpdateMode::Window;
     p.window = v;
   } else {
-    throw Error("--update " + name + ": unknown mode (rebuild, adapt, local, safe, auto, window:K)");
+    throw Error(what + " " + name + ": unknown mode (rebuild, adapt, local, safe, auto, window:K)");
   }
   return p;
 }

@@ -254,9 +254,9 @@ FileLayout describe_nifti(const std::string& path, const SeriesSpec& spec) {
   L.data_file = H.data_file;
   L.big_endian = H.big_endian;
   if (spec.dims && *spec.dims != L.dims)
-    fail(path + ": --dims " + to_string(*spec.dims) + " differ from the NIfTI header's " + to_string(L.dims));
+    fail(path + ": " + spec.names.dims + " " + to_string(*spec.dims) + " differ from the NIfTI header's " + to_string(L.dims));
   if (spec.type && *spec.type != L.type)
-    fail(path + ": --type " + voxel_type_name(*spec.type) + " differs from the NIfTI data's " + voxel_type_name(L.type) +
+    fail(path + ": " + spec.names.type + " " + voxel_type_name(*spec.type) + " differs from the NIfTI data's " + voxel_type_name(L.type) +
          (H.scaled ? " (scaled by scl_slope/scl_inter)" : ""));
   if (spec.spacing) L.spacing = *spec.spacing;
 

@@ -226,9 +226,9 @@ FileLayout describe_nrrd(const std::string& path, const SeriesSpec& spec) {
   }
 
   if (spec.dims && *spec.dims != L.dims)
-    fail(path + ": --dims " + to_string(*spec.dims) + " differ from the NRRD header's sizes " + to_string(L.dims));
+    fail(path + ": " + spec.names.dims + " " + to_string(*spec.dims) + " differ from the NRRD header's sizes " + to_string(L.dims));
   if (spec.type && *spec.type != L.type)
-    fail(path + ": --type " + voxel_type_name(*spec.type) + " differs from the NRRD header's type " +
+    fail(path + ": " + spec.names.type + " " + voxel_type_name(*spec.type) + " differs from the NRRD header's type " +
          voxel_type_name(L.type));
   if (spec.spacing) L.spacing = *spec.spacing;
 

@@ -40,7 +40,7 @@ FileLayout describe_raw(const std::string& path, const SeriesSpec& spec, std::st
   std::string dims_from, type_from;
   if (spec.dims) {
     L.dims = *spec.dims;
-    dims_from = "--dims";
+    dims_from = spec.names.dims;
   } else if (sc && sc->dims) {
     L.dims = *sc->dims;
     dims_from = sc->path;
@@ -48,12 +48,12 @@ FileLayout describe_raw(const std::string& path, const SeriesSpec& spec, std::st
     L.dims = Dims{uint32_t(name.x), uint32_t(name.y), uint32_t(name.z)};
     dims_from = "the file name";
   } else {
-    fail(path + ": unknown dims: give --dims X,Y,Z, name the file NAME_XxYxZ_TYPE.raw or put a NAME.json sidecar beside it");
+    fail(path + ": unknown dims: give " + spec.names.dims + " X,Y,Z, name the file NAME_XxYxZ_TYPE.raw or put a NAME.json sidecar beside it");
   }
-  check_dims(L.dims, dims_from == "--dims" ? "--dims" : path);
+  check_dims(L.dims, spec.dims ? spec.names.dims : path);
   if (spec.type) {
     L.type = *spec.type;
-    type_from = "--type";
+    type_from = spec.names.type;
   } else if (sc && sc->type) {
     L.type = *sc->type;
     type_from = sc->path;
@@ -61,7 +61,7 @@ FileLayout describe_raw(const std::string& path, const SeriesSpec& spec, std::st
     L.type = parse_voxel_type(name.type, path);
     type_from = "the file name";
   } else {
-    fail(path + ": unknown voxel type: give --type uint8|uint16|int16|float32, name the file NAME_XxYxZ_TYPE.raw or put a "
+    fail(path + ": unknown voxel type: give " + spec.names.type + " uint8|uint16|int16|float32, name the file NAME_XxYxZ_TYPE.raw or put a "
                 "NAME.json sidecar beside it");
   }
   if (sc && sc->steps)

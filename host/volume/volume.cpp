@@ -49,9 +49,9 @@ std::string time_text(const std::array<int, 3>& t) {
   return s;
 }
 
-void check_time(const std::array<int, 3>& t) {
+void check_time(const std::array<int, 3>& t, const std::string& what) {
   if (t[0] < 0 || t[1] < t[0] || t[2] < 1)
-    fail("--time " + time_text(t) + ": need 0 <= FIRST <= LAST and STRIDE >= 1");
+    fail(what + " " + time_text(t) + ": need 0 <= FIRST <= LAST and STRIDE >= 1");
 }
 
 // Delivers one step's voxel bytes in order, from a raw file or an inflated
@@ -231,9 +231,9 @@ std::string format_pattern(const std::string& pattern, int t) {
   return std::string(buf.data(), size_t(n));
 }
 
-void check_spacing(const std::array<double, 3>& s) {
+void check_spacing(const std::array<double, 3>& s, const std::string& what) {
   for (double v : s)
-    if (!std::isfinite(v) || v <= 0) fail("--spacing: values must be positive numbers");
+    if (!std::isfinite(v) || v <= 0) fail(what + ": values must be positive numbers");
 }
 
 }  // namespace
@@ -298,7 +298,7 @@ Dims parse_dims(const std::string& text, const std::string& context) {
   return d;
 }
 
-std::array<int, 3> parse_time_range(const std::string& text) {
+std::array<int, 3> parse_time_range(const std::string& text, const std::string& what) {
   std::vector<std::string> parts = split_any(trim(text), ":");
   std::array<int, 3> t{0, 0, 1};
   bool ok = parts.size() == 2 || parts.size() == 3;
@@ -307,9 +307,9 @@ std::array<int, 3> parse_time_range(const std::string& text) {
     ok = parse_i64(parts[i], v) && v >= INT_MIN && v <= INT_MAX;
     if (ok) t[i] = int(v);
   }
-  if (!ok) fail("--time '" + text + "': expected FIRST:LAST[:STRIDE] with integers");
+  if (!ok) fail(what + " '" + text + "': expected FIRST:LAST[:STRIDE] with integers");
   if (t[0] < 0 || t[1] < t[0] || t[2] < 1)
-    fail("--time '" + text + "': need 0 <= FIRST <= LAST and STRIDE >= 1");
+    fail(what + " '" + text + "': need 0 <= FIRST <= LAST and STRIDE >= 1");
   return t;
 }
 
@@ -347,9 +347,9 @@ class SeriesBuilder {
  public:
   static VolumeSeries open(const SeriesSpec& spec) {
     if (spec.path.empty()) fail("no volume file given");
-    if (spec.dims) check_dims(*spec.dims, "--dims");
-    if (spec.spacing) check_spacing(*spec.spacing);
-    if (spec.time) check_time(*spec.time);
+    if (spec.dims) check_dims(*spec.dims, spec.names.dims);
+    if (spec.spacing) check_spacing(*spec.spacing, spec.names.spacing);
+    if (spec.time) check_time(*spec.time, spec.names.time);
     bool other = false;
     int conversions = count_int_conversions(spec.path, other);
     if (conversions > 0 && (other || conversions > 1))
@@ -360,7 +360,7 @@ class SeriesBuilder {
  private:
   static VolumeSeries open_pattern(const SeriesSpec& spec) {
     if (!spec.time)
-      fail(spec.path + ": a file name pattern needs --time FIRST:LAST[:STRIDE] to say which steps to read");
+      fail(spec.path + ": a file name pattern needs " + spec.names.time + " FIRST:LAST[:STRIDE] to say which steps to read");
     VolumeSeries s;
     s.strict_ = spec.strict;
     std::string first_file;
@@ -369,7 +369,7 @@ class SeriesBuilder {
       std::string file = format_pattern(spec.path, int(i));
       std::error_code ec;
       if (!fs::exists(file, ec))
-        fail(file + ": file not found (step " + std::to_string(i) + " of pattern " + spec.path + ", --time " +
+        fail(file + ": file not found (step " + std::to_string(i) + " of pattern " + spec.path + ", " + spec.names.time + " " +
              time_text(t) + ")");
       FileLayout L = describe_file(file, spec);
       if (L.steps != 1)
@@ -397,7 +397,7 @@ class SeriesBuilder {
     if (spec.time) {
       const auto& t = *spec.time;
       if (uint64_t(t[1]) >= L.steps)
-        fail(spec.path + ": --time " + time_text(t) + " is outside the series' " + std::to_string(L.steps) +
+        fail(spec.path + ": " + spec.names.time + " " + time_text(t) + " is outside the series' " + std::to_string(L.steps) +
              (L.steps == 1 ? " step" : " steps") + " (valid indices 0.." + std::to_string(L.steps - 1) + ")");
       for (int64_t i = t[0]; i <= t[1]; i += t[2]) s.steps_.push_back(step_of(L, uint64_t(i), int(i)));
     } else {

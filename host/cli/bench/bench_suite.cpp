@@ -115,7 +115,7 @@ std::string first_input_file(const SuiteRun& run) {
   if (run.input.find('%') == std::string::npos && run.input.find('#') == std::string::npos) return run.input;
   int first = 0;
   for (size_t i = 0; i + 1 < run.args.size(); ++i)
-    if (run.args[i] == "--time") first = parse_time_range(run.args[i + 1])[0];
+    if (run.args[i] == "--time") first = parse_time_range(run.args[i + 1], "--time")[0];
   return expand_output_pattern(run.input, first, false);
 }
 

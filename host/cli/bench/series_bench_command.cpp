@@ -23,7 +23,7 @@ json run_series_bench(const SkipBenchOptions& o, const VolumeSeries& series, con
   SeriesBench spec;
   spec.input = o.input;
   for (const std::string& name : split_list(o.updates)) {
-    UpdatePolicy u = parse_update(name);
+    UpdatePolicy u = parse_update(name, "--updates");
     u.adapt_range = o.policy.adapt_range;
     u.local_min_cells = o.policy.local_min_cells;
     u.auto_bound = o.policy.auto_bound;

@@ -21,11 +21,12 @@ CLI::Option* SeriesOptions::add(CLI::App* cmd, bool input_required) {
 
 SeriesSpec SeriesOptions::spec() const {
   SeriesSpec s;
+  s.names = {"--dims", "--type", "--spacing", "--time"};  // messages name the flags
   s.path = input;
   if (!dims.empty()) s.dims = parse_dims(dims, "--dims");
   if (!type.empty()) s.type = parse_voxel_type(type, "--type");
   if (!spacing.empty()) s.spacing = parse_vec3(spacing, "--spacing");
-  if (!time.empty()) s.time = parse_time_range(time);
+  if (!time.empty()) s.time = parse_time_range(time, "--time");
   s.strict = strict;
   return s;
 }
@@ -75,8 +76,9 @@ double fit_distance(const VolumeSeries& series, double fov_deg) {
 }
 
 void add_sampling_options(CLI::App* cmd, RenderSettings& settings) {
-  cmd->add_option("--step", settings.step, "Sample distance (default 2/(5*max dim), thesis 5)");
-  cmd->add_option("--opacity-unit", settings.opacity_unit, "Distance the TF's opacity refers to (default: default step)");
+  cmd->add_option("--step", settings.step, "Sample distance (default 2/(5*max dim), thesis 5)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--opacity-unit", settings.opacity_unit, "Distance the TF's opacity refers to (default: default step)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--ert", settings.ert_threshold, "Early ray termination opacity")->capture_default_str();
   cmd->add_option_function<std::string>(
       "--adaptive",

@@ -63,7 +63,7 @@ void SkipOptions::add_policy_options(CLI::App* cmd, UpdatePolicy& policy, CLI::O
 }
 
 UpdatePolicy SkipOptions::update_policy() const {
-  UpdatePolicy p = parse_update(update);
+  UpdatePolicy p = parse_update(update, "--update");
   p.adapt_range = policy.adapt_range;
   p.local_min_cells = policy.local_min_cells;
   p.auto_bound = policy.auto_bound;

@@ -119,7 +119,7 @@ void KdTree::build(const cl::Buffer& occupied, const cl::Buffer& summed, const D
       throw Error("kd-tree: " + human_bytes(bytes) + " of " + node_layout_name(l) + " nodes for max depth " +
                   std::to_string(max_depth) + " exceed the largest allocation of device '" + cl_.info().name +
                   "', " + human_bytes(cl_.info().max_alloc) +
-                  (fits > 0 ? " (--max-depth " + std::to_string(fits) + " fits)" : std::string()));
+                  (fits > 0 ? " (max depth " + std::to_string(fits) + " fits)" : std::string()));
     }
   }
   ensure_nodes(current_, slots, bits);

@@ -60,7 +60,7 @@ class KdTreeStructure final : public SkipStructure {
       case UpdateMode::Auto: return update_auto(grid, config, can_adapt);
       case UpdateMode::Window:
         if (!window)
-          throw Error("--update " + u.name() + ": no occupancy window is set for this step (the series pipeline and "
+          throw Error("update policy " + u.name() + ": no occupancy window is set for this step (the series pipeline and "
                       "the series benchmark set it)");
         if (built_ && window->generation() == window_generation_) {
           action_ = "keep";

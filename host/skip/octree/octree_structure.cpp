@@ -16,7 +16,7 @@ class OctreeStructure final : public SkipStructure {
   SkipView bind(const EmptinessGrid& grid, const SkipConfig& config) const override {
     if (tree_.depth() > 10)
       throw Error("octree of depth " + std::to_string(tree_.depth()) +
-                  ": the traversals support at most 1024 cells per axis (use a larger --cell-size)");
+                  ": the traversals support at most 1024 cells per axis (use larger cells)");
     SkipView v = grid_view(grid, config);
     v.bytes = &tree_.nodes();
     v.depth = tree_.depth();

@@ -32,6 +32,6 @@ struct UpdatePolicy {
 
 // "rebuild", "adapt", "local", "safe", "auto" or "window:K" (K >= 1); throws
 // tvray::Error naming the accepted values.
-UpdatePolicy parse_update(const std::string& name);
+UpdatePolicy parse_update(const std::string& name, const std::string& what = "update policy");  // errors name `what`
 
 }  // namespace tvray

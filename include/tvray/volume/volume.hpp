@@ -57,16 +57,21 @@ struct Volume {
 // sidecar or Open SciVis name.
 struct SeriesSpec {
   std::string path;                         // a file, or a printf pattern such as step_%03d.raw
-  std::optional<Dims> dims;                 // --dims
-  std::optional<VoxelType> type;            // --type
-  std::optional<std::array<double, 3>> spacing;  // --spacing
-  // --time FIRST:LAST[:STRIDE]; with a pattern the numbers fill the pattern,
-  // with a single multi-step file they index its steps.
+  std::optional<Dims> dims;
+  std::optional<VoxelType> type;
+  std::optional<std::array<double, 3>> spacing;
+  // FIRST:LAST[:STRIDE]; with a pattern the numbers fill the pattern, with a
+  // single multi-step file they index its steps.
   std::optional<std::array<int, 3>> time;
   bool strict = false;                      // reject non-finite voxels instead of making them transparent
+  // What the caller calls the fields above, for messages ("give dims X,Y,Z"):
+  // the library's words by default; the CLI passes its flags.
+  struct Names {
+    std::string dims = "dims", type = "voxel type", spacing = "spacing", time = "time range";
+  } names;
 };
-// Parses "FIRST:LAST[:STRIDE]" (LAST inclusive).
-std::array<int, 3> parse_time_range(const std::string& text);
+// Parses "FIRST:LAST[:STRIDE]" (LAST inclusive); errors name `what`.
+std::array<int, 3> parse_time_range(const std::string& text, const std::string& what = "time range");
 
 // A time series of volumes with identical dims and type. Opening checks every
 // step's header and size without reading voxel data; load() reads one step.
