@@ -222,6 +222,11 @@ inline std::vector<VoxelType> types_for_tier() {
   return {VoxelType::UInt8, VoxelType::Float32};
 }
 
+// Whether `sc` is of one of `types` (empty: every type).
+inline bool of_types(const Scene& sc, const std::vector<VoxelType>& types) {
+  return types.empty() || std::find(types.begin(), types.end(), sc.volume.type) != types.end();
+}
+
 inline std::vector<SkipConfig> bitwise_configs() {
   std::vector<SkipConfig> out;
   for (const SkipConfig& c : all_configs({24, 3})) {
@@ -256,7 +261,7 @@ inline void check_bitwise(SamplerKind sampler, int camera_limit, bool preintegra
   uint64_t ideal_mismatches = 0, ideal_compared = 0;
   uint64_t renders = 0, differing = 0, frames_with_samples = 0, skipped_samples = 0;
   for (Scene& sc : scenes()) {
-    if (!types.empty() && std::find(types.begin(), types.end(), sc.volume.type) == types.end()) continue;
+    if (!of_types(sc, types)) continue;
     RenderSettings st = scene_settings(sc, W, H);
     st.preintegrated = preintegrated;
     if (step_factor != 1) {

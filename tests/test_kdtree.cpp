@@ -728,6 +728,10 @@ TEST_CASE("kd-tree layouts, launch records and bad input", "[kdtree]") {
   CHECK_THROWS_AS(build_kdtree_host(std::vector<uint8_t>(300, 1), Dims{300, 1, 1}, 10), Error);
   CHECK_NOTHROW(KdTree::check_build(Dims{256, 256, 256}, 27));
   CHECK_NOTHROW(KdTree::check_build(Dims{1, 1, 1}, 0));
+  // SlabSearch::None is the other structures' value, never a kd-tree's search.
+  CHECK_THROWS_WITH(KdTree::check_build(Dims{8, 8, 8}, 8, SlabSearch::None), Catch::Contains("slab search"));
+  CHECK_THROWS_WITH(build_kdtree_host(std::vector<uint8_t>(8, 1), Dims{2, 2, 2}, 2, SlabSearch::None),
+                    Catch::Contains("slab search"));
   try {
     KdTree::check_build(Dims{300, 2, 2}, 24);
     FAIL("no error");

@@ -437,7 +437,7 @@ TEST_CASE("the compositing loop's sample batch changes no image", "[skip][bitwis
   if (device().info().image_support) samplers.push_back(SamplerKind::Image);
   const std::vector<VoxelType> types = types_for_tier();
   for (Scene& sc : scenes()) {
-    if (!types.empty() && std::find(types.begin(), types.end(), sc.volume.type) == types.end()) continue;
+    if (!of_types(sc, types)) continue;
     const RenderSettings st = scene_settings(sc, 21, 21);
     std::vector<Camera> cams = cameras(sc, st.width, rng);
     cams.resize(std::min<size_t>(cams.size(), 8));

@@ -55,7 +55,8 @@ void kd_add_node_stats(KdTreeStats& stats, const tvray_kd_split& s, tvray_cell3 
   stats.nodes += c[TVRAY_KD_STAT_NODES];
 }
 
-void KdTree::check_build(const Dims& cells, int max_depth) {
+void KdTree::check_build(const Dims& cells, int max_depth, SlabSearch search) {
+  if (search == SlabSearch::None) throw Error("kd-tree: a slab search is needed (scan or summed)");
   if (cells.count() == 0) throw Error("kd-tree: empty cell grid " + to_string(cells));
   if (cells.x > TVRAY_KD_MAX_CELLS || cells.y > TVRAY_KD_MAX_CELLS || cells.z > TVRAY_KD_MAX_CELLS)
     throw Error("kd-tree: cell grid " + to_string(cells) + " has more than " + std::to_string(TVRAY_KD_MAX_CELLS) +
@@ -101,7 +102,7 @@ void KdTree::ensure_nodes(int set, uint32_t slots, int bits) {
 
 void KdTree::build(const cl::Buffer& occupied, const cl::Buffer& summed, const Dims& cells, int max_depth,
                    SlabSearch search, KdLayouts layouts) {
-  check_build(cells, max_depth);
+  check_build(cells, max_depth, search);
   const bool scan = search == SlabSearch::Scan;
   if ((scan ? occupied() : summed()) == nullptr)
     throw Error(std::string("kd-tree: the ") + slab_search_name(search) + " search needs the " +
@@ -315,7 +316,7 @@ std::vector<uint32_t> kd_summed_table(const std::vector<uint8_t>& occupied, cons
 
 std::vector<tvray_kd_node_box8> build_kdtree_host(const std::vector<uint8_t>& occupied, const Dims& cells,
                                                   int max_depth, SlabSearch search, KdTreeStats* stats) {
-  KdTree::check_build(cells, max_depth);
+  KdTree::check_build(cells, max_depth, search);
   if (stats) *stats = KdTreeStats{};
   if (occupied.size() != cells.count())
     throw Error("kd-tree: " + std::to_string(occupied.size()) + " occupancy values for cell grid " +

@@ -105,8 +105,9 @@ class KdTree {
   const KdTreeTimes& times() const { return times_; }
   ClContext& context() const { return cl_; }
 
-  // Throws the build's tvray::Error for a bad grid or depth.
-  static void check_build(const Dims& cells, int max_depth);
+  // Throws the build's tvray::Error for a bad grid, depth or slab search
+  // (None: SlabSearch covers the other structures too, which have none).
+  static void check_build(const Dims& cells, int max_depth, SlabSearch search = SlabSearch::Summed);
 
   // Summed search: depths with at most this many live nodes run
   // construct_depth_group (a work-group per node) instead of construct_depth
