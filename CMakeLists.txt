@@ -80,7 +80,7 @@ add_library(tvray_tools STATIC ${TVRAY_TOOLS_SOURCES})
 target_link_libraries(tvray_tools PUBLIC tvray_core PRIVATE tvray_private_includes tvray_warnings)
 
 # Image output edge.
-add_library(tvray_image STATIC host/io/image_io.cpp)
+add_library(tvray_image STATIC host/io/image_io.cpp host/io/frame_writer.cpp)
 target_link_libraries(tvray_image PUBLIC tvray_core PRIVATE tvray_private_includes tvray_warnings)
 if(TVRAY_WITH_OIIO)
   # Debian 12's OpenImageIOConfig.cmake references paths its package does not

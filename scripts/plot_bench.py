@@ -32,6 +32,15 @@ table per input goes to stdout: per series the means over the steps of
 update, render and update + render ms, the empty-leaf violations, the steps
 not bitwise equal, the mean samples / ideal and the kd update actions.
 
+Playback benchmark (`tvray bench SERIES --time A:B --playback --json`, a
+document with "mode": "playback", or a suite's JSON whose runs hold such
+results): NAME_playback.png, one bar per measurement in ms a step: the plain
+one-thread read, the fastest parallel read, one step's upload, and the
+period of the series streamed (residency off) and resident, each labelled
+with its steps/s or GB/s and the stage that bounds it; a dashed line at the
+floor, the larger of the fastest read and the upload. The same numbers go to
+stdout as a table.
+
 Needs matplotlib (Agg backend, no display): `apt-get install python3-matplotlib`
 or `pip install matplotlib`. Errors are one line naming the file.
 """
@@ -61,6 +70,8 @@ def load(path):
         fail(f"{path}: not JSON ({e.msg} at line {e.lineno})")
     if isinstance(doc, dict) and "series" in doc:
         return [], load_series(path, doc)
+    if isinstance(doc, dict) and (doc.get("mode") == "playback" or playback_runs(doc)):
+        return [], {"playback": [doc] if doc.get("mode") == "playback" else playback_runs(doc), "path": path}
     if not isinstance(doc, dict) or not isinstance(doc.get("results"), list):
         fail(f"{path}: expected an object with a \"results\" list (structure bench) or a \"series\" list "
              "(series bench)")
@@ -77,6 +88,67 @@ def load(path):
             r["image_size"] = f"{r['width']}x{r['height']}"
         out.append(r)
     return out, None
+
+
+def playback_runs(doc):
+    """The playback results among a suite's runs ([] if none)."""
+    runs = doc.get("runs") if isinstance(doc, dict) else None
+    if not isinstance(runs, list):
+        return []
+    return [r["result"] for r in runs
+            if isinstance(r, dict) and isinstance(r.get("result"), dict) and r["result"].get("mode") == "playback"]
+
+
+PLAYBACK_ROWS = (("plain_read", "plain read (1 thread)"), ("parallel_read", "fastest parallel read"),
+                 ("upload", "upload of one step"), ("streaming", "streamed (residency off)"),
+                 ("resident", "resident"))
+
+
+def playback_rows(path, doc):
+    """(label, ms a step, note) per measurement of one playback document."""
+    rows = []
+    for key, name in PLAYBACK_ROWS:
+        r = doc.get(key)
+        if not isinstance(r, dict):
+            fail(f"{path}: playback result lacks \"{key}\"")
+        if "skipped" in r:
+            rows.append((name, 0.0, "skipped"))
+        elif key in ("streaming", "resident"):
+            rows.append((name, number(r, "period_ms"), f"{number(r, 'steps_per_s'):.1f} steps/s, {r.get('bound', '?')}"))
+        else:
+            extra = f", {r['threads']} threads" if "threads" in r else ""
+            rows.append((name, number(r, "ms"), f"{number(r, 'gb_s'):.2f} GB/s{extra}"))
+    return rows
+
+
+def print_playback(path, doc):
+    print(f"playback of {doc.get('input', path)} ({doc.get('steps', '?')} steps, {doc.get('width')}x{doc.get('height')}) "
+          f"on {doc.get('device', '?')}")
+    for name, ms, note in playback_rows(path, doc):
+        print(f"  {name:<28} {ms:10.2f} ms  {note}")
+    print(f"  {'period / floor':<28} {number(doc.get('streaming', {}), 'period_to_floor'):10.2f}")
+
+
+def plot_playback(plt, path, doc, out):
+    rows = playback_rows(path, doc)
+    fig, ax = plt.subplots(figsize=(8, 4))
+    names = [r[0] for r in rows]
+    values = [r[1] for r in rows]
+    colors = ["#7f8c8d", "#2980b9", "#8e44ad", "#27ae60", "#16a085"]
+    ax.barh(names[::-1], values[::-1], color=colors[::-1])
+    for i, (name, ms, note) in enumerate(rows[::-1]):
+        ax.text(ms, i, f" {ms:.1f} ms ({note})", va="center", fontsize=8)
+    floor = number(doc, "floor_ms")
+    if floor > 0:
+        ax.axvline(floor, color="black", linestyle="--", linewidth=1)
+        ax.text(floor, len(rows) - 0.5, " floor", fontsize=8, va="bottom")
+    ax.set_xlabel("ms a step")
+    ax.set_xlim(0, max(values + [floor]) * 1.6 or 1)
+    ax.set_title(f"{os.path.basename(str(doc.get('input', path)))}: {doc.get('steps', '?')} steps at "
+                 f"{doc.get('width')}x{doc.get('height')}, {doc.get('device', '?')}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
 
 
 def number(r, key, default=0.0):
@@ -707,13 +779,17 @@ def main():
     ap.add_argument("--box-views", metavar="DIR",
                     help="series bench: the folder tvray bench --box-views DIR filled; tiled into NAME_box_views.png")
     a = ap.parse_args()
-    results, docs = [], []
+    results, docs, playbacks = [], [], []
     for path in a.json:
         rs, doc = load(path)
         results += rs
-        if doc is not None:
+        if doc is not None and "playback" in doc:
+            playbacks += [(doc["path"], p) for p in doc["playback"]]
+        elif doc is not None:
             docs.append(doc)
-    if not results and not docs:
+    for path, p in playbacks:
+        print_playback(path, p)
+    if not results and not docs and not playbacks:
         fail(f"{a.json[0]}: \"results\" is empty, nothing to plot")
     if a.box_views is not None:
         if len(docs) != 1:
@@ -742,6 +818,14 @@ def main():
     except OSError as e:
         fail(f"{a.out}: cannot create the folder ({e.strerror})")
     taken = set()
+    for path, p in playbacks:
+        stem = os.path.splitext(os.path.basename(str(p.get("input", path))))[0]
+        out = os.path.join(a.out, png_name(stem + "_playback.json", taken))
+        try:
+            plot_playback(plt, path, p, out)
+        except OSError as e:
+            fail(f"{out}: cannot write ({e.strerror})")
+        print(f"wrote {out}")
     for name, rs in by_input.items():
         path = os.path.join(a.out, png_name(name, taken))
         try:

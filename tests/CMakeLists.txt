@@ -36,7 +36,7 @@ foreach(src IN LISTS TVRAY_TEST_SOURCES)
     target_compile_definitions(${name} PRIVATE TVRAY_TEST_WITH_MPI=1)
   endif()
   if(name STREQUAL "test_cli" OR name STREQUAL "test_batch" OR name STREQUAL "test_device_limits" OR
-     name STREQUAL "test_ranks")
+     name STREQUAL "test_ranks" OR name STREQUAL "test_stream")
     add_dependencies(${name} tvray)
   endif()
   if(name STREQUAL "test_fuzz_regressions")
@@ -61,7 +61,7 @@ endforeach()
 # runs the rest beside them; ctest learns costs only from an earlier run in
 # the same build folder, and a clean clone has none.
 foreach(cost IN ITEMS test_skip:400 test_preintegration:140 test_cli:130 test_shading:85 test_ranks:40 test_batch:30
-        test_kd_adapt:20 test_emptiness_grid:15 test_distance_map:12 test_device_limits:11 test_render:10)
+        test_stream:60 test_kd_adapt:20 test_emptiness_grid:15 test_distance_map:12 test_device_limits:11 test_render:10)
   string(REPLACE ":" ";" pair ${cost})
   list(GET pair 0 name)
   list(GET pair 1 seconds)

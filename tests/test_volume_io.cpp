@@ -861,3 +861,71 @@ TEST_CASE("error messages escape control and non-UTF-8 bytes of quoted fields an
     REQUIRE(m.find('\xfe') == std::string::npos);
   }
 }
+
+TEST_CASE("read_into: any pieces and threads deliver load()'s bytes, byte order, NaNs and errors", "[volume][read]") {
+  // Pieces of a few voxels make many of them per step, so piece borders fall
+  // inside rows, between steps of a 4-D file and after the last voxel.
+  const Dims d{13, 11, 7};  // 1001 voxels: no piece size divides it
+  for (VoxelType t : kTypes) {
+    INFO("type " << tname(t));
+    Volume v0 = make_volume(t, d, 3), v1 = make_volume(t, d, 4);
+    if (t == VoxelType::Float32) {
+      const float inf = std::numeric_limits<float>::infinity(), nan = std::numeric_limits<float>::signaling_NaN();
+      std::memcpy(v1.bytes.data() + 4 * 999, &inf, 4);
+      std::memcpy(v1.bytes.data() + 4 * 12, &nan, 4);
+    }
+    // Two steps big endian in one NRRD with a header before them.
+    const std::string path = tmp("read_into_" + tname(t) + ".nrrd");
+    write_file(path, concat(text_bytes("NRRD0004\ntype: " + std::string(nrrd_type(t, 0)) +
+                                       "\ndimension: 4\nsizes: 13 11 7 2\nendian: big\nencoding: raw\n\n"),
+                            concat(swap_bytes(v0.bytes, voxel_size(t)), swap_bytes(v1.bytes, voxel_size(t)))));
+    const VolumeSeries s = VolumeSeries::open(spec_of(path));
+    REQUIRE(s.step_bytes() == d.count() * voxel_size(t));
+    for (int step = 0; step < 2; ++step) {
+      const Volume want = s.load(step);
+      for (const uint64_t piece : {uint64_t(1), uint64_t(6), uint64_t(64), uint64_t(4096), uint64_t(1) << 22})
+        for (const int threads : {1, 2, 5}) {
+          INFO("step " << step << ", piece " << piece << ", threads " << threads);
+          std::vector<uint8_t> got(size_t(s.step_bytes()) + 8, 0xAB);  // a guard after the step
+          ReadOptions ro;
+          ro.threads = threads;
+          ro.piece_bytes = piece;
+          const StepRead r = s.read_into(step, got.data(), ro);
+          REQUIRE(std::memcmp(got.data(), want.bytes.data(), want.bytes.size()) == 0);
+          for (size_t k = want.bytes.size(); k < got.size(); ++k) REQUIRE(got[k] == 0xAB);
+          REQUIRE(r.nonfinite_count == want.nonfinite_count);
+          REQUIRE(r.threads <= threads);
+          REQUIRE_FALSE(r.inflated);
+        }
+    }
+    if (t == VoxelType::Float32) REQUIRE(s.load(1).nonfinite_count == 2);
+
+    // gzip: inflated on the calling thread, whatever the options say.
+    const std::string gz = tmp("read_into_" + tname(t) + "_gz.nrrd");
+    write_file(gz, concat(text_bytes("NRRD0004\ntype: " + std::string(nrrd_type(t, 0)) +
+                                     "\ndimension: 3\nsizes: 13 11 7\nendian: little\nencoding: gzip\n\n"),
+                          gzip(v0.bytes)));
+    const VolumeSeries sg = VolumeSeries::open(spec_of(gz));
+    std::vector<uint8_t> got(size_t(sg.step_bytes()));
+    ReadOptions ro;
+    ro.threads = 4;
+    ro.piece_bytes = 64;
+    const StepRead r = sg.read_into(0, got.data(), ro);
+    REQUIRE(r.inflated);
+    REQUIRE(got == v0.bytes);
+  }
+
+  // A step file cut after the series was opened: one line naming it and the sizes.
+  const std::string cut = tmp("read_into_cut_13x11x7_uint16.raw");
+  write_file(cut, make_volume(VoxelType::UInt16, d, 1).bytes);
+  const VolumeSeries s = VolumeSeries::open(spec_of(cut));
+  fs::resize_file(cut, 1000);
+  std::vector<uint8_t> got(size_t(s.step_bytes()));
+  ReadOptions ro;
+  ro.threads = 3;
+  ro.piece_bytes = 100;
+  REQUIRE_THROWS_WITH(s.read_into(0, got.data(), ro),
+                      Contains(cut) && Contains("ends early") && Contains("2002 bytes") && Contains("has only 1000"));
+  fs::remove(cut);
+  REQUIRE_THROWS_WITH(s.read_into(0, got.data(), ro), Contains(cut));
+}

@@ -136,7 +136,7 @@ json bench_series(ClContext& cl, const VolumeSeries& series, const TransferFunct
       return json{{"update", update},
                   {"structure", structure},
                   {"step", step},
-                  {"upload_ms", t.upload_ms},
+                  {"upload_ms", t.upload_ms + t.layout_ms},
                   {"grid_ms", t.grid_ms},
                   {"ideal_samples", ideal}};
     };

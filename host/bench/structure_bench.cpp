@@ -64,8 +64,8 @@ json bench_structures(ClContext& cl, const VolumeSeries& series, const TransferF
   po.cell_size = cell_size;
   StepPipeline pipeline(cl, series, {0}, tf, base, po);
   pipeline.next();
-  const Volume& vol = pipeline.volume();
-  const double upload_ms = pipeline.times().upload_ms;
+  const VolumeView& vol = pipeline.volume();
+  const double upload_ms = pipeline.times().upload_ms + pipeline.times().layout_ms;
   Renderer& renderer = pipeline.renderer();
   EmptySpaceSkipping& structures = *pipeline.skipping();
   // Classify again: the first run paid for program builds and caches.

@@ -24,6 +24,9 @@ struct BenchOptions {
   std::string layouts = "linear,bricked,padded";
   std::string ranks;  // --ranks 1,2,4: the series over MPI ranks (run_ranks_bench)
   int repeat = 5, orbit = 4;
+  bool playback = false;  // --playback: run_playback_bench
+  int passes = 3;
+  StreamOptions stream;
   RenderSettings settings;  // step, ERT, per-ray sample bound (size and range come from --sizes, --range)
 };
 
@@ -39,6 +42,18 @@ json run_bench(BenchOptions& o, bool baseline) {
   const TransferFunction tf = TransferFunction::load(default_tf(o.tf, series));
   RenderSettings base = o.settings;
   base.range = o.range == "auto" ? vol.finite_range() : parse_range(o.range);
+  if (o.playback) {
+    PlaybackOptions p;
+    p.device = &o.skip.device;
+    p.input = o.series.input;
+    p.sizes = o.sizes;
+    p.sampler = o.skip.sampler;
+    p.structures = o.skip.structures;
+    p.cell_size = o.skip.cell_size;
+    p.passes = o.passes;
+    p.stream = o.stream;
+    return run_playback_bench(p, series, tf, base, fit_distance(vol, 30.0));
+  }
   if (!baseline) {
     o.skip.input = o.series.input;
     o.skip.sizes = o.sizes;
@@ -124,6 +139,17 @@ void add_bench_options(CLI::App* cmd, BenchOptions& o, bool input_required) {
   cmd->add_flag("!--no-baselines", o.skip.baselines,
                 "Series benchmark: leave out the macrocell DDA and the distance map")
       ->needs(updates);
+  CLI::Option* playback = cmd->add_flag(
+      "--playback",
+      o.playback,
+      "Playback: the series (--time) streamed through the pipeline at the first of --sizes, "
+      "residency off and on, beside a plain one-thread read, the fastest parallel read and one step's upload");
+  const size_t first_stream_option = cmd->get_options().size();
+  cmd->add_option("--passes", o.passes, "Playback: resident passes (steps/s over passes 2..N)")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 1000));
+  o.stream.add(cmd, false);
+  for (size_t k = first_stream_option; k < cmd->get_options().size(); ++k) cmd->get_options()[k]->needs(playback);
   std::vector<CLI::Option*> structure_options = cmd->get_options();  // a copy: every option so far
   structure_options.erase(structure_options.begin(), structure_options.begin() + long(first_structure_option));
   cmd->add_flag("--baseline", "Naive renderer only, per sampler and layout (the foundation's baseline; implied by "

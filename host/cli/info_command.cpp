@@ -49,7 +49,7 @@ class InfoCommand : public Command {
     StepPipeline pipeline(cl, series, all, tf, mapping, po);
     while (pipeline.next()) {
       const int i = pipeline.index();
-      const Volume& v = pipeline.volume();
+      const VolumeView& v = pipeline.volume();
       const EmptinessGrid& grid = pipeline.skipping()->grid();
       const std::vector<uint8_t> occupied = grid.read_back().occupied;
       uint64_t occupied_count = 0;

@@ -11,11 +11,13 @@
 
 #include "host/cli/command.hpp"
 #include "host/cli/options/flag_names.hpp"
+#include "host/cli/run_clock.hpp"
 #include "host/ranks/rank_group.hpp"
 #include "tvray/base/printable_text.hpp"
 
 int main(int argc, char** argv) {
   using namespace tvray;
+  run_start();
   CLI::App app{"tvray: GPU/CPU volume ray casting of time series through OpenCL"};
   app.require_subcommand(1);
   app.footer("Run 'tvray COMMAND --help' for a worked example of each command.");

@@ -16,8 +16,11 @@
 #include "host/cli/render_frames.hpp"
 #include "host/cli/options/series_options.hpp"
 #include "host/cli/options/skip_options.hpp"
+#include "host/cli/options/stream_options.hpp"
+#include "host/cli/run_clock.hpp"
 #include "host/cli/stats_log.hpp"
 #include "host/ranks/rank_launch.hpp"
+#include "tvray/io/frame_writer.hpp"
 #include "tvray/io/image_io.hpp"
 #include "tvray/tools/quality.hpp"
 
@@ -37,6 +40,8 @@ struct RenderOptions {
   double quality_target = 50;
   RenderSettings settings;
   SkipOptions skip;
+  StreamOptions stream;
+  int loop = 1;                   // --loop: passes over the steps
   int ranks = 1;                  // --ranks: start mpirun with this many ranks
   std::vector<std::string> args;  // the command line, for --ranks to pass on
 };
@@ -87,10 +92,10 @@ int run_render(RenderOptions& o) {
     throw Error("--quality auto: not with several ranks (each would probe on its own); run it once with one rank "
                 "and pass the settings it picked");
   std::tie(o.settings.width, o.settings.height) = parse_image_size(o.size, "--size");
-  float background[3];
+  std::array<float, 3> background;
   {
     auto bg = parse_vec3(o.background, "--background");
-    for (int i = 0; i < 3; ++i) background[i] = float(bg[i]);
+    for (int i = 0; i < 3; ++i) background[size_t(i)] = float(bg[size_t(i)]);
   }
   VolumeSeries series = VolumeSeries::open(o.series.spec());
   const TransferFunction tf = TransferFunction::load(default_tf(o.tf, series));
@@ -105,6 +110,7 @@ int run_render(RenderOptions& o) {
   po.cell_size = o.skip.cell_size;
   po.sampler = parse_sampler(o.sampler, "--sampler");
   po.layout = parse_layout(o.layout, "--layout");
+  o.stream.apply(po);
   if (o.skip.view == "boxes" && !po.auto_structure && po.structure.structure == Structure::Naive)
     throw Error("--view boxes needs a --structure other than naive");
   ensure_output_folder(first_out);
@@ -133,7 +139,9 @@ int run_render(RenderOptions& o) {
 
   // A rerun resumes where it stopped: steps whose image exists are kept.
   const RenderPlan plan = plan_render(series, o.out, is_series, o.force, stats_path, world);
-  const std::vector<int>& todo = plan.todo;
+  // --loop N: the same steps N times over (each pass writes its frames again).
+  std::vector<int> todo;
+  for (int pass = 0; pass < o.loop; ++pass) todo.insert(todo.end(), plan.todo.begin(), plan.todo.end());
   std::unique_ptr<StatsLog> part_log;
   if (world.distributed()) part_log = std::make_unique<StatsLog>(rank_part_path(part_base, world.rank()));
   StatsLog& stats_log = part_log ? *part_log : *main_log;
@@ -144,8 +152,15 @@ int run_render(RenderOptions& o) {
   StepPipeline pipeline(cl, series, todo, tf, o.settings, po);
   if (o.skip.view == "boxes" && pipeline.structure().structure == Structure::Naive)
     throw Error("--view boxes needs a skipping structure (--structure auto chose naive)");
+  if (root && !pipeline.residency_note().empty()) std::fprintf(stderr, "tvray: note: %s\n", pipeline.residency_note().c_str());
 
-  Progress progress(int(plan.total), !o.no_progress && root);
+  // Frames are encoded and written beside the next steps' work; each
+  // frame's stats record goes out once the frame is in place, in step order,
+  // with its period: the time since the frame before was in place.
+  const double startup_ms = ms_since_run_start();
+  double last_done_ms = startup_ms;
+  FrameWriter writer(o.stream.writers, std::max(o.stream.writers, 1) * 2, background);
+  Progress progress(int(plan.total) * o.loop, !o.no_progress && root);
   bool warned = false;
   int rendered = 0, others_rendered = 0;  // this rank's frames, and (rank 0) the other ranks'
   std::string last_frame;
@@ -163,7 +178,7 @@ int run_render(RenderOptions& o) {
       const std::string out = expand_output_pattern(o.out, series.time_index(i), is_series);
       last_frame = fs::path(out).filename().string();
       progress.update(rendered + others_rendered, last_frame);
-      const Volume& vol = pipeline.volume();
+      const VolumeView& vol = pipeline.volume();
       warn_nonfinite(vol, warned);
       FrameStats st;
       st.keep_pixel_counts = o.skip.view != "image";
@@ -172,12 +187,20 @@ int run_render(RenderOptions& o) {
       if (o.skip.view != "image") img = debug_view_of(st, img, vol, o.skip.view, o.settings.step);
       if (rendered == 0 && !pipeline.renderer().fallback().empty())
         std::fprintf(stderr, "tvray: note: %s\n", pipeline.renderer().fallback().c_str());
-      write_image(img, out, background);
       const StepTimes& t = pipeline.finish_step();
       nlohmann::json rec = frame_record(t, st, pipeline, cl, series, out, img, o.settings, tf, po.auto_structure);
       if (!quality_config.empty()) rec["quality_config"] = quality_config;
       if (world.distributed()) rec["rank"] = world.rank();
-      stats_log.append(rec.dump());
+      if (o.loop > 1) rec["pass"] = rendered / std::max<int>(int(plan.todo.size()), 1);
+      if (rendered == 0) rec["startup_ms"] = startup_ms;
+      writer.submit(std::move(img), out, [&stats_log, &last_done_ms, t, rec = std::move(rec)](double write_ms) mutable {
+        const double done_ms = ms_since_run_start();
+        rec["write_ms"] = write_ms;
+        rec["period_ms"] = done_ms - last_done_ms;
+        rec["bound"] = bound_stage(t, write_ms);
+        last_done_ms = done_ms;
+        stats_log.append(rec.dump());
+      });
       if (st.bound_hits > 0)
         std::fprintf(stderr, "tvray: warning: step %d: %llu rays hit the per-ray sample bound\n", t.step,
                      (unsigned long long)st.bound_hits);
@@ -187,6 +210,7 @@ int run_render(RenderOptions& o) {
       else
         world.report_frame();
     }
+    writer.finish();  // every frame in place, its record written
   } catch (const std::exception& e) {
     if (!world.distributed()) throw;
     // One rank's failure ends the whole job: frames already written are whole.
@@ -216,9 +240,10 @@ int run_render(RenderOptions& o) {
   }
   progress.update(int(plan.total), "done");
   progress.finish();
-  std::fprintf(stderr, "tvray: %d image(s) written%s, e.g. %s; stats in %s\n", written,
-               plan.kept ? (", " + std::to_string(plan.kept) + " kept (use --force to redo)").c_str() : "",
-               first_out.c_str(), stats_path.c_str());
+  const double run_s = (ms_since_run_start() - startup_ms) / 1000;
+  std::fprintf(stderr, "tvray: %d image(s) written%s in %.1f s after %.1f s of start-up (%.1f frames/s), e.g. %s; stats in %s\n",
+               written, plan.kept ? (", " + std::to_string(plan.kept) + " kept (use --force to redo)").c_str() : "",
+               run_s, startup_ms / 1000, run_s > 0 ? written / run_s : 0.0, first_out.c_str(), stats_path.c_str());
   return 0;
 }
 
@@ -255,6 +280,11 @@ class RenderCommand : public Command {
     render->add_option("--layout", o.layout, "Buffer layout: auto (padded on CPUs, linear elsewhere) | linear | bricked (8^3 bricks) | padded (a one-voxel border)")->capture_default_str();
     o.device.add(render);
     o.skip.add(render, true);
+    o.stream.add(render);
+    render->add_option("--loop", o.loop, "Passes over the steps (each writes its frames again; with --resident the "
+                                         "steps are read and uploaded once)")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 1000000));
     render->add_option("--quality", o.quality,
                        "default (the settings given), or auto: the cheapest step, early termination and sampler whose "
                        "PSNR against the double reference reaches --quality-target on a probe of the first step")

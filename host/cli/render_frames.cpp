@@ -83,7 +83,7 @@ ValueRange render_range(const std::string& range, const VolumeSeries& series, Ra
 
 // The debug views (--view boxes|heat) instead of the image: heat is white at
 // the lattice samples of the box's diagonal, the same for every structure.
-Image debug_view_of(const FrameStats& st, const Image& img, const Volume& vol, const std::string& view,
+Image debug_view_of(const FrameStats& st, const Image& img, const VolumeView& vol, const std::string& view,
                     double step_setting) {
   const VolumeBox b = volume_box(vol.dims, vol.spacing);
   double diag = 0;
@@ -156,12 +156,16 @@ json frame_record(const StepTimes& t, const FrameStats& st, StepPipeline& pipeli
               {"shading", shading_on(settings.shade, tf.material)},
               {"read_ms", t.read_ms},
               {"upload_ms", t.upload_ms},
+              {"layout_ms", t.layout_ms},
               {"grid_ms", t.grid_ms},
               {"build_ms", t.build_ms},
               {"render_ms", t.render_ms},
               {"readback_ms", t.readback_ms},
               {"wall_ms", t.wall_ms},
               {"wait_ms", t.wait_ms},
+              {"read_threads", t.read_threads},
+              {"resident", t.resident},
+              {"prefetch_depth", pipeline.prefetch_depth()},
               {"upload_hidden_fraction", t.upload_hidden_fraction},
               {"build_phases", phases},
               {"samples", st.samples},

@@ -39,7 +39,7 @@ std::string check_output(const std::string& pattern, const VolumeSeries& series,
 // --range, or (auto) every step's range, read by rank 0 alone, which tells the others.
 ValueRange render_range(const std::string& range, const VolumeSeries& series, RankGroup& world);
 // --view boxes|heat of a frame rendered with per-pixel counts.
-Image debug_view_of(const FrameStats& stats, const Image& image, const Volume& volume, const std::string& view,
+Image debug_view_of(const FrameStats& stats, const Image& image, const VolumeView& volume, const std::string& view,
                     double step_setting);
 
 // The stats record of the frame just finished (pipeline.finish_step()'s

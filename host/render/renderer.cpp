@@ -53,13 +53,13 @@ namespace {
 
 // The voxels of `vol` in 8^3 bricks (kernels/tvray_layout.h), padded with
 // copies of the edge voxels (never read: the sampler clamps indices).
-std::vector<uint8_t> to_bricked(const Volume& vol) {
+std::vector<uint8_t> to_bricked(const VolumeView& vol) {
   const size_t vs = voxel_size(vol.type);
   const int bx = int((vol.dims.x + 7) / 8), by = int((vol.dims.y + 7) / 8), bz = int((vol.dims.z + 7) / 8);
   std::vector<uint8_t> out(size_t(bx) * by * bz * 512 * vs, 0);
   for (uint32_t z = 0; z < vol.dims.z; ++z)
     for (uint32_t y = 0; y < vol.dims.y; ++y) {
-      const uint8_t* row = vol.bytes.data() + (size_t(z) * vol.dims.y + y) * vol.dims.x * vs;
+      const uint8_t* row = vol.data + (size_t(z) * vol.dims.y + y) * vol.dims.x * vs;
       for (uint32_t x = 0; x < vol.dims.x; ++x)
         std::memcpy(&out[tvray_bricked_offset(int(x), int(y), int(z), bx, by) * vs], row + size_t(x) * vs, vs);
     }
@@ -109,6 +109,15 @@ struct Renderer::Impl {
   double preint_density = 0, preint_exponent = 0;
   cl::Buffer image_buffer, samples_buffer, counts_buffer, bound_buffer;
   size_t image_capacity = 0;
+  // Pinned host memory the frame's buffers are read back into, mapped once
+  // and kept: on GPUs a read into pageable memory goes through the driver's
+  // bounce buffers at a fraction of the bus's speed, and fresh vectors per
+  // frame add page faults.
+  struct Pinned {
+    cl::Buffer buffer;
+    void* ptr = nullptr;
+  };
+  Pinned host_image, host_samples, host_counts;
   cl::Buffer stride_limits;  // bounded adaptive sampling; one byte until set
   // The skipping kernels' sample mask on CPUs (kernels/emptiness.cl,
   // classify_stencils): built for this step and this mapping, or not valid.
@@ -120,6 +129,27 @@ struct Renderer::Impl {
   std::string fallback;  // why the last upload took the buffer sampler instead of the image one
 
   Impl(ClContext& c, SamplerKind s, VolumeLayout l) : cl(c), requested(s), layout_requested(l) {}
+  ~Impl() {
+    try {
+      unmap(host_image);
+      unmap(host_samples);
+      unmap(host_counts);
+      cl.queue().finish();
+    } catch (...) {  // a destructor reports nothing
+    }
+  }
+
+  void unmap(Pinned& p) {
+    if (p.ptr) cl.queue().enqueueUnmapMemObject(p.buffer, p.ptr);
+    p.ptr = nullptr;
+  }
+  void map_pinned(Pinned& p, size_t bytes, const char* what) {
+    unmap(p);
+    p.buffer = cl.buffer(CL_MEM_READ_WRITE | CL_MEM_ALLOC_HOST_PTR, bytes, what);
+    cl_int err = CL_SUCCESS;
+    p.ptr = cl.queue().enqueueMapBuffer(p.buffer, CL_TRUE, CL_MAP_READ | CL_MAP_WRITE, 0, bytes, nullptr, nullptr, &err);
+    cl_check(err, "clEnqueueMapBuffer", what);
+  }
 
   // Samples the compositing loop reads before compositing them
   // (kernels/tvray_composite_loop.h): any value gives the same image; the
@@ -280,9 +310,9 @@ SamplerKind Renderer::sampler() const { return impl_->active; }
 const std::string& Renderer::fallback() const { return impl_->fallback; }
 VolumeLayout Renderer::layout() const { return impl_->layout; }
 
-double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
+double Renderer::upload(const VolumeView& volume, const cl::Buffer* on_device) {
   Impl& m = *impl_;
-  const uint64_t bytes = volume.bytes.size();
+  const uint64_t bytes = volume.data ? volume.bytes() : 0;
   const uint64_t voxel_bytes = volume.dims.count() * voxel_size(volume.type);
   if (on_device ? (*on_device)() == nullptr : bytes != voxel_bytes)
     throw Error(volume.source + ": volume holds " + std::to_string(bytes) + " bytes, dims say otherwise");
@@ -331,7 +361,7 @@ double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
     return fits ? VolumeLayout::Padded : VolumeLayout::Linear;
   };
   VolumeLayout layout = m.active == SamplerKind::Image ? VolumeLayout::Linear : resolve(m.layout_requested);
-  if (on_device && layout == VolumeLayout::Bricked && volume.bytes.size() != voxel_bytes)
+  if (on_device && layout == VolumeLayout::Bricked && !volume.data)
     throw Error(volume.source + ": the bricked layout needs the step's voxels on the host");
   // Allocations are kept while a series keeps its dims and type.
   bool same_shape = m.have_volume && m.dims.x == volume.dims.x && m.dims.y == volume.dims.y &&
@@ -367,7 +397,7 @@ double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
     } else if (err == CL_SUCCESS) {
       err = m.cl.queue().enqueueWriteImage(m.volume_image, CL_TRUE, {0, 0, 0},
                                            {volume.dims.x, volume.dims.y, volume.dims.z}, 0, 0,
-                                           const_cast<uint8_t*>(volume.bytes.data()), nullptr, &ev);
+                                           const_cast<uint8_t*>(volume.data), nullptr, &ev);
       if (!is_out_of_memory(err)) cl_check(err, "clEnqueueWriteImage", volume.source);
     }
     if (err == CL_SUCCESS) {
@@ -378,7 +408,7 @@ double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
                 cl_error_name(err) + ")");
       layout = m.layout = resolve(m.layout_requested);
       same_shape = false;
-      if (on_device && layout == VolumeLayout::Bricked && volume.bytes.size() != voxel_bytes)
+      if (on_device && layout == VolumeLayout::Bricked && !volume.data)
         throw Error(volume.source + ": the bricked layout needs the step's voxels on the host");
     }
   }
@@ -395,7 +425,7 @@ double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
       ms = m.pad(*on_device, volume.source);
     } else {  // the step goes up as it is and is padded there, as a shared step is; then the linear copy goes
       cl::Buffer linear = m.cl.buffer(CL_MEM_READ_ONLY, bytes, (volume.source + " (" + human_bytes(bytes) + ")").c_str());
-      err = m.cl.queue().enqueueWriteBuffer(linear, CL_TRUE, 0, bytes, volume.bytes.data(), nullptr, &ev);
+      err = m.cl.queue().enqueueWriteBuffer(linear, CL_TRUE, 0, bytes, volume.data, nullptr, &ev);
       cl_check(err, "clEnqueueWriteBuffer", volume.source);
       ms = ClContext::event_ms(ev) + m.pad(linear, volume.source);
     }
@@ -406,7 +436,7 @@ double Renderer::upload(const Volume& volume, const cl::Buffer* on_device) {
       bricked = to_bricked(volume);
       check_fits_device(m.cl.info(), bricked.size(), volume.source + " (bricked)");
     }
-    const uint8_t* data = bricked.empty() ? volume.bytes.data() : bricked.data();
+    const uint8_t* data = bricked.empty() ? volume.data : bricked.data();
     const size_t size = bricked.empty() ? bytes : bricked.size();
     if (!same_shape || !m.owns_buffer) {
       m.volume_buffer = m.cl.buffer(CL_MEM_READ_ONLY, size, (volume.source + " (" + human_bytes(size) + ")").c_str());
@@ -547,6 +577,9 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     m.image_buffer = m.cl.buffer(CL_MEM_WRITE_ONLY, pixels * 4 * sizeof(float), "image");
     m.samples_buffer = m.cl.buffer(CL_MEM_WRITE_ONLY, pixels * sizeof(cl_uint), "samples");
     m.counts_buffer = m.cl.buffer(CL_MEM_WRITE_ONLY, pixels * 4 * sizeof(cl_uint), "per-pixel counts");
+    m.map_pinned(m.host_image, pixels * 4 * sizeof(float), "image read-back");
+    m.map_pinned(m.host_samples, pixels * sizeof(cl_uint), "samples read-back");
+    m.map_pinned(m.host_counts, pixels * 4 * sizeof(cl_uint), "per-pixel counts read-back");
     m.image_capacity = pixels;
   }
   if (!m.bound_buffer()) {
@@ -609,20 +642,22 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   Image img;
   img.width = settings.width;
   img.height = settings.height;
-  img.rgba.resize(pixels * 4);
-  std::vector<cl_uint> samples(pixels);
   cl_uint bound_hits = 0;
-  std::vector<cl_uint> counts(skipping ? pixels * 4 : 0);
   double readback_ms = 0;
   const auto read = [&](const cl::Buffer& from, size_t size, void* to, const char* what) {
     cl::Event done;
     cl_check(m.cl.queue().enqueueReadBuffer(from, CL_TRUE, 0, size, to, nullptr, &done), "clEnqueueReadBuffer", what);
     readback_ms += ClContext::event_ms(done);
   };
-  read(m.image_buffer, pixels * 4 * sizeof(float), img.rgba.data(), "image");
-  read(m.samples_buffer, pixels * sizeof(cl_uint), samples.data(), "samples");
+  read(m.image_buffer, pixels * 4 * sizeof(float), m.host_image.ptr, "image");
+  read(m.samples_buffer, pixels * sizeof(cl_uint), m.host_samples.ptr, "samples");
   read(m.bound_buffer, sizeof bound_hits, &bound_hits, "bound hits");
-  if (skipping) read(m.counts_buffer, counts.size() * sizeof(cl_uint), counts.data(), "per-pixel counts");
+  if (skipping) read(m.counts_buffer, pixels * 4 * sizeof(cl_uint), m.host_counts.ptr, "per-pixel counts");
+  const float* rgba = static_cast<const float*>(m.host_image.ptr);
+  img.rgba.assign(rgba, rgba + pixels * 4);
+  const cl_uint* samples = static_cast<const cl_uint*>(m.host_samples.ptr);
+  const cl_uint* counts = static_cast<const cl_uint*>(m.host_counts.ptr);
+  const size_t count_values = skipping ? pixels * 4 : 0;
   const double ms = ClContext::event_ms(ev);
   m.cl.record(kernel_name, ms);
   if (stats) {
@@ -635,16 +670,16 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     stats->preintegrate_ms = preintegrate_ms;
     stats->sample_mask_ms = sample_mask_ms;
     stats->samples = 0;
-    for (cl_uint n : samples) stats->samples += n;
+    for (size_t i = 0; i < pixels; ++i) stats->samples += samples[i];
     stats->bound_hits = bound_hits;
     stats->visited = stats->empty_boxes = stats->filled_boxes = 0;
-    for (size_t i = 0; i < counts.size(); i += 4) {
+    for (size_t i = 0; i < count_values; i += 4) {
       stats->visited += counts[i];
       stats->empty_boxes += counts[i + 1];
       stats->filled_boxes += counts[i + 2];
     }
     if (stats->keep_pixel_counts) {
-      stats->pixel_samples.assign(samples.begin(), samples.end());
+      stats->pixel_samples.assign(samples, samples + pixels);
       stats->pixel_visited.assign(pixels, 0);
       stats->pixel_empty_boxes.assign(pixels, 0);
       stats->pixel_filled_boxes.assign(pixels, 0);
@@ -652,9 +687,9 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
       // interval, read in batches of its samples.
       stats->pixel_reads.resize(pixels);
       for (size_t i = 0; i < pixels; ++i)
-        stats->pixel_reads[i] = counts.empty() ? cl_uint(f32::tvray_batch_reads(int(samples[i]), stats->sample_batch))
+        stats->pixel_reads[i] = count_values == 0 ? cl_uint(f32::tvray_batch_reads(int(samples[i]), stats->sample_batch))
                                                : counts[4 * i + 3];
-      for (size_t i = 0; i < pixels && !counts.empty(); ++i) {
+      for (size_t i = 0; i < pixels && count_values > 0; ++i) {
         stats->pixel_visited[i] = counts[4 * i];
         stats->pixel_empty_boxes[i] = counts[4 * i + 1];
         stats->pixel_filled_boxes[i] = counts[4 * i + 2];

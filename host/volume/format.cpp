@@ -133,14 +133,21 @@ void byte_swap(uint8_t* p, uint64_t count, size_t size) {
 uint64_t fix_voxels(uint8_t* p, uint64_t count, VoxelType type, bool swap) {
   if (swap) byte_swap(p, count, voxel_size(type));
   if (type != VoxelType::Float32) return 0;
+  // Counting first, without a store, lets the compiler vectorise the pass
+  // every step takes; the rare step with non-finite voxels takes a second.
   uint64_t bad = 0;
+  for (uint64_t i = 0; i < count; ++i) {
+    uint32_t bits;
+    std::memcpy(&bits, p + 4 * i, 4);
+    bad += (bits & 0x7f800000u) == 0x7f800000u;
+  }
+  if (bad == 0) return 0;
   for (uint64_t i = 0; i < count; ++i) {
     uint32_t bits;
     std::memcpy(&bits, p + 4 * i, 4);
     if ((bits & 0x7f800000u) == 0x7f800000u) {
       const uint32_t qnan = 0x7fc00000u;
       std::memcpy(p + 4 * i, &qnan, 4);
-      ++bad;
     }
   }
   return bad;

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -74,6 +75,14 @@ void byte_swap(uint8_t* p, uint64_t count, size_t size);
 // Swaps to host order and turns every non-finite float into a quiet NaN, so
 // the renderer needs a single test; returns how many were non-finite.
 uint64_t fix_voxels(uint8_t* p, uint64_t count, VoxelType type, bool swap);
+// step_read.cpp: `n` raw bytes of `file` from `offset` into `dst`, read in
+// pieces by several threads, each piece fixed as fix_voxels does, then
+// handed to `visit` if given (from any of the threads at once; with a null
+// `dst` each thread reads into a piece buffer of its own); returns the
+// non-finite count. An early end names the file and the sizes.
+using PieceVisitor = std::function<void(const uint8_t* voxels, uint64_t count)>;
+uint64_t read_raw_pieces(const std::string& file, uint64_t offset, uint8_t* dst, uint64_t n, VoxelType stored,
+                         bool swap, const ReadOptions& options, int* threads_used, const PieceVisitor& visit = {});
 
 // Min/max over finite voxels. Each add() keeps its extremes in the voxel type
 // and merges them once, so the loops stay tight: a step can hold 10^9 voxels

@@ -18,6 +18,7 @@
 #include <fstream>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 
 #include "host/volume/format.hpp"
@@ -313,8 +314,9 @@ std::array<int, 3> parse_time_range(const std::string& text, const std::string& 
   return t;
 }
 
-double Volume::value(uint64_t index) const {
-  const uint8_t* p = bytes.data() + index * voxel_size(type);
+namespace {
+
+double voxel_value(const uint8_t* p, VoxelType type) {
   switch (type) {
     case VoxelType::UInt8: return *p;
     case VoxelType::UInt16: {
@@ -336,9 +338,29 @@ double Volume::value(uint64_t index) const {
   return 0;
 }
 
+}  // namespace
+
+double Volume::value(uint64_t index) const { return voxel_value(bytes.data() + index * voxel_size(type), type); }
+
 ValueRange Volume::finite_range() const {
   RangeAcc acc;
   acc.add(bytes.data(), std::min<uint64_t>(dims.count(), bytes.size() / voxel_size(type)), type);
+  return acc.result();
+}
+
+VolumeView::VolumeView(const Volume& v)
+    : dims(v.dims), type(v.type), spacing(v.spacing), data(v.bytes.empty() ? nullptr : v.bytes.data()),
+      source(v.source), nonfinite_count(v.nonfinite_count) {
+  // A Volume short of its dims (a caller's mistake) is no view of them.
+  if (v.bytes.size() != bytes()) data = nullptr;
+}
+
+double VolumeView::value(uint64_t index) const { return voxel_value(data + index * voxel_size(type), type); }
+
+ValueRange VolumeView::finite_range() const {
+  if (!data) return {0, 0};
+  RangeAcc acc;
+  acc.add(data, dims.count(), type);
   return acc.result();
 }
 
@@ -446,51 +468,109 @@ Volume VolumeSeries::load(int i) const {
   v.type = type_;
   v.spacing = spacing_;
   v.source = st.file;
-  uint64_t count = dims_.count();
-  uint64_t nbytes = count * voxel_size(type_);
+  const uint64_t nbytes = step_bytes();
   try {
     v.bytes.resize(size_t(nbytes));
   } catch (const std::bad_alloc&) {
     fail(st.file + ": cannot allocate " + std::to_string(nbytes) + " bytes for a " + to_string(dims_) + " " +
          voxel_type_name(type_) + " volume");
   }
+  v.nonfinite_count = read_into(i, v.bytes.data()).nonfinite_count;
+  return v;
+}
+
+StepRead VolumeSeries::read_into(int i, uint8_t* dst, const ReadOptions& options) const {
+  if (i < 0 || i >= step_count())
+    fail("volume series: step " + std::to_string(i) + " is out of range (the series has " +
+         std::to_string(step_count()) + " steps)");
+  const Step& st = steps_[size_t(i)];
+  const uint64_t count = dims_.count();
   // Scaled NIfTI: read the stored voxels into the front, widen to float32 in place.
   std::optional<NiftiScaling> scaling = nifti_scaling(st, dims_, type_);
   VoxelType stored = scaling ? scaling->stored : type_;
   uint64_t stored_bytes = count * voxel_size(stored);
-  StepReader reader(st, stored_bytes);
-  reader.read(v.bytes.data(), size_t(stored_bytes));
-  reader.finish();
-  v.nonfinite_count = fix_voxels(v.bytes.data(), count, stored, st.big_endian != kHostBigEndian);
-  if (scaling) v.nonfinite_count = scale_to_float(v.bytes.data(), count, stored, scaling->slope, scaling->inter);
-  if (strict_ && v.nonfinite_count > 0)
-    fail(st.file + ": " + std::to_string(v.nonfinite_count) + " non-finite voxels (NaN or Inf) in time step " +
+  const bool swap = st.big_endian != kHostBigEndian;
+  StepRead r;
+  r.inflated = st.gzip;
+  if (st.gzip) {
+    StepReader reader(st, stored_bytes);
+    reader.read(dst, size_t(stored_bytes));
+    reader.finish();
+    r.nonfinite_count = fix_voxels(dst, count, stored, swap);
+  } else {
+    // A file cut after the series was opened names its sizes before any read.
+    const uint64_t size = file_size_of(st.file);
+    if (size < st.offset + stored_bytes)
+      fail(st.file + ": ends early: a step of " + std::to_string(stored_bytes) + " bytes at byte " +
+           std::to_string(st.offset) + " has only " + std::to_string(size > st.offset ? size - st.offset : 0) +
+           " (was the file changed after opening?)");
+    r.nonfinite_count = read_raw_pieces(st.file, st.offset, dst, stored_bytes, stored, swap, options, &r.threads);
+  }
+  if (scaling) r.nonfinite_count = scale_to_float(dst, count, stored, scaling->slope, scaling->inter);
+  if (strict_ && r.nonfinite_count > 0)
+    fail(st.file + ": " + std::to_string(r.nonfinite_count) + " non-finite voxels (NaN or Inf) in time step " +
          std::to_string(st.time_index) + "; strict mode rejects them");
-  return v;
+  return r;
 }
 
-ValueRange VolumeSeries::scan_range() const {
-  // Streams each step in chunks, so a long series never sits in memory at once.
+VolumeSeries::Extent VolumeSeries::step_extent(int i) const {
+  const Step& st = steps_.at(size_t(i));
+  Extent e;
+  e.file = st.file;
+  e.gzip = st.gzip;
+  if (st.gzip) {
+    e.bytes = file_size_of(st.file);
+  } else {
+    std::optional<NiftiScaling> scaling = nifti_scaling(st, dims_, type_);
+    e.offset = st.offset;
+    e.bytes = dims_.count() * voxel_size(scaling ? scaling->stored : type_);
+  }
+  return e;
+}
+
+ValueRange VolumeSeries::scan_range(const ReadOptions& options) const {
+  // Streams each step in pieces, so a long series never sits in memory at
+  // once; raw steps are read and scanned by several threads at once.
   RangeAcc acc;
+  std::mutex acc_mutex;
   const size_t vsize = voxel_size(type_);
   const uint64_t count = dims_.count();
-  std::vector<uint8_t> buf(size_t(std::min<uint64_t>(count, uint64_t(1) << 20)) * vsize);
+  std::vector<uint8_t> buf;
   for (const Step& st : steps_) {
     std::optional<NiftiScaling> scaling = nifti_scaling(st, dims_, type_);
     VoxelType stored = scaling ? scaling->stored : type_;
     const size_t ssize = voxel_size(stored);  // <= vsize: scaled data widen to float32
-    StepReader reader(st, count * ssize);
+    const bool swap = st.big_endian != kHostBigEndian;
     uint64_t bad = 0;
-    for (uint64_t done = 0; done < count;) {
-      uint64_t n = std::min<uint64_t>(count - done, buf.size() / vsize);
-      reader.read(buf.data(), size_t(n * ssize));
-      uint64_t nonfinite = fix_voxels(buf.data(), n, stored, st.big_endian != kHostBigEndian);
-      if (scaling) nonfinite = scale_to_float(buf.data(), n, stored, scaling->slope, scaling->inter);
-      bad += nonfinite;
-      acc.add(buf.data(), n, type_);
-      done += n;
+    if (!st.gzip && !scaling) {
+      const uint64_t size = file_size_of(st.file);
+      if (size < st.offset + count * ssize)
+        fail(st.file + ": ends early: a step of " + std::to_string(count * ssize) + " bytes at byte " +
+             std::to_string(st.offset) + " has only " + std::to_string(size > st.offset ? size - st.offset : 0) +
+             " (was the file changed after opening?)");
+      int threads = 1;
+      bad = read_raw_pieces(st.file, st.offset, nullptr, count * ssize, stored, swap, options, &threads,
+                            [&](const uint8_t* voxels, uint64_t n) {
+                              RangeAcc piece;
+                              piece.add(voxels, n, type_);
+                              std::lock_guard<std::mutex> lock(acc_mutex);
+                              acc.lo = std::min(acc.lo, piece.lo);
+                              acc.hi = std::max(acc.hi, piece.hi);
+                            });
+    } else {
+      if (buf.empty()) buf.resize(size_t(std::min<uint64_t>(count, uint64_t(1) << 20)) * vsize);
+      StepReader reader(st, count * ssize);
+      for (uint64_t done = 0; done < count;) {
+        uint64_t n = std::min<uint64_t>(count - done, buf.size() / vsize);
+        reader.read(buf.data(), size_t(n * ssize));
+        uint64_t nonfinite = fix_voxels(buf.data(), n, stored, swap);
+        if (scaling) nonfinite = scale_to_float(buf.data(), n, stored, scaling->slope, scaling->inter);
+        bad += nonfinite;
+        acc.add(buf.data(), n, type_);
+        done += n;
+      }
+      reader.finish();
     }
-    reader.finish();
     if (strict_ && bad > 0)
       fail(st.file + ": " + std::to_string(bad) + " non-finite voxels (NaN or Inf) in time step " +
            std::to_string(st.time_index) + "; strict mode rejects them");

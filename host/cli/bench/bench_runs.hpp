@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "host/cli/options/device_options.hpp"
+#include "host/cli/options/stream_options.hpp"
 #include "tvray/base/render_settings.hpp"
 #include "tvray/render/camera.hpp"
 #include "tvray/skip/update_policy.hpp"
@@ -47,6 +48,18 @@ nlohmann::json run_series_bench(const SkipBenchOptions& o, const VolumeSeries& s
 std::vector<Camera> bench_cameras(const SkipBenchOptions& o, double fit_distance);
 // The cameras of `cameras_file` (a JSON list), else `orbit` around the volume.
 std::vector<Camera> bench_cameras(const std::string& cameras_file, int orbit, double fit_distance);
+
+// `tvray bench SERIES --playback` (playback_bench_command.cpp): the series
+// streamed with residency off and on, beside the plain and the fastest
+// parallel read of its files and one step's upload.
+struct PlaybackOptions {
+  const DeviceOptions* device = nullptr;
+  std::string input, sizes, sampler = "auto", structures;
+  int passes = 3, cell_size = 8;
+  StreamOptions stream;
+};
+nlohmann::json run_playback_bench(const PlaybackOptions& o, const VolumeSeries& series, const TransferFunction& tf,
+                                  const RenderSettings& base, double fit_distance);
 
 // `tvray bench SERIES --ranks 1,2,...`: wall time of `tvray render
 // RENDER_ARGS [--ranks N]` per rank count, and efficiency.

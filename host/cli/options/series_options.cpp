@@ -55,7 +55,7 @@ std::string default_tf(const std::string& given, const VolumeSeries& series) {
   return hint.empty() ? "grayscale" : hint;
 }
 
-void warn_nonfinite(const Volume& v, bool& warned) {
+void warn_nonfinite(const VolumeView& v, bool& warned) {
   if (v.nonfinite_count == 0 || warned) return;
   std::fprintf(stderr, "tvray: warning: %s: %llu non-finite voxels rendered transparent (--strict rejects them)\n",
                v.source.c_str(), (unsigned long long)v.nonfinite_count);

@@ -27,7 +27,7 @@ ValueRange parse_range(const std::string& text);
 // --tf if given, else the preset the series' sidecar suggests, else grayscale.
 std::string default_tf(const std::string& given, const VolumeSeries& series);
 // One warning per run for a step with non-finite voxels.
-void warn_nonfinite(const Volume& v, bool& warned);
+void warn_nonfinite(const VolumeView& v, bool& warned);
 // Orbit distance at which the volume's bounding sphere fills the view.
 double fit_distance(const Volume& vol, double fov_deg);
 // The same for a series: its dims and spacing.

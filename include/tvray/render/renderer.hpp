@@ -66,9 +66,9 @@ class Renderer {
   // StepPipeline holds them) nothing crosses the bus again: the buffer
   // sampler reads that buffer itself (linear) or pads a copy of it on the
   // device (padded), the image sampler copies it on the device, and only the
-  // bricked layout rebuilds from volume.bytes. Device
+  // bricked layout rebuilds from the host voxels. Device
   // allocations are kept while the dims and type stay.
-  double upload(const Volume& volume, const cl::Buffer* on_device = nullptr);
+  double upload(const VolumeView& volume, const cl::Buffer* on_device = nullptr);
   void set_transfer_function(const TransferFunction& tf);
   // Bounded adaptive sampling's per-cell stride limits (tvray::cell_stride_limits)
   // over cells of `cell_size` voxels of the uploaded volume; kept until replaced.

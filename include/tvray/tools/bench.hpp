@@ -13,6 +13,7 @@
 
 #include "tvray/base/transfer_function.hpp"
 #include "tvray/device/opencl.hpp"
+#include "tvray/pipeline.hpp"
 #include "tvray/render/camera.hpp"
 #include "tvray/render/renderer.hpp"
 #include "tvray/skip/skipping.hpp"
@@ -58,6 +59,30 @@ struct BaselineBench {
 };
 nlohmann::json bench_baseline(ClContext& cl, const Volume& volume, const TransferFunction& tf,
                               const RenderSettings& base, const BaselineBench& spec, const BenchListener& listener = {});
+
+// The playback benchmark: how fast a series streams through the step
+// pipeline against what the machine can do, in one process on the same
+// files. References: a plain one-thread read() loop over each step's bytes,
+// the fastest parallel read (read_into over a sweep of thread counts) and
+// one step's upload (GPUs: pinned host memory to the device; CPUs: a memcpy,
+// the floor of any copy). Then the pipeline renders every step (render and
+// readback, no file written) with residency off, and `passes` times with
+// residency on (the first pass reads and uploads); per run the median
+// period, steps/s and the stage that bounds it.
+struct PlaybackBench {
+  std::string input;
+  int width = 1024, height = 1024;
+  int passes = 3;        // resident passes; steps/s is over passes 2..N
+  int max_threads = 0;   // the parallel read sweep's largest count (0: twice the hardware threads, at most 32)
+  PipelineOptions pipeline;  // sampler, structure, read-ahead, read threads (residency is set per run)
+  Camera camera;
+};
+// Progress: one JSON object per measurement as it finishes ("what": plain_read,
+// parallel_read, upload, streaming, resident).
+using PlaybackListener = std::function<void(const nlohmann::json&)>;
+nlohmann::json bench_playback(ClContext& cl, const VolumeSeries& series, const TransferFunction& tf,
+                              const RenderSettings& settings, const PlaybackBench& spec,
+                              const PlaybackListener& listener = {});
 
 // The series benchmark (thesis 5.2, 5.3; figs 5.4-5.10): every kd-tree update
 // policy over the same steps and cameras in one process, beside the naive

@@ -53,6 +53,40 @@ struct Volume {
   ValueRange finite_range() const;
 };
 
+// A step's voxels wherever they lie in host memory: a Volume's bytes, or the
+// reusable staging memory the step pipeline reads each step into. Borrows
+// `data`; the owner keeps it alive and unchanged while the view is used.
+struct VolumeView {
+  Dims dims;
+  VoxelType type = VoxelType::UInt8;
+  std::array<double, 3> spacing{1.0, 1.0, 1.0};
+  const uint8_t* data = nullptr;  // dims.count() voxels, as Volume::bytes
+  std::string source;
+  uint64_t nonfinite_count = 0;
+
+  VolumeView() = default;
+  VolumeView(const Volume& volume);  // NOLINT: a Volume is a view of itself
+  uint64_t bytes() const { return dims.count() * voxel_size(type); }
+  double value(uint64_t index) const;
+  ValueRange finite_range() const;
+};
+
+// How VolumeSeries::read_into reads a step. Raw voxels are read in pieces of
+// `piece_bytes` by `threads` threads at once (pread), each fixing its piece's
+// byte order and non-finite floats as it lands; a gzip stream is inflated on
+// the calling thread (a worker of the step pipeline, never the render thread).
+struct ReadOptions {
+  int threads = 0;                     // 0: one per hardware thread, at most 16
+  uint64_t piece_bytes = uint64_t(4) << 20;
+};
+// What one read_into did.
+struct StepRead {
+  uint64_t nonfinite_count = 0;
+  bool inflated = false;  // the step came from a gzip stream
+  int threads = 1;        // the reads that were in flight at once
+};
+int default_read_threads();
+
 // How to open a series. Any field left empty comes from the file's header,
 // sidecar or Open SciVis name.
 struct SeriesSpec {
@@ -87,8 +121,22 @@ class VolumeSeries {
   const std::array<double, 3>& spacing() const { return spacing_; }
 
   Volume load(int i) const;
+  // Bytes of one step as delivered (dims x voxel size).
+  uint64_t step_bytes() const { return dims_.count() * voxel_size(type_); }
+  // Reads step i straight into `dst` (step_bytes() of caller memory, e.g.
+  // pinned staging): no allocation, no copy beyond the read itself. Same
+  // checks and errors as load(); what load() uses.
+  StepRead read_into(int i, uint8_t* dst, const ReadOptions& options = {}) const;
+  // Where step i's bytes lie on disk: its file, offset and stored size (a
+  // gzip step: the whole compressed file). For read-speed references.
+  struct Extent {
+    std::string file;
+    uint64_t offset = 0, bytes = 0;
+    bool gzip = false;
+  };
+  Extent step_extent(int i) const;
   // Value range over all steps (finite voxels only); what --range auto uses.
-  ValueRange scan_range() const;
+  ValueRange scan_range(const ReadOptions& options = {}) const;
 
   // Internal description of where a step's voxels are; public for the loaders.
   struct Step {
