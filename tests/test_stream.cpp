@@ -8,7 +8,11 @@
 // errors; a run's periods add up to its wall time.
 #include <catch2/catch.hpp>
 
+#include <array>
 #include <chrono>
+#include <cmath>
+#include <limits>
+#include <random>
 #include <cstring>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -18,6 +22,7 @@
 #include "device_test_util.hpp"
 #include "tvray/base/error.hpp"
 #include "tvray/pipeline.hpp"
+#include "tvray/render/renderer.hpp"
 #include "tvray/tools/generate.hpp"
 
 namespace fs = std::filesystem;
@@ -326,5 +331,59 @@ TEST_CASE("tvray render: periods add up to the run, frames stay whole on a full 
     INFO(entry.path());
     CHECK(entry.path().filename().string().find(".tmp-") == std::string::npos);  // no temporary
     CHECK(entry.path().extension() != ".raw");                          // no frame: the first does not fit
+  }
+}
+
+TEST_CASE("8-bit read-back: the device's display bytes are the host's, on hard values and real frames",
+          "[stream][display]") {
+  // Every rounding edge k/255 +- a few ulps and (k + 0.5)/255 itself, NaN
+  // and infinite colours and alphas, alphas outside [0, 1], negatives.
+  std::vector<float> values = {0.0f, -0.0f, 1.0f, -1.0f, 2.0f, 1e-30f, -1e-30f, 0.5f,
+                               std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
+                               -std::numeric_limits<float>::infinity(), std::numeric_limits<float>::denorm_min()};
+  for (int k = 0; k <= 255; ++k)
+    for (const float edge : {float(k) / 255.0f, (float(k) + 0.5f) / 255.0f}) {
+      float v = edge;
+      for (int u = 0; u < 3; ++u) v = std::nextafter(v, 2.0f);
+      for (int u = 0; u < 7; ++u, v = std::nextafter(v, -1.0f)) values.push_back(v);
+    }
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> unit(-0.1f, 1.1f);
+  Image img;
+  for (size_t i = 0; i < values.size(); ++i)
+    for (const float a : {values[i], values[(i * 7) % values.size()], unit(rng), 0.0f, 1.0f}) {
+      img.rgba.insert(img.rgba.end(), {values[i], values[(i + 1) % values.size()], unit(rng), a});
+    }
+  img.width = int(img.rgba.size() / 4);
+  img.height = 1;
+  for (const std::array<float, 3> bg : {std::array<float, 3>{0, 0, 0}, {1, 1, 1}, {0.3f, 0.6f, 0.9f}, {0.1f, 0.2f, 0.7f}}) {
+    INFO("background " << bg[0] << "," << bg[1] << "," << bg[2] << ", " << img.width << " pixels");
+    const std::vector<uint8_t> host = display_rgb8(img, bg.data());
+    const std::vector<uint8_t> dev = display_rgb8_on_device(device(), img, bg.data());
+    REQUIRE(host.size() == dev.size());
+    size_t differ = 0;
+    for (size_t k = 0; k < host.size(); ++k) differ += host[k] != dev[k];
+    CHECK(differ == 0);
+  }
+
+  // Real frames: the renderer's 8-bit read-back against the host's bytes of
+  // its float frame, every structure, partly transparent over a background.
+  const Scene& s = scene("lambda2");
+  const float bg[3] = {0.25f, 0.5f, 0.75f};
+  for (const Config& c : configs()) {
+    INFO(c.label);
+    PipelineOptions po;
+    po.cell_size = 4;
+    po.structure = c.structure;
+    StepPipeline pipeline(device(), s.series, {0, 3}, s.tf, s.settings, po);
+    while (pipeline.next()) {
+      for (const Camera& cam : cameras()) {
+        const Image f = pipeline.render(cam, s.settings);
+        const Image b = pipeline.render(cam, s.settings, nullptr, bg);
+        CHECK(b.rgba.empty());
+        CHECK(b.rgb8 == display_rgb8(f, bg));
+      }
+      pipeline.finish_step();
+    }
   }
 }

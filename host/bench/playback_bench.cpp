@@ -52,8 +52,9 @@ double plain_read_ms(const VolumeSeries::Extent& e, std::vector<uint8_t>& buffer
   return ms;
 }
 
-// One pipeline run over `steps`: render and read back each step, the time
-// from one step's completion to the next's, and the phases.
+// One pipeline run over `steps`: render each step and read back the 8 bits
+// a PNG holds, the time from one step's completion to the next's, and the
+// phases.
 json stream(ClContext& cl, const VolumeSeries& series, const std::vector<int>& steps, const TransferFunction& tf,
             const RenderSettings& settings, const PipelineOptions& po, const Camera& camera, size_t timed_from) {
   const Clock::time_point start = Clock::now();
@@ -62,9 +63,10 @@ json stream(ClContext& cl, const VolumeSeries& series, const std::vector<int>& s
   std::map<std::string, int> bounds;
   double last = ms_since(start), timed_start = 0;
   size_t q = 0;
+  const float black[3] = {0, 0, 0};
   for (; pipeline.next(); ++q) {
     FrameStats fs;
-    pipeline.render(camera, settings, &fs);
+    pipeline.render(camera, settings, &fs, black);  // a PNG's 8-bit read-back
     const StepTimes& t = pipeline.finish_step();
     const double now = ms_since(start);
     if (q == timed_from) timed_start = last;

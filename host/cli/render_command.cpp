@@ -160,6 +160,7 @@ int run_render(RenderOptions& o) {
   const double startup_ms = ms_since_run_start();
   double last_done_ms = startup_ms;
   FrameWriter writer(o.stream.writers, std::max(o.stream.writers, 1) * 2, background);
+  const bool png_bytes = o.skip.view == "image" && fs::path(first_out).extension() == ".png";
   Progress progress(int(plan.total) * o.loop, !o.no_progress && root);
   bool warned = false;
   int rendered = 0, others_rendered = 0;  // this rank's frames, and (rank 0) the other ranks'
@@ -183,7 +184,8 @@ int run_render(RenderOptions& o) {
       FrameStats st;
       st.keep_pixel_counts = o.skip.view != "image";
       const Camera cam = o.orbit_step != 0 ? base_camera.orbited(o.orbit_step * i) : base_camera;
-      Image img = pipeline.render(cam, o.settings, &st);
+      // PNG frames come back as their 8-bit bytes (made on the device).
+      Image img = pipeline.render(cam, o.settings, &st, png_bytes ? background.data() : nullptr);
       if (o.skip.view != "image") img = debug_view_of(st, img, vol, o.skip.view, o.settings.step);
       if (rendered == 0 && !pipeline.renderer().fallback().empty())
         std::fprintf(stderr, "tvray: note: %s\n", pipeline.renderer().fallback().c_str());

@@ -170,22 +170,14 @@ void write_oiio(const std::string& format, const OIIO::ImageSpec& spec, OIIO::Ty
 
 // Premultiplied colour over an opaque background: out = C + (1 - A) * bg.
 void write_png(const Image& image, const std::string& path, const float background[3]) {
-  size_t n = size_t(image.width) * image.height;
-  std::vector<uint8_t> rgb(n * 3);
-  for (size_t i = 0; i < n; ++i) {
-    const float* px = &image.rgba[i * 4];
-    float a = px[3];
-    if (!(a >= 0)) a = 0;  // NaN counts as transparent
-    if (a > 1) a = 1;
-    for (int c = 0; c < 3; ++c) {
-      float colour = std::isnan(px[c]) ? 0.0f : px[c];  // a NaN sample shows the background
-      float v = colour + (1.0f - a) * background[c];
-      if (!(v > 0)) v = 0;
-      if (v > 1) v = 1;
-      rgb[i * 3 + c] = uint8_t(std::lround(v * 255.0f));
-    }
-  }
   OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
+  if (!image.rgb8.empty()) {  // the renderer's display bytes (kernels/display.cl)
+    for (int c = 0; c < 3; ++c)
+      if (image.display_background[c] != background[c])
+        fail(path, "the frame's display bytes are over another background than the one asked for");
+    return write_oiio("png", spec, OIIO::TypeDesc::UINT8, image.rgb8.data(), path);
+  }
+  const std::vector<uint8_t> rgb = display_rgb8(image, background);
   write_oiio("png", spec, OIIO::TypeDesc::UINT8, rgb.data(), path);
 }
 
@@ -276,12 +268,19 @@ std::string raw_sidecar_path(const std::string& raw_path) {
 void write_image(const Image& image, const std::string& path, const float background[3]) {
   if (image.width <= 0 || image.height <= 0)
     fail(path, "empty image (" + std::to_string(image.width) + "x" + std::to_string(image.height) + ")");
-  if (image.rgba.size() != size_t(image.width) * size_t(image.height) * 4)
-    fail(path, "pixel buffer holds " + std::to_string(image.rgba.size()) + " floats, expected 4*" +
-                   std::to_string(image.width) + "*" + std::to_string(image.height));
   if (fs::path(path).filename().empty()) fail(path, "the path names no file");
-
   std::string ext = extension_of(path);
+  const size_t pixels = size_t(image.width) * size_t(image.height);
+  if (ext == "png" && image.rgba.empty() && !image.rgb8.empty()) {
+    if (image.rgb8.size() != pixels * 3)
+      fail(path, "display buffer holds " + std::to_string(image.rgb8.size()) + " bytes, expected 3*" +
+                     std::to_string(image.width) + "*" + std::to_string(image.height));
+  } else if (image.rgba.size() != pixels * 4) {
+    fail(path, "pixel buffer holds " + std::to_string(image.rgba.size()) + " floats, expected 4*" +
+                   std::to_string(image.width) + "*" + std::to_string(image.height) +
+                   (image.rgba.empty() && !image.rgb8.empty() ? " (only display bytes were read back: a .png only)" : ""));
+  }
+
   if (ext == "raw") return write_raw(image, path);
   if (ext == "png" || ext == "exr") {
 #if TVRAY_WITH_OIIO

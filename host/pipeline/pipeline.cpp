@@ -500,12 +500,13 @@ const VolumeView& StepPipeline::volume() const {
   return impl_->view_of_current;
 }
 
-Image StepPipeline::render(const Camera& camera, const RenderSettings& settings, FrameStats* stats) {
+Image StepPipeline::render(const Camera& camera, const RenderSettings& settings, FrameStats* stats,
+                           const float* display_background) {
   Impl& m = *impl_;
   if (!m.current) throw Error("StepPipeline::render: no current step (call next() first)");
   FrameStats local;
   FrameStats& st = stats ? *stats : local;
-  Image img = m.renderer.render(camera, settings, &st, m.has_view ? &m.view : nullptr);
+  Image img = m.renderer.render(camera, settings, &st, m.has_view ? &m.view : nullptr, display_background);
   if (m.has_view) m.skipping->record_render(m.structure, st.render_ms);
   m.times.render_ms += st.render_ms;
   m.times.readback_ms += st.readback_ms;

@@ -51,6 +51,26 @@ int effective_max_stride(const RenderSettings& settings, double step, const doub
 
 namespace {
 
+// kernels/display.cl over `pixels` float4 pixels of `image` into `rgb8`;
+// waits for it and returns its ms.
+double enqueue_display(ClContext& cl, const cl::Buffer& image, const cl::Buffer& rgb8, size_t pixels,
+                       const float background[3]) {
+  cl::Kernel d = cl.make_kernel("display.cl", "display_rgb8");
+  int arg = 0;
+  const cl_int zero = 0, n = cl_int(pixels);
+  cl_check(d.setArg(arg++, image), "clSetKernelArg", "display image");
+  cl_check(d.setArg(arg++, rgb8), "clSetKernelArg", "display bytes");
+  for (int c = 0; c < 3; ++c) cl_check(d.setArg(arg++, background[c]), "clSetKernelArg", "display background");
+  cl_check(d.setArg(arg++, zero), "clSetKernelArg", "display zero");
+  cl_check(d.setArg(arg++, n), "clSetKernelArg", "display pixels");
+  cl::Event converted;
+  cl_check(cl.queue().enqueueNDRangeKernel(d, cl::NullRange, cl::NDRange((pixels + 63) / 64 * 64), cl::NDRange(64),
+                                           nullptr, &converted),
+           "clEnqueueNDRangeKernel", "display_rgb8");
+  cl_check(converted.wait(), "clWaitForEvents", "display_rgb8");
+  return ClContext::event_ms(converted);
+}
+
 // The voxels of `vol` in 8^3 bricks (kernels/tvray_layout.h), padded with
 // copies of the edge voxels (never read: the sampler clamps indices).
 std::vector<uint8_t> to_bricked(const VolumeView& vol) {
@@ -117,7 +137,8 @@ struct Renderer::Impl {
     cl::Buffer buffer;
     void* ptr = nullptr;
   };
-  Pinned host_image, host_samples, host_counts;
+  Pinned host_image, host_samples, host_counts, host_rgb8;
+  cl::Buffer rgb8_buffer;  // the 8-bit read-back's device side (kernels/display.cl)
   cl::Buffer stride_limits;  // bounded adaptive sampling; one byte until set
   // The skipping kernels' sample mask on CPUs (kernels/emptiness.cl,
   // classify_stencils): built for this step and this mapping, or not valid.
@@ -134,6 +155,7 @@ struct Renderer::Impl {
       unmap(host_image);
       unmap(host_samples);
       unmap(host_counts);
+      unmap(host_rgb8);
       cl.queue().finish();
     } catch (...) {  // a destructor reports nothing
     }
@@ -505,8 +527,22 @@ void Renderer::set_transfer_function(const TransferFunction& tf) {
     m.preint_table = cl::Buffer();
 }
 
+std::vector<uint8_t> display_rgb8_on_device(ClContext& cl, const Image& image, const float background[3]) {
+  const size_t pixels = image.rgba.size() / 4;
+  if (pixels == 0) return {};
+  cl::Buffer in = cl.buffer(CL_MEM_READ_ONLY, pixels * 4 * sizeof(float), "display test image");
+  cl::Buffer out = cl.buffer(CL_MEM_WRITE_ONLY, pixels * 3, "display test bytes");
+  cl_check(cl.queue().enqueueWriteBuffer(in, CL_TRUE, 0, pixels * 4 * sizeof(float), image.rgba.data()),
+           "clEnqueueWriteBuffer", "display test image");
+  enqueue_display(cl, in, out, pixels, background);
+  std::vector<uint8_t> rgb(pixels * 3);
+  cl_check(cl.queue().enqueueReadBuffer(out, CL_TRUE, 0, rgb.size(), rgb.data()), "clEnqueueReadBuffer",
+           "display test bytes");
+  return rgb;
+}
+
 Image Renderer::render(const Camera& camera, const RenderSettings& settings, FrameStats* stats,
-                       const SkipView* skip) {
+                       const SkipView* skip, const float* display_background) {
   Impl& m = *impl_;
   if (!m.have_volume) throw Error("Renderer::render called before upload");
   if (m.tf_size == 0) throw Error("Renderer::render called before set_transfer_function");
@@ -580,6 +616,8 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     m.map_pinned(m.host_image, pixels * 4 * sizeof(float), "image read-back");
     m.map_pinned(m.host_samples, pixels * sizeof(cl_uint), "samples read-back");
     m.map_pinned(m.host_counts, pixels * 4 * sizeof(cl_uint), "per-pixel counts read-back");
+    m.rgb8_buffer = m.cl.buffer(CL_MEM_WRITE_ONLY, pixels * 3, "display bytes");
+    m.map_pinned(m.host_rgb8, pixels * 3, "display bytes read-back");
     m.image_capacity = pixels;
   }
   if (!m.bound_buffer()) {
@@ -649,12 +687,21 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     cl_check(m.cl.queue().enqueueReadBuffer(from, CL_TRUE, 0, size, to, nullptr, &done), "clEnqueueReadBuffer", what);
     readback_ms += ClContext::event_ms(done);
   };
-  read(m.image_buffer, pixels * 4 * sizeof(float), m.host_image.ptr, "image");
+  if (display_background) {
+    // A PNG's bytes made on the device: a quarter of the image's bytes cross the bus.
+    readback_ms += enqueue_display(m.cl, m.image_buffer, m.rgb8_buffer, pixels, display_background);
+    read(m.rgb8_buffer, pixels * 3, m.host_rgb8.ptr, "display bytes");
+    const uint8_t* rgb = static_cast<const uint8_t*>(m.host_rgb8.ptr);
+    img.rgb8.assign(rgb, rgb + pixels * 3);
+    for (int c = 0; c < 3; ++c) img.display_background[c] = display_background[c];
+  } else {
+    read(m.image_buffer, pixels * 4 * sizeof(float), m.host_image.ptr, "image");
+    const float* rgba = static_cast<const float*>(m.host_image.ptr);
+    img.rgba.assign(rgba, rgba + pixels * 4);
+  }
   read(m.samples_buffer, pixels * sizeof(cl_uint), m.host_samples.ptr, "samples");
   read(m.bound_buffer, sizeof bound_hits, &bound_hits, "bound hits");
   if (skipping) read(m.counts_buffer, pixels * 4 * sizeof(cl_uint), m.host_counts.ptr, "per-pixel counts");
-  const float* rgba = static_cast<const float*>(m.host_image.ptr);
-  img.rgba.assign(rgba, rgba + pixels * 4);
   const cl_uint* samples = static_cast<const cl_uint*>(m.host_samples.ptr);
   const cl_uint* counts = static_cast<const cl_uint*>(m.host_counts.ptr);
   const size_t count_values = skipping ? pixels * 4 : 0;

@@ -94,7 +94,9 @@ class StepPipeline {
   int index() const;
   const VolumeView& volume() const;
   // Renders the current step; its render and readback times add to the step's.
-  Image render(const Camera& camera, const RenderSettings& settings, FrameStats* stats = nullptr);
+  // `display_background`: as Renderer::render (the PNG's bytes, read back as 8 bits).
+  Image render(const Camera& camera, const RenderSettings& settings, FrameStats* stats = nullptr,
+               const float* display_background = nullptr);
   // Ends the current step's wall clock (call after its outputs are written).
   const StepTimes& finish_step();
   const StepTimes& times() const;

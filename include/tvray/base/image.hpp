@@ -1,14 +1,25 @@
 #pragma once
 // What a render produces; writing it to a file is the io layer's job
 // (tvray/io/image_io.hpp).
+#include <cstdint>
 #include <vector>
 
 namespace tvray {
 
-// Premultiplied RGBA float, row 0 at the top.
+// Premultiplied RGBA float, row 0 at the top; or, where the renderer was
+// asked for display bytes instead (a PNG's), those alone.
 struct Image {
   int width = 0, height = 0;
-  std::vector<float> rgba;  // 4 * width * height
+  std::vector<float> rgba;  // 4 * width * height (empty when only rgb8 was read back)
+  // 3 * width * height bytes: rgba over `display_background`, clamped and
+  // rounded as a PNG holds them (kernels/tvray_display.h).
+  std::vector<uint8_t> rgb8;
+  float display_background[3] = {0, 0, 0};
 };
+
+// The display bytes of `image` (its rgba) over `background`, 3 per pixel, as
+// a PNG holds them: what kernels/display.cl makes on the device, computed on
+// the host (kernels/tvray_display.h, one definition for both).
+std::vector<uint8_t> display_rgb8(const Image& image, const float background[3]);
 
 }  // namespace tvray

@@ -76,8 +76,11 @@ class Renderer {
   // With `skip` (a structure of EmptySpaceSkipping over the same step), only
   // the intervals its traversal reports as non-empty are sampled; the image
   // is bitwise the naive one.
+  // With `display_background` (RGB in [0, 1]) the image comes back as the
+  // display bytes a PNG holds over that background (Image::rgb8, made on the
+  // device by kernels/display.cl: a quarter of the bytes), not as floats.
   Image render(const Camera& camera, const RenderSettings& settings, FrameStats* stats = nullptr,
-               const SkipView* skip = nullptr);
+               const SkipView* skip = nullptr, const float* display_background = nullptr);
   // The sample mask the skipping kernels read under `settings` on CPUs
   // (kernels/emptiness.cl, classify_stencils), one byte per voxel of the
   // padded layout; empty where the renderer reads none (GPUs, float voxels,
@@ -88,6 +91,11 @@ class Renderer {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// display_rgb8 (tvray/base/image.hpp) on the device: `image` uploaded and
+// converted by the kernel Renderer::render uses for its 8-bit read-back.
+// For tests: the device's bytes must be the host's.
+std::vector<uint8_t> display_rgb8_on_device(ClContext& cl, const Image& image, const float background[3]);
 
 // The double-precision host reference: same model, same lattice, same
 // compositing loop (kernels/tvray_composite_loop.h instantiated with double).

@@ -66,7 +66,7 @@ nlohmann::json bench_baseline(ClContext& cl, const Volume& volume, const Transfe
 // the fastest parallel read (read_into over a sweep of thread counts) and
 // one step's upload (GPUs: pinned host memory to the device; CPUs: a memcpy,
 // the floor of any copy). Then the pipeline renders every step (render and
-// readback, no file written) with residency off, and `passes` times with
+// the 8-bit read-back of a PNG, no file written) with residency off, and `passes` times with
 // residency on (the first pass reads and uploads); per run the median
 // period, steps/s and the stage that bounds it.
 struct PlaybackBench {
