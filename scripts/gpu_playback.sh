@@ -6,7 +6,7 @@
 #      the fastest parallel read of each step, one step's upload, the series
 #      streamed with residency off and on;
 #   2. `tvray render` of the 21 steps with .raw frames written, this build and
-#      (OLD, a release's GPU build) the one before, interleaved, whole-run wall
+#      (OLD, a release's GPU build) the one before, one after the other, whole-run wall
 #      clocks, frames compared byte for byte;
 #   3. the same steps resident, --loop 5, frames written, compared with 2.;
 #   4. tests/test_stream on the GPU (if built), but its command-line cases.
@@ -42,13 +42,13 @@ same() {  # A B: frames of run A against run B
   echo "frames $1 vs $2: $n compared, $d differ" >> "$R"
 }
 render new "$T"
-if [ -n "$OLD" ]; then render old "$OLD"; render new2 "$T"; same new old; fi
+if [ -n "$OLD" ]; then render old "$OLD"; same new old; fi
 render loop "$T" --loop 5 --resident on
 same loop new
 if [ -x "$BUILD/tests/test_stream" ]; then
   # Its temporaries go under the build folder's path here (issue 39); the
   # command-line cases need the tvray of that path, so they stay on PoCL.
   mkdir -p "$(grep -ao '[[:print:]]*/test-tmp/test_stream' "$BUILD/tests/test_stream" | head -1)"
-  timeout 200 "$BUILD/tests/test_stream" "~[cli]" > "$OUT/test_stream.txt" 2>&1
+  timeout 150 "$BUILD/tests/test_stream" "~[cli]" > "$OUT/test_stream.txt" 2>&1
   echo "test_stream rc=$?" >> "$R"
 fi

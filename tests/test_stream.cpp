@@ -309,11 +309,13 @@ TEST_CASE("tvray render: periods add up to the run, frames stay whole on a full 
     CHECK((bound == "read" || bound == "upload" || bound == "render" || bound == "readback" || bound == "write"));
   }
   // Start-up counts from the process's start (to the kernel's 10 ms
-  // ticks); what is left is the exit after the last frame: the pipeline's
-  // threads, the device and the libraries let go.
+  // ticks); what is left is the exit after the last frame (the pipeline's
+  // threads, the device and the libraries let go: 45 ms alone, up to 160 ms
+  // beside other tests on two cores), allowed for with 300 ms. A cost per
+  // frame that no period held fails from about 3 ms a frame (360 ms of 120).
   INFO("start-up + periods " << periods << " ms, wall " << wall_ms << " ms");
   CHECK(periods <= wall_ms + 10);
-  CHECK(periods >= 0.98 * wall_ms - 100);
+  CHECK(periods >= 0.98 * wall_ms - 300);
   CHECK(recs.back().at("pass") == 19);
 
   // A disk that fills up (a file size limit: writes fail with EFBIG): one

@@ -352,9 +352,26 @@ cl::Buffer ClContext::buffer(cl_mem_flags flags, size_t bytes, const char* what)
 }
 
 double ClContext::event_ms(const cl::Event& ev) {
+  // A command's profiling times exist once its event is complete, and a
+  // later blocking command on the same queue does not make it so on every
+  // driver: NVIDIA's answered CL_PROFILING_INFO_NOT_AVAILABLE for an
+  // earlier kernel of the queue now and then (issue 39). Waiting costs
+  // nothing for an event that is complete.
+  const auto what = [&ev] {
+    cl_command_type type = 0;
+    ev.getInfo(CL_EVENT_COMMAND_TYPE, &type);
+    return "the event of an OpenCL command of type 0x" + [type] {
+      char hex[16];
+      std::snprintf(hex, sizeof hex, "%x", unsigned(type));
+      return std::string(hex);
+    }();
+  };
+  cl_int err = ev.wait();
+  if (err != CL_SUCCESS) cl_check(err, "clWaitForEvents", what());
   cl_ulong start = 0, end = 0;
-  cl_check(ev.getProfilingInfo(CL_PROFILING_COMMAND_START, &start), "clGetEventProfilingInfo");
-  cl_check(ev.getProfilingInfo(CL_PROFILING_COMMAND_END, &end), "clGetEventProfilingInfo");
+  err = ev.getProfilingInfo(CL_PROFILING_COMMAND_START, &start);
+  if (err == CL_SUCCESS) err = ev.getProfilingInfo(CL_PROFILING_COMMAND_END, &end);
+  if (err != CL_SUCCESS) cl_check(err, "clGetEventProfilingInfo", what());
   return double(end - start) * 1e-6;
 }
 
