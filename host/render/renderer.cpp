@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "host/base/kernel_math.hpp"
+#include "host/render/frame_readback.hpp"
 #include "host/render/render_setup.hpp"
 #include "kernels/tvray_layout.h"
 #include "kernels/tvray_render_params.h"
@@ -50,26 +51,6 @@ int effective_max_stride(const RenderSettings& settings, double step, const doub
 }
 
 namespace {
-
-// kernels/display.cl over `pixels` float4 pixels of `image` into `rgb8`;
-// waits for it and returns its ms.
-double enqueue_display(ClContext& cl, const cl::Buffer& image, const cl::Buffer& rgb8, size_t pixels,
-                       const float background[3]) {
-  cl::Kernel d = cl.make_kernel("display.cl", "display_rgb8");
-  int arg = 0;
-  const cl_int zero = 0, n = cl_int(pixels);
-  cl_check(d.setArg(arg++, image), "clSetKernelArg", "display image");
-  cl_check(d.setArg(arg++, rgb8), "clSetKernelArg", "display bytes");
-  for (int c = 0; c < 3; ++c) cl_check(d.setArg(arg++, background[c]), "clSetKernelArg", "display background");
-  cl_check(d.setArg(arg++, zero), "clSetKernelArg", "display zero");
-  cl_check(d.setArg(arg++, n), "clSetKernelArg", "display pixels");
-  cl::Event converted;
-  cl_check(cl.queue().enqueueNDRangeKernel(d, cl::NullRange, cl::NDRange((pixels + 63) / 64 * 64), cl::NDRange(64),
-                                           nullptr, &converted),
-           "clEnqueueNDRangeKernel", "display_rgb8");
-  cl_check(converted.wait(), "clWaitForEvents", "display_rgb8");
-  return ClContext::event_ms(converted);
-}
 
 // The voxels of `vol` in 8^3 bricks (kernels/tvray_layout.h), padded with
 // copies of the edge voxels (never read: the sampler clamps indices).
@@ -129,15 +110,8 @@ struct Renderer::Impl {
   double preint_density = 0, preint_exponent = 0;
   cl::Buffer image_buffer, samples_buffer, counts_buffer, bound_buffer;
   size_t image_capacity = 0;
-  // Pinned host memory the frame's buffers are read back into, mapped once
-  // and kept: on GPUs a read into pageable memory goes through the driver's
-  // bounce buffers at a fraction of the bus's speed, and fresh vectors per
-  // frame add page faults.
-  struct Pinned {
-    cl::Buffer buffer;
-    void* ptr = nullptr;
-  };
-  Pinned host_image, host_samples, host_counts, host_rgb8;
+  // Where the frame's buffers are read back to (host/render/frame_readback.hpp).
+  PinnedHost host_image, host_samples, host_counts, host_rgb8;
   cl::Buffer rgb8_buffer;  // the 8-bit read-back's device side (kernels/display.cl)
   cl::Buffer stride_limits;  // bounded adaptive sampling; one byte until set
   // The skipping kernels' sample mask on CPUs (kernels/emptiness.cl,
@@ -150,28 +124,6 @@ struct Renderer::Impl {
   std::string fallback;  // why the last upload took the buffer sampler instead of the image one
 
   Impl(ClContext& c, SamplerKind s, VolumeLayout l) : cl(c), requested(s), layout_requested(l) {}
-  ~Impl() {
-    try {
-      unmap(host_image);
-      unmap(host_samples);
-      unmap(host_counts);
-      unmap(host_rgb8);
-      cl.queue().finish();
-    } catch (...) {  // a destructor reports nothing
-    }
-  }
-
-  void unmap(Pinned& p) {
-    if (p.ptr) cl.queue().enqueueUnmapMemObject(p.buffer, p.ptr);
-    p.ptr = nullptr;
-  }
-  void map_pinned(Pinned& p, size_t bytes, const char* what) {
-    unmap(p);
-    p.buffer = cl.buffer(CL_MEM_READ_WRITE | CL_MEM_ALLOC_HOST_PTR, bytes, what);
-    cl_int err = CL_SUCCESS;
-    p.ptr = cl.queue().enqueueMapBuffer(p.buffer, CL_TRUE, CL_MAP_READ | CL_MAP_WRITE, 0, bytes, nullptr, nullptr, &err);
-    cl_check(err, "clEnqueueMapBuffer", what);
-  }
 
   // Samples the compositing loop reads before compositing them
   // (kernels/tvray_composite_loop.h): any value gives the same image; the
@@ -527,20 +479,6 @@ void Renderer::set_transfer_function(const TransferFunction& tf) {
     m.preint_table = cl::Buffer();
 }
 
-std::vector<uint8_t> display_rgb8_on_device(ClContext& cl, const Image& image, const float background[3]) {
-  const size_t pixels = image.rgba.size() / 4;
-  if (pixels == 0) return {};
-  cl::Buffer in = cl.buffer(CL_MEM_READ_ONLY, pixels * 4 * sizeof(float), "display test image");
-  cl::Buffer out = cl.buffer(CL_MEM_WRITE_ONLY, pixels * 3, "display test bytes");
-  cl_check(cl.queue().enqueueWriteBuffer(in, CL_TRUE, 0, pixels * 4 * sizeof(float), image.rgba.data()),
-           "clEnqueueWriteBuffer", "display test image");
-  enqueue_display(cl, in, out, pixels, background);
-  std::vector<uint8_t> rgb(pixels * 3);
-  cl_check(cl.queue().enqueueReadBuffer(out, CL_TRUE, 0, rgb.size(), rgb.data()), "clEnqueueReadBuffer",
-           "display test bytes");
-  return rgb;
-}
-
 Image Renderer::render(const Camera& camera, const RenderSettings& settings, FrameStats* stats,
                        const SkipView* skip, const float* display_background) {
   Impl& m = *impl_;
@@ -613,11 +551,11 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
     m.image_buffer = m.cl.buffer(CL_MEM_WRITE_ONLY, pixels * 4 * sizeof(float), "image");
     m.samples_buffer = m.cl.buffer(CL_MEM_WRITE_ONLY, pixels * sizeof(cl_uint), "samples");
     m.counts_buffer = m.cl.buffer(CL_MEM_WRITE_ONLY, pixels * 4 * sizeof(cl_uint), "per-pixel counts");
-    m.map_pinned(m.host_image, pixels * 4 * sizeof(float), "image read-back");
-    m.map_pinned(m.host_samples, pixels * sizeof(cl_uint), "samples read-back");
-    m.map_pinned(m.host_counts, pixels * 4 * sizeof(cl_uint), "per-pixel counts read-back");
+    m.host_image = PinnedHost(m.cl, pixels * 4 * sizeof(float), "image read-back");
+    m.host_samples = PinnedHost(m.cl, pixels * sizeof(cl_uint), "samples read-back");
+    m.host_counts = PinnedHost(m.cl, pixels * 4 * sizeof(cl_uint), "per-pixel counts read-back");
     m.rgb8_buffer = m.cl.buffer(CL_MEM_WRITE_ONLY, pixels * 3, "display bytes");
-    m.map_pinned(m.host_rgb8, pixels * 3, "display bytes read-back");
+    m.host_rgb8 = PinnedHost(m.cl, pixels * 3, "display bytes read-back");
     m.image_capacity = pixels;
   }
   if (!m.bound_buffer()) {
@@ -690,20 +628,20 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   if (display_background) {
     // A PNG's bytes made on the device: a quarter of the image's bytes cross the bus.
     readback_ms += enqueue_display(m.cl, m.image_buffer, m.rgb8_buffer, pixels, display_background);
-    read(m.rgb8_buffer, pixels * 3, m.host_rgb8.ptr, "display bytes");
-    const uint8_t* rgb = static_cast<const uint8_t*>(m.host_rgb8.ptr);
+    read(m.rgb8_buffer, pixels * 3, m.host_rgb8.data(), "display bytes");
+    const uint8_t* rgb = static_cast<const uint8_t*>(m.host_rgb8.data());
     img.rgb8.assign(rgb, rgb + pixels * 3);
     for (int c = 0; c < 3; ++c) img.display_background[c] = display_background[c];
   } else {
-    read(m.image_buffer, pixels * 4 * sizeof(float), m.host_image.ptr, "image");
-    const float* rgba = static_cast<const float*>(m.host_image.ptr);
+    read(m.image_buffer, pixels * 4 * sizeof(float), m.host_image.data(), "image");
+    const float* rgba = static_cast<const float*>(m.host_image.data());
     img.rgba.assign(rgba, rgba + pixels * 4);
   }
-  read(m.samples_buffer, pixels * sizeof(cl_uint), m.host_samples.ptr, "samples");
+  read(m.samples_buffer, pixels * sizeof(cl_uint), m.host_samples.data(), "samples");
   read(m.bound_buffer, sizeof bound_hits, &bound_hits, "bound hits");
-  if (skipping) read(m.counts_buffer, pixels * 4 * sizeof(cl_uint), m.host_counts.ptr, "per-pixel counts");
-  const cl_uint* samples = static_cast<const cl_uint*>(m.host_samples.ptr);
-  const cl_uint* counts = static_cast<const cl_uint*>(m.host_counts.ptr);
+  if (skipping) read(m.counts_buffer, pixels * 4 * sizeof(cl_uint), m.host_counts.data(), "per-pixel counts");
+  const cl_uint* samples = static_cast<const cl_uint*>(m.host_samples.data());
+  const cl_uint* counts = static_cast<const cl_uint*>(m.host_counts.data());
   const size_t count_values = skipping ? pixels * 4 : 0;
   const double ms = ClContext::event_ms(ev);
   m.cl.record(kernel_name, ms);

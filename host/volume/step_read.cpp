@@ -4,6 +4,7 @@
 // in cache. One thread reads from the page cache at about 10 GB/s; the
 // machine's memory bandwidth needs several.
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -42,6 +43,12 @@ uint64_t read_raw_pieces(const std::string& file, uint64_t offset, uint8_t* dst,
   Fd f;
   f.fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
   if (f.fd < 0) fail(file + ": cannot open (" + std::strerror(errno) + ")");
+  // A file cut after the series was opened names its sizes before any read.
+  struct stat st {};
+  if (::fstat(f.fd, &st) == 0 && uint64_t(st.st_size) < offset + n)
+    fail(file + ": ends early: a step of " + std::to_string(n) + " bytes at byte " + std::to_string(offset) +
+         " has only " + std::to_string(uint64_t(st.st_size) > offset ? uint64_t(st.st_size) - offset : 0) +
+         " (was the file changed after opening?)");
   const size_t vsize = voxel_size(stored);
   // Whole voxels per piece, so every piece can be fixed on its own.
   const uint64_t piece = std::max<uint64_t>(options.piece_bytes / vsize, 1) * vsize;

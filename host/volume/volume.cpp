@@ -498,12 +498,6 @@ StepRead VolumeSeries::read_into(int i, uint8_t* dst, const ReadOptions& options
     reader.finish();
     r.nonfinite_count = fix_voxels(dst, count, stored, swap);
   } else {
-    // A file cut after the series was opened names its sizes before any read.
-    const uint64_t size = file_size_of(st.file);
-    if (size < st.offset + stored_bytes)
-      fail(st.file + ": ends early: a step of " + std::to_string(stored_bytes) + " bytes at byte " +
-           std::to_string(st.offset) + " has only " + std::to_string(size > st.offset ? size - st.offset : 0) +
-           " (was the file changed after opening?)");
     r.nonfinite_count = read_raw_pieces(st.file, st.offset, dst, stored_bytes, stored, swap, options, &r.threads);
   }
   if (scaling) r.nonfinite_count = scale_to_float(dst, count, stored, scaling->slope, scaling->inter);
@@ -543,11 +537,6 @@ ValueRange VolumeSeries::scan_range(const ReadOptions& options) const {
     const bool swap = st.big_endian != kHostBigEndian;
     uint64_t bad = 0;
     if (!st.gzip && !scaling) {
-      const uint64_t size = file_size_of(st.file);
-      if (size < st.offset + count * ssize)
-        fail(st.file + ": ends early: a step of " + std::to_string(count * ssize) + " bytes at byte " +
-             std::to_string(st.offset) + " has only " + std::to_string(size > st.offset ? size - st.offset : 0) +
-             " (was the file changed after opening?)");
       int threads = 1;
       bad = read_raw_pieces(st.file, st.offset, nullptr, count * ssize, stored, swap, options, &threads,
                             [&](const uint8_t* voxels, uint64_t n) {

@@ -2,6 +2,7 @@
 
 #include <fstream>
 
+#include "host/base/name_table.hpp"
 #include "tvray/base/error.hpp"
 
 namespace tvray {
@@ -38,14 +39,8 @@ void StreamOptions::add(CLI::App* cmd, bool writer_flags) {
 
 void StreamOptions::apply(PipelineOptions& po) const {
   using R = PipelineOptions::Residency;
-  if (resident == "auto")
-    po.resident = R::Auto;
-  else if (resident == "on")
-    po.resident = R::On;
-  else if (resident == "off")
-    po.resident = R::Off;
-  else
-    throw Error("--resident: expected auto, on or off, got '" + resident + "'");
+  static const NameTable<R> kResidency[] = {{R::Auto, "auto"}, {R::On, "on"}, {R::Off, "off"}};
+  po.resident = parse_name(kResidency, resident, "--resident");
   if (prefetch_mb != -1 && !(prefetch_mb >= 0)) throw Error("--prefetch-mb: expected a size in MB >= 0");
   po.prefetch = prefetch_depth > 0;
   po.prefetch_depth = std::max(prefetch_depth, 1);
