@@ -80,8 +80,17 @@ add_library(tvray_tools STATIC ${TVRAY_TOOLS_SOURCES})
 target_link_libraries(tvray_tools PUBLIC tvray_core PRIVATE tvray_private_includes tvray_warnings)
 
 # Image output edge.
-add_library(tvray_image STATIC host/io/image_io.cpp host/io/frame_writer.cpp)
+add_library(tvray_image STATIC host/io/image_io.cpp host/io/frame_writer.cpp host/io/pvcc_camera.cpp)
 target_link_libraries(tvray_image PUBLIC tvray_core PRIVATE tvray_private_includes tvray_warnings)
+# ParaView camera files (.pvcc) are XML: read with pugixml where it is found
+# (scripts/deps.sh installs it; the GPU build may go without).
+find_package(pugixml CONFIG QUIET)
+if(pugixml_FOUND)
+  target_compile_definitions(tvray_image PRIVATE TVRAY_WITH_PUGIXML=1)
+  target_link_libraries(tvray_image PRIVATE pugixml::pugixml)
+else()
+  target_compile_definitions(tvray_image PRIVATE TVRAY_WITH_PUGIXML=0)
+endif()
 if(TVRAY_WITH_OIIO)
   # Debian 12's OpenImageIOConfig.cmake references paths its package does not
   # ship (opencv4, Imath targets); pkg-config describes it correctly.

@@ -5,7 +5,7 @@ set -euo pipefail
 packages=(
   build-essential cmake pkg-config
   ocl-icd-opencl-dev opencl-c-headers opencl-clhpp-headers pocl-opencl-icd clinfo
-  libopenimageio-dev catch2 libcli11-dev nlohmann-json3-dev zlib1g-dev
+  libopenimageio-dev catch2 libcli11-dev nlohmann-json3-dev zlib1g-dev libpugixml-dev
   libopenmpi-dev openmpi-bin
 )
 missing=()

@@ -6,10 +6,13 @@
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <tuple>
 
 #include "host/cli/command.hpp"
+#include "host/cli/frame_settings.hpp"
 #include "host/cli/options/device_options.hpp"
+#include "host/cli/options/number_checks.hpp"
 #include "host/cli/interrupt.hpp"
 #include "host/cli/options/option_values.hpp"
 #include "host/cli/progress.hpp"
@@ -22,6 +25,7 @@
 #include "host/ranks/rank_launch.hpp"
 #include "tvray/io/frame_writer.hpp"
 #include "tvray/io/image_io.hpp"
+#include "tvray/io/pvcc_camera.hpp"
 #include "tvray/tools/quality.hpp"
 
 namespace fs = std::filesystem;
@@ -46,8 +50,25 @@ struct RenderOptions {
   std::vector<std::string> args;  // the command line, for --ranks to pass on
 };
 
+// --background R,G,B (each in [0, 1]), or none/transparent: 8-bit frames keep their alpha.
+std::optional<std::array<float, 3>> parse_background(const std::string& text) {
+  if (text == "none" || text == "transparent") return std::nullopt;
+  const std::array<double, 3> bg = parse_vec3(text, "--background");
+  std::array<float, 3> out{};
+  for (int i = 0; i < 3; ++i) {
+    if (!(bg[size_t(i)] >= 0 && bg[size_t(i)] <= 1))
+      throw Error("--background: expected R,G,B in [0, 1] or none, got '" + text + "'");
+    out[size_t(i)] = float(bg[size_t(i)]);
+  }
+  return out;
+}
+
 Camera make_camera(const RenderOptions& o, const VolumeSeries& series) {
-  if (!o.camera_file.empty()) return Camera::from_json_file(o.camera_file);
+  if (!o.camera_file.empty()) {
+    std::string ext = fs::path(o.camera_file).extension().string();
+    if (ext == ".pvcc") return read_pvcc_camera(o.camera_file, series.dims(), series.spacing());
+    return Camera::from_json_file(o.camera_file);
+  }
   Camera cam;
   if (!o.eye.empty()) {
     cam.eye = parse_vec3(o.eye, "--eye");
@@ -92,17 +113,19 @@ int run_render(RenderOptions& o) {
     throw Error("--quality auto: not with several ranks (each would probe on its own); run it once with one rank "
                 "and pass the settings it picked");
   std::tie(o.settings.width, o.settings.height) = parse_image_size(o.size, "--size");
-  std::array<float, 3> background;
-  {
-    auto bg = parse_vec3(o.background, "--background");
-    for (int i = 0; i < 3; ++i) background[size_t(i)] = float(bg[size_t(i)]);
-  }
+  const std::optional<std::array<float, 3>> background = parse_background(o.background);
   VolumeSeries series = VolumeSeries::open(o.series.spec());
-  const TransferFunction tf = TransferFunction::load(default_tf(o.tf, series));
+  const std::string tf_source = default_tf(o.tf, series);
+  const TransferFunction tf = TransferFunction::load(tf_source);
   const Camera base_camera = make_camera(o, series);
+  const auto camera_of = [&](int i) { return o.orbit_step != 0 ? base_camera.orbited(o.orbit_step * i) : base_camera; };
   const bool is_series = series.step_count() > 1;
-  if (o.out.empty()) o.out = image_format_supported("png") ? "out/frame_####.png" : "out/frame_####.raw";
+  const std::string default_frame = image_format_supported("png") ? "frame_####.png" : "frame_####.raw";
+  o.out = o.out.empty() ? "out/" + default_frame : output_pattern(o.out, default_frame);
   const std::string first_out = check_output(o.out, series, is_series);
+  const std::string out_ext = fs::path(first_out).extension().string();
+  if (!background && (out_ext == ".jpg" || out_ext == ".jpeg"))
+    throw Error("--background none: " + first_out + ": JPEG cannot hold alpha (use .png, .tif, .exr or .raw)");
   // Options first, so a bad one leaves nothing behind.
   PipelineOptions po;
   po.structure = o.skip.config();
@@ -137,8 +160,24 @@ int run_render(RenderOptions& o) {
                    merged, stats_path.c_str());
   }
 
-  // A rerun resumes where it stopped: steps whose image exists are kept.
-  const RenderPlan plan = plan_render(series, o.out, is_series, o.force, stats_path, world);
+  // A rerun resumes where it stopped: a frame that exists is kept when it was
+  // made with the same settings, and rendered anew otherwise.
+  const RunSettings run = run_settings(series, tf, tf_source, o.settings, o.sampler, o.skip.view, background,
+                                       o.quality, o.quality_target);
+  const auto wanted = [&](int i) { return frame_settings(run, series, i, camera_of(i)); };
+  const RenderPlan plan = plan_render(series, o.out, is_series, o.force, wanted, stats_path, world);
+  if (root) {
+    for (const auto& [why, count] : plan.redone)
+      std::fprintf(stderr, "tvray: %d existing frame(s) rendered anew: %s%s\n", count,
+                   why.find(' ') == std::string::npos || why.find(',') != std::string::npos ? "other " : "",
+                   why.c_str());
+    std::vector<std::string> run_outputs;
+    for (int i = 0; i < series.step_count(); ++i)
+      run_outputs.push_back(expand_output_pattern(o.out, series.time_index(i), is_series));
+    if (const int others = other_settings_frames(o.out, run_outputs, run.common))
+      std::fprintf(stderr, "tvray: note: %d other frame(s) matching %s, outside this run's steps, were made with other "
+                           "settings\n", others, o.out.c_str());
+  }
   // --loop N: the same steps N times over (each pass writes its frames again).
   std::vector<int> todo;
   for (int pass = 0; pass < o.loop; ++pass) todo.insert(todo.end(), plan.todo.begin(), plan.todo.end());
@@ -160,7 +199,8 @@ int run_render(RenderOptions& o) {
   const double startup_ms = ms_since_run_start();
   double last_done_ms = startup_ms;
   FrameWriter writer(o.stream.writers, std::max(o.stream.writers, 1) * 2, background);
-  const bool png_bytes = o.skip.view == "image" && fs::path(first_out).extension() == ".png";
+  // 8-bit frames over an opaque background come back as their display bytes.
+  const bool display_bytes = o.skip.view == "image" && background && image_format_is_8bit(fs::path(first_out).extension().string());
   Progress progress(int(plan.total) * o.loop, !o.no_progress && root);
   bool warned = false;
   int rendered = 0, others_rendered = 0;  // this rank's frames, and (rank 0) the other ranks'
@@ -183,10 +223,10 @@ int run_render(RenderOptions& o) {
       warn_nonfinite(vol, warned);
       FrameStats st;
       st.keep_pixel_counts = o.skip.view != "image";
-      const Camera cam = o.orbit_step != 0 ? base_camera.orbited(o.orbit_step * i) : base_camera;
-      // PNG frames come back as their 8-bit bytes (made on the device).
-      Image img = pipeline.render(cam, o.settings, &st, png_bytes ? background.data() : nullptr);
+      const Camera cam = camera_of(i);
+      Image img = pipeline.render(cam, o.settings, &st, display_bytes ? background->data() : nullptr);
       if (o.skip.view != "image") img = debug_view_of(st, img, vol, o.skip.view, o.settings.step);
+      img.description = wanted(i).dump();
       if (rendered == 0 && !pipeline.renderer().fallback().empty())
         std::fprintf(stderr, "tvray: note: %s\n", pipeline.renderer().fallback().c_str());
       const StepTimes& t = pipeline.finish_step();
@@ -244,7 +284,7 @@ int run_render(RenderOptions& o) {
   progress.finish();
   const double run_s = (ms_since_run_start() - startup_ms) / 1000;
   std::fprintf(stderr, "tvray: %d image(s) written%s in %.1f s after %.1f s of start-up (%.1f frames/s), e.g. %s; stats in %s\n",
-               written, plan.kept ? (", " + std::to_string(plan.kept) + " kept (use --force to redo)").c_str() : "",
+               written, plan.kept ? (", " + std::to_string(plan.kept) + " kept (made with the same settings; --force redoes them)").c_str() : "",
                run_s, startup_ms / 1000, run_s > 0 ? written / run_s : 0.0, first_out.c_str(), stats_path.c_str());
   return 0;
 }
@@ -257,26 +297,33 @@ class RenderCommand : public Command {
     CLI::App* render = app_;
     o.args = args;
     o.series.add(render);
-    render->add_option("--out", o.out, "Output pattern: #### or %04d is the step (.png, .exr, .raw)");
+    render->add_option("--out", o.out,
+                       "Output pattern: #### or %04d is the step (.png, .jpg, .tif, .exr, .raw); a folder (DIR/) "
+                       "means DIR/frame_####.png");
     render->add_option("--tf", o.tf,
                        "Transfer function: preset name or ParaView colormap JSON (default: the sidecar's suggestion, "
                        "else grayscale)");
     render->add_option("--range", o.range, "Value range the TF spans: auto (all steps) or LO:HI")
         ->capture_default_str();
     render->add_option("--size", o.size, "Image size WxH")->capture_default_str();
-    render->add_option("--camera", o.camera_file, "Camera JSON file (look-at or orbit form)");
-    render->add_option("--azimuth", o.azimuth, "Orbit azimuth in degrees")->capture_default_str();
-    render->add_option("--elevation", o.elevation, "Orbit elevation in degrees")->capture_default_str();
-    render->add_option("--distance", o.distance, "Orbit distance (volume spans [-1,1]; default: fit the whole box)");
-    render->add_option("--fov", o.fov, "Vertical field of view in degrees")->capture_default_str();
+    render->add_option("--camera", o.camera_file, "Camera file: tvray's JSON (look-at or orbit form) or a ParaView .pvcc");
+    render->add_option("--azimuth", o.azimuth, "Orbit azimuth in degrees")->capture_default_str()->check(finite_number());
+    render->add_option("--elevation", o.elevation, "Orbit elevation in degrees")->capture_default_str()
+        ->check(number_in(-90, 90, false, false));
+    render->add_option("--distance", o.distance, "Orbit distance (volume spans [-1,1]; default: fit the whole box)")
+        ->check(positive_number());
+    render->add_option("--fov", o.fov, "Vertical field of view in degrees")->capture_default_str()
+        ->check(number_in(0, 180, true, true));
     render->add_flag("--ortho", o.ortho, "Orthographic projection");
     render->add_option("--eye", o.eye, "Look-at form: eye X,Y,Z (with --target, --up)");
     render->add_option("--target", o.target, "Look-at target X,Y,Z (default 0,0,0)");
     render->add_option("--up", o.up, "Look-at up X,Y,Z (default 0,0,1)");
-    render->add_option("--orbit-step", o.orbit_step, "Degrees the camera orbits per time step");
+    render->add_option("--orbit-step", o.orbit_step, "Degrees the camera orbits per time step")->check(finite_number());
     add_sampling_options(render, o.settings);
     add_transfer_options(render, o.settings);
-    render->add_option("--background", o.background, "PNG background R,G,B in [0,1]")->capture_default_str();
+    render->add_option("--background", o.background,
+                       "Background of 8-bit frames, R,G,B in [0,1], or none: keep the alpha (.png, .tif)")
+        ->capture_default_str();
     render->add_option("--sampler", o.sampler, "auto|image|buffer (auto: image on GPUs, buffer on CPUs)")
         ->capture_default_str();
     render->add_option("--layout", o.layout, "Buffer layout: auto (padded on CPUs, linear elsewhere) | linear | bricked (8^3 bricks) | padded (a one-voxel border)")->capture_default_str();

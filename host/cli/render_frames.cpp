@@ -5,7 +5,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
+#include <regex>
 
+#include "host/cli/frame_settings.hpp"
 #include "host/cli/options/series_options.hpp"
 #include "host/cli/options/skip_options.hpp"
 #include "tvray/base/error.hpp"
@@ -60,9 +63,12 @@ std::string check_output(const std::string& pattern, const VolumeSeries& series,
   const std::string first_out = expand_output_pattern(pattern, series.time_index(0), is_series);
   std::string ext = fs::path(first_out).extension().string();
   if (!ext.empty()) ext = ext.substr(1);
+  const std::string formats =
+      image_format_supported("png") ? "use .png, .jpg, .tif, .exr or .raw" : "built without OpenImageIO: use .raw";
+  if (ext.empty())
+    throw Error("--out: '" + first_out + "' has no extension to name the image format (" + formats + ")");
   if (!image_format_supported(ext))
-    throw Error(first_out + ": this build cannot write '" + ext + "' images" +
-                (image_format_supported("png") ? " (use .png, .exr or .raw)" : " (built without OpenImageIO: use .raw)"));
+    throw Error(first_out + ": this build cannot write '" + ext + "' images (" + formats + ")");
   if (is_series && expand_output_pattern(pattern, series.time_index(0), true) ==
                        expand_output_pattern(pattern, series.time_index(series.step_count() - 1), true))
     throw Error("--out: pattern '" + pattern + "' gives every step the same file name");
@@ -93,15 +99,24 @@ Image debug_view_of(const FrameStats& st, const Image& img, const VolumeView& vo
 }
 
 RenderPlan plan_render(const VolumeSeries& series, const std::string& out_pattern, bool is_series, bool force,
-                       const std::string& stats_path, RankGroup& world) {
+                       const std::function<json(int)>& wanted, const std::string& stats_path, RankGroup& world) {
   RenderPlan p;
   std::vector<int> plan;
   if (world.rank() == 0) {
     for (int i = 0; i < series.step_count(); ++i) {
-      if (!force && fs::exists(expand_output_pattern(out_pattern, series.time_index(i), is_series)))
-        ++p.kept;
-      else
+      const std::string out = expand_output_pattern(out_pattern, series.time_index(i), is_series);
+      std::error_code ec;
+      if (force || !fs::exists(out, ec)) {
         p.todo.push_back(i);
+        continue;
+      }
+      const FrameMatch match = compare_settings(read_image_description(out), wanted(i));
+      if (match.same) {
+        ++p.kept;
+      } else {
+        ++p.redone[match.why];
+        p.todo.push_back(i);
+      }
     }
     plan = p.todo;
     if (world.distributed()) {
@@ -133,6 +148,52 @@ RenderPlan plan_render(const VolumeSeries& series, const std::string& out_patter
   p.todo.assign(plan.begin() + long(begin), plan.begin() + long(end));
   p.total = n;
   return p;
+}
+
+namespace {
+
+std::string regex_escaped(const std::string& text) {
+  static const std::regex special(R"([.^$|()\[\]{}*+?\\])");
+  return std::regex_replace(text, special, R"(\$&)");
+}
+
+}  // namespace
+
+int other_settings_frames(const std::string& out_pattern, const std::vector<std::string>& run_outputs,
+                          const json& common) {
+  // The step field: where the names of steps 0 and 1 first differ, back
+  // over its padding.
+  const std::string a = expand_output_pattern(out_pattern, 0, true), b = expand_output_pattern(out_pattern, 1, true);
+  size_t end = 0;
+  while (end < a.size() && end < b.size() && a[end] == b[end]) ++end;
+  if (end >= a.size()) return 0;
+  size_t begin = end;
+  while (begin > 0 && (a[begin - 1] == '0' || a[begin - 1] == ' ')) --begin;
+  const size_t slash = a.rfind('/');
+  const size_t name_start = slash == std::string::npos ? 0 : slash + 1;
+  if (begin < name_start) return 0;  // the step is in a folder's name
+  const fs::path folder = name_start > 0 ? fs::path(a.substr(0, name_start)) : fs::path(".");
+  const std::regex name(regex_escaped(a.substr(name_start, begin - name_start)) + "[ 0-9]+" +
+                        regex_escaped(a.substr(end + 1)));
+  std::set<std::string> in_run;
+  for (const std::string& out : run_outputs) in_run.insert(fs::path(out).filename().string());
+  int others = 0;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(folder, ec)) {
+    const std::string file = entry.path().filename().string();
+    if (in_run.count(file) || !std::regex_match(file, name)) continue;
+    json recorded = json::parse(read_image_description(entry.path().string()), nullptr, false);
+    if (recorded.is_object()) recorded.erase("frame");
+    if (recorded != common) ++others;
+  }
+  return others;
+}
+
+std::string output_pattern(const std::string& given, const std::string& default_name) {
+  std::error_code ec;
+  if (!given.empty() && (given.back() == '/' || fs::is_directory(given, ec)))
+    return (fs::path(given) / default_name).string();
+  return given;
 }
 
 json frame_record(const StepTimes& t, const FrameStats& st, StepPipeline& pipeline, ClContext& cl,
@@ -193,6 +254,7 @@ json frame_record(const StepTimes& t, const FrameStats& st, StepPipeline& pipeli
     rec["local_rebuilds"] = br.kd_stats.local_rebuilds;
   }
   if (pipeline.skipping()) rec["occupied_cells"] = pipeline.skipping()->grid().occupied_cells();
+  if (!img.description.empty()) rec["settings"] = json::parse(img.description);
   return rec;
 }
 

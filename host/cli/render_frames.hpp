@@ -5,6 +5,8 @@
 // the debug view and stats record of each frame.
 #include <nlohmann/json.hpp>
 
+#include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -16,16 +18,27 @@ namespace tvray {
 
 struct RenderPlan {
   std::vector<int> todo;  // this rank's step indices, in order
-  int kept = 0;           // steps whose image exists and is kept
+  int kept = 0;           // steps whose image exists with the same settings, kept
   size_t total = 0;       // steps all ranks render together
+  // Rank 0: existing frames rendered anew, counted by why (the differing
+  // settings, or "no tvray settings recorded").
+  std::map<std::string, int> redone;
 };
 
-// Rank 0 decides: steps whose image exists are kept unless `force`; with
-// several ranks what is left is split into contiguous ranges of about equal
+// Rank 0 decides: a step whose image exists is kept when the settings it
+// records (frame_settings.hpp) are `wanted(i)`, unless `force`; with several
+// ranks what is left is split into contiguous ranges of about equal
 // predicted cost (from the stats of earlier runs in `stats_path`), one per
 // rank, and broadcast.
 RenderPlan plan_render(const VolumeSeries& series, const std::string& out_pattern, bool is_series, bool force,
-                       const std::string& stats_path, RankGroup& world);
+                       const std::function<nlohmann::json(int)>& wanted, const std::string& stats_path,
+                       RankGroup& world);
+// Frames under `out_pattern` that this run does not render or keep (steps
+// outside --time) whose run settings (all but "frame") differ from `common`.
+int other_settings_frames(const std::string& out_pattern, const std::vector<std::string>& run_outputs,
+                          const nlohmann::json& common);
+// --out DIR/ (or an existing folder): DIR/frame_####.EXT with the default extension.
+std::string output_pattern(const std::string& given, const std::string& default_name);
 
 // The device a rank of a multi-rank run takes unless --device or
 // $TVRAY_DEVICE names one: its rank on the host modulo the host's GPUs

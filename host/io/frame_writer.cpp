@@ -7,7 +7,7 @@
 
 namespace tvray {
 
-FrameWriter::FrameWriter(int threads, int queue_depth, const std::array<float, 3>& background)
+FrameWriter::FrameWriter(int threads, int queue_depth, const std::optional<std::array<float, 3>>& background)
     : background_(background), queue_depth_(size_t(std::max(queue_depth, 1))) {
   for (int t = 0; t < threads; ++t) workers_.emplace_back([this] { work(); });
 }
@@ -27,7 +27,7 @@ void FrameWriter::rethrow_locked() {
 
 void FrameWriter::write(Job& job) {
   const auto start = std::chrono::steady_clock::now();
-  write_image(job.image, job.path, background_.data());
+  write_image(job.image, job.path, background_ ? background_->data() : nullptr);
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   job.image = Image{};  // its memory goes before the report waits its turn
   if (job.written) job.written(ms);
@@ -77,7 +77,7 @@ void FrameWriter::work() {
       lock.unlock();
       if (!skip) try {
           const auto start = std::chrono::steady_clock::now();
-          write_image(job.image, job.path, background_.data());
+          write_image(job.image, job.path, background_ ? background_->data() : nullptr);
           ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
         } catch (...) {
           failed = std::current_exception();

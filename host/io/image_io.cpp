@@ -50,7 +50,7 @@ std::string folder_of(const std::string& path) {
 
 std::string supported_list() {
 #if TVRAY_WITH_OIIO
-  return ".png, .exr, .raw";
+  return ".png, .jpg, .tif, .exr, .raw";
 #else
   return ".raw (this build has no OpenImageIO, so no .png or .exr)";
 #endif
@@ -126,6 +126,7 @@ void write_raw(const Image& image, const std::string& path) {
   nlohmann::json meta = {{"width", image.width},  {"height", image.height},       {"channels", 4},
                          {"type", "float32"},     {"premultiplied", true},        {"origin", "top-left"},
                          {"endian", "little"},    {"data", fs::path(path).filename().string()}};
+  if (!image.description.empty()) meta["description"] = image.description;
   std::string text = meta.dump(2) + "\n";
   write_file(json_tmp, text.data(), text.size(), path);
 
@@ -137,8 +138,10 @@ void write_raw(const Image& image, const std::string& path) {
 
 #if TVRAY_WITH_OIIO
 // `format` is OIIO's format name: the temporary's name has no usable extension.
-void write_oiio(const std::string& format, const OIIO::ImageSpec& spec, OIIO::TypeDesc data_type, const void* data,
-                const std::string& path) {
+void write_oiio(const std::string& format, OIIO::ImageSpec spec, OIIO::TypeDesc data_type, const void* data,
+                const std::string& path, const std::string& description) {
+  if (!description.empty()) spec.attribute("ImageDescription", description);
+  spec.attribute("Software", "tvray");
   TempFiles temps;
   std::string tmp = temp_path_for(path);
   temps.paths = {tmp};
@@ -168,17 +171,30 @@ void write_oiio(const std::string& format, const OIIO::ImageSpec& spec, OIIO::Ty
   temps.release();
 }
 
-// Premultiplied colour over an opaque background: out = C + (1 - A) * bg.
-void write_png(const Image& image, const std::string& path, const float background[3]) {
+// 8-bit frames (PNG, JPEG, TIFF): the premultiplied colour over an opaque
+// background, out = C + (1 - A) * bg; with no background (transparent) the
+// straight colour and its alpha, which JPEG cannot hold.
+void write_8bit(const std::string& format, const Image& image, const std::string& path, const float background[3]) {
+  if (!background) {
+    if (format == "jpeg") fail(path, "JPEG has no alpha channel: give an opaque background, or write .png or .tif");
+    OIIO::ImageSpec spec(image.width, image.height, 4, OIIO::TypeDesc::UINT8);
+    spec.alpha_channel = 3;
+    spec.attribute("oiio:UnassociatedAlpha", 1);  // straight colour, as PNG defines it
+    if (format == "tiff") spec.attribute("compression", "zip");
+    const std::vector<uint8_t> rgba = display_rgba8(image);
+    return write_oiio(format, spec, OIIO::TypeDesc::UINT8, rgba.data(), path, image.description);
+  }
   OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
+  if (format == "jpeg") spec.attribute("CompressionQuality", 95);
+  if (format == "tiff") spec.attribute("compression", "zip");
   if (!image.rgb8.empty()) {  // the renderer's display bytes (kernels/display.cl)
     for (int c = 0; c < 3; ++c)
       if (image.display_background[c] != background[c])
         fail(path, "the frame's display bytes are over another background than the one asked for");
-    return write_oiio("png", spec, OIIO::TypeDesc::UINT8, image.rgb8.data(), path);
+    return write_oiio(format, spec, OIIO::TypeDesc::UINT8, image.rgb8.data(), path, image.description);
   }
   const std::vector<uint8_t> rgb = display_rgb8(image, background);
-  write_oiio("png", spec, OIIO::TypeDesc::UINT8, rgb.data(), path);
+  write_oiio(format, spec, OIIO::TypeDesc::UINT8, rgb.data(), path, image.description);
 }
 
 void write_exr(const Image& image, const std::string& path) {
@@ -186,7 +202,15 @@ void write_exr(const Image& image, const std::string& path) {
   OIIO::ImageSpec spec(image.width, image.height, 4, OIIO::TypeDesc::HALF);
   spec.alpha_channel = 3;
   spec.attribute("compression", "zip");
-  write_oiio("openexr", spec, OIIO::TypeDesc::FLOAT, image.rgba.data(), path);
+  write_oiio("openexr", spec, OIIO::TypeDesc::FLOAT, image.rgba.data(), path, image.description);
+}
+
+// OpenImageIO's writer for an 8-bit extension; "" for any other.
+std::string eight_bit_format(const std::string& ext) {
+  if (ext == "png") return "png";
+  if (ext == "jpg" || ext == "jpeg") return "jpeg";
+  if (ext == "tif" || ext == "tiff") return "tiff";
+  return "";
 }
 #endif
 
@@ -256,9 +280,42 @@ bool image_format_supported(const std::string& extension) {
   if (!ext.empty() && ext[0] == '.') ext.erase(0, 1);
   if (ext == "raw") return true;
 #if TVRAY_WITH_OIIO
-  if (ext == "png" || ext == "exr") return true;
+  if (ext == "exr" || !eight_bit_format(ext).empty()) return true;
 #endif
   return false;
+}
+
+bool image_format_is_8bit(const std::string& extension) {
+  std::string ext = lower(extension);
+  if (!ext.empty() && ext[0] == '.') ext.erase(0, 1);
+  return ext == "png" || ext == "jpg" || ext == "jpeg" || ext == "tif" || ext == "tiff";
+}
+
+std::string read_image_description(const std::string& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) return "";
+  if (extension_of(path) == "raw") {
+    std::FILE* f = std::fopen(raw_sidecar_path(path).c_str(), "rb");
+    if (!f) return "";
+    std::string text;
+    char buf[4096];
+    for (size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) text.append(buf, n);
+    std::fclose(f);
+    const nlohmann::json meta = nlohmann::json::parse(text, nullptr, false);
+    return meta.is_object() && meta.contains("description") && meta["description"].is_string()
+               ? meta["description"].get<std::string>()
+               : "";
+  }
+#if TVRAY_WITH_OIIO
+  auto in = OIIO::ImageInput::open(path);
+  if (!in) {
+    OIIO::geterror();  // clear it: an unreadable frame just has no settings
+    return "";
+  }
+  return in->spec().get_string_attribute("ImageDescription");
+#else
+  return "";
+#endif
 }
 
 std::string raw_sidecar_path(const std::string& raw_path) {
@@ -271,20 +328,21 @@ void write_image(const Image& image, const std::string& path, const float backgr
   if (fs::path(path).filename().empty()) fail(path, "the path names no file");
   std::string ext = extension_of(path);
   const size_t pixels = size_t(image.width) * size_t(image.height);
-  if (ext == "png" && image.rgba.empty() && !image.rgb8.empty()) {
+  if (image_format_is_8bit(ext) && image.rgba.empty() && !image.rgb8.empty()) {
+    if (!background) fail(path, "only display bytes were read back, but a transparent background needs the alpha");
     if (image.rgb8.size() != pixels * 3)
       fail(path, "display buffer holds " + std::to_string(image.rgb8.size()) + " bytes, expected 3*" +
                      std::to_string(image.width) + "*" + std::to_string(image.height));
   } else if (image.rgba.size() != pixels * 4) {
     fail(path, "pixel buffer holds " + std::to_string(image.rgba.size()) + " floats, expected 4*" +
                    std::to_string(image.width) + "*" + std::to_string(image.height) +
-                   (image.rgba.empty() && !image.rgb8.empty() ? " (only display bytes were read back: a .png only)" : ""));
+                   (image.rgba.empty() && !image.rgb8.empty() ? " (only display bytes were read back: an 8-bit format only)" : ""));
   }
 
   if (ext == "raw") return write_raw(image, path);
-  if (ext == "png" || ext == "exr") {
+  if (ext == "exr" || image_format_is_8bit(ext)) {
 #if TVRAY_WITH_OIIO
-    if (ext == "png") return write_png(image, path, background);
+    if (ext != "exr") return write_8bit(eight_bit_format(ext), image, path, background);
     return write_exr(image, path);
 #else
     fail(path, "this build has no OpenImageIO (TVRAY_WITH_OIIO=OFF), so it cannot write ." + ext +

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "host/cli/options/number_checks.hpp"
 #include "tvray/render/renderer.hpp"
 
 namespace tvray {
@@ -76,10 +77,10 @@ double fit_distance(const VolumeSeries& series, double fov_deg) {
 }
 
 void add_sampling_options(CLI::App* cmd, RenderSettings& settings) {
-  cmd->add_option("--step", settings.step, "Sample distance (default 2/(5*max dim), thesis 5)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--step", settings.step, "Sample distance (default 2/(5*max dim), thesis 5)")->check(positive_number());
   cmd->add_option("--opacity-unit", settings.opacity_unit, "Distance the TF's opacity refers to (default: default step)")
-      ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--ert", settings.ert_threshold, "Early ray termination opacity")->capture_default_str();
+      ->check(positive_number());
+  cmd->add_option("--ert", settings.ert_threshold, "Early ray termination opacity")->capture_default_str()->check(number_in(0, 1, true, false));
   cmd->add_option_function<std::string>(
       "--adaptive",
       [&settings](const std::string& name) {
@@ -113,9 +114,9 @@ void add_sampling_options(CLI::App* cmd, RenderSettings& settings) {
 }
 
 void add_transfer_options(CLI::App* cmd, RenderSettings& settings) {
-  cmd->add_option("--density", settings.density, "Opacity scale (thesis 5.4)")->capture_default_str();
-  cmd->add_option("--tf-scale", settings.tf_scale, "Transfer scale (thesis 5.4)")->capture_default_str();
-  cmd->add_option("--tf-offset", settings.tf_offset, "Transfer offset")->capture_default_str();
+  cmd->add_option("--density", settings.density, "Opacity scale (thesis 5.4)")->capture_default_str()->check(positive_number());
+  cmd->add_option("--tf-scale", settings.tf_scale, "Transfer scale (thesis 5.4)")->capture_default_str()->check(positive_number());
+  cmd->add_option("--tf-offset", settings.tf_offset, "Transfer offset")->capture_default_str()->check(finite_number());
 }
 
 }  // namespace tvray

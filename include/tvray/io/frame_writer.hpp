@@ -10,6 +10,7 @@
 #include <exception>
 #include <functional>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -25,8 +26,9 @@ class FrameWriter {
   using Written = std::function<void(double write_ms)>;
 
   // `threads` 0 writes on the caller's thread inside submit() (no queue);
-  // `queue_depth` frames may wait beside those being written.
-  FrameWriter(int threads, int queue_depth, const std::array<float, 3>& background);
+  // `queue_depth` frames may wait beside those being written; no
+  // `background`: 8-bit frames keep their alpha (write_image).
+  FrameWriter(int threads, int queue_depth, const std::optional<std::array<float, 3>>& background);
   ~FrameWriter();  // finishes what was submitted; errors are lost: call finish()
   FrameWriter(const FrameWriter&) = delete;
   FrameWriter& operator=(const FrameWriter&) = delete;
@@ -50,7 +52,7 @@ class FrameWriter {
   void write(Job& job);
   void rethrow_locked();
 
-  std::array<float, 3> background_;
+  std::optional<std::array<float, 3>> background_;
   size_t queue_depth_ = 1;
   std::mutex mutex_;
   std::condition_variable changed_;
