@@ -8,6 +8,7 @@
 #include "host/cli/command.hpp"
 #include "host/cli/json_output.hpp"
 #include "host/cli/options/option_values.hpp"
+#include "host/cli/options/range_option.hpp"
 #include "host/cli/options/series_options.hpp"
 #include "host/cli/options/skip_options.hpp"
 #include "tvray/tools/bench.hpp"
@@ -41,7 +42,11 @@ json run_bench(BenchOptions& o, bool baseline) {
   Volume vol = series.load(0);
   const TransferFunction tf = TransferFunction::load(default_tf(o.tf, series));
   RenderSettings base = o.settings;
-  base.range = o.range == "auto" ? vol.finite_range() : parse_range(o.range);
+  // auto: the first step's min-max, the data the bench renders.
+  const RangeRequest range = parse_range_request(o.range);
+  base.range = range.kind == RangeRequest::Kind::Auto
+                   ? vol.finite_range()
+                   : resolve_range(range, series, [&] { return o.skip.device.context(); });
   if (o.playback) {
     PlaybackOptions p;
     p.device = &o.skip.device;
@@ -90,7 +95,7 @@ json run_bench(BenchOptions& o, bool baseline) {
 void add_bench_options(CLI::App* cmd, BenchOptions& o, bool input_required) {
   o.series.add(cmd, input_required);
   cmd->add_option("--tf", o.tf, "Transfer function (default: the sidecar's suggestion, else grayscale)");
-  cmd->add_option("--range", o.range, "Value range: auto or LO:HI")->capture_default_str();
+  cmd->add_option("--range", o.range, "Value range: auto (the first step's min-max), LO:HI, or P%:Q% (percentiles of the non-background values)")->capture_default_str();
   cmd->add_option("--sizes", o.sizes, "Image sizes, comma separated")->capture_default_str();
   cmd->add_option("--samplers", o.samplers, "Samplers, comma separated (image skipped without image support)")
       ->capture_default_str();

@@ -10,6 +10,7 @@
 #include "host/cli/options/device_options.hpp"
 #include "host/cli/json_output.hpp"
 #include "host/cli/options/option_values.hpp"
+#include "host/cli/options/range_option.hpp"
 #include "host/cli/options/series_options.hpp"
 #include "tvray/io/image_io.hpp"
 #include "tvray/tools/quality.hpp"
@@ -126,7 +127,7 @@ class QualityCommand : public Command {
     CLI::App* quality = app_;
     series_.add(quality);
     quality->add_option("--tf", tf_, "Transfer function (default: the sidecar's suggestion, else grayscale)");
-    quality->add_option("--range", range_, "Value range the TF spans: auto (all steps) or LO:HI")->capture_default_str();
+    quality->add_option("--range", range_, "Value range the TF spans: auto (min-max of all steps), LO:HI, or P%:Q% (percentiles of the non-background values)")->capture_default_str();
     add_sampling_options(quality, settings_);
     add_transfer_options(quality, settings_);
     quality_.add(quality);
@@ -144,7 +145,7 @@ class QualityCommand : public Command {
     VolumeSeries series = VolumeSeries::open(series_.spec());
     const TransferFunction tf = TransferFunction::load(default_tf(tf_, series));
     RenderSettings base = settings_;
-    base.range = range_ == "auto" ? series.scan_range() : parse_range(range_);
+    base.range = resolve_range(parse_range_request(range_), series, [&] { return quality_.device.context(); });
     quality_.input = series_.input;
     const json doc = run_quality(quality_, series, tf, base, fit_distance(series, 30.0));
     if (!quality_.json_path.empty()) write_json_atomically(doc, quality_.json_path);

@@ -120,7 +120,7 @@ int run_render(RenderOptions& o) {
     if (const int stale = remove_stale_temporaries(out_folder))
       std::fprintf(stderr, "tvray: removed %d temporary file(s) of an interrupted run from %s\n", stale,
                    out_folder.c_str());
-  o.settings.range = render_range(o.range, series, world);
+  o.settings.range = render_range(o.range, series, world, o.device);
 
   // Rank 0 writes the stats file; with several ranks each writes a part of
   // its own, which rank 0 merges in step order at the end.
@@ -261,7 +261,7 @@ class RenderCommand : public Command {
     render->add_option("--tf", o.tf,
                        "Transfer function: preset name or ParaView colormap JSON (default: the sidecar's suggestion, "
                        "else grayscale)");
-    render->add_option("--range", o.range, "Value range the TF spans: auto (all steps) or LO:HI")
+    render->add_option("--range", o.range, "Value range the TF spans: auto (min-max of all steps), LO:HI, or P%:Q% (percentiles of the non-background values)")
         ->capture_default_str();
     render->add_option("--size", o.size, "Image size WxH")->capture_default_str();
     render->add_option("--camera", o.camera_file, "Camera JSON file (look-at or orbit form)");

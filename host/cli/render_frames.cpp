@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "host/cli/options/range_option.hpp"
 #include "host/cli/options/series_options.hpp"
 #include "host/cli/options/skip_options.hpp"
 #include "tvray/base/error.hpp"
@@ -69,13 +70,18 @@ std::string check_output(const std::string& pattern, const VolumeSeries& series,
   return first_out;
 }
 
-// --range, or (auto) every step's range, read by rank 0 alone, which tells the others.
-ValueRange render_range(const std::string& range, const VolumeSeries& series, RankGroup& world) {
-  if (range != "auto") return parse_range(range);
+// --range; auto and P%:Q% read every step, rank 0 alone (P%:Q% counting on
+// its device), which tells the others.
+ValueRange render_range(const std::string& range, const VolumeSeries& series, RankGroup& world,
+                        const DeviceOptions& device) {
+  const RangeRequest request = parse_range_request(range);
+  if (request.kind == RangeRequest::Kind::Values) return {request.lo, request.hi};
   std::vector<double> r;
   if (world.rank() == 0) {
-    const ValueRange scanned = series.scan_range();
-    r = {scanned.lo, scanned.hi};
+    const ValueRange resolved = resolve_range(request, series, [&] {
+      return ClContext(rank_device(device, world), device.developer_options());
+    });
+    r = {resolved.lo, resolved.hi};
   }
   world.broadcast(r);
   return ValueRange{r.at(0), r.at(1)};
@@ -154,6 +160,7 @@ json frame_record(const StepTimes& t, const FrameStats& st, StepPipeline& pipeli
               {"structure_choice", auto_structure ? "auto" : "given"},
               {"traversal", traversal_name(structure.traversal)},
               {"shading", shading_on(settings.shade, tf.material)},
+              {"range", {settings.range.lo, settings.range.hi}},  // what --range resolved to
               {"read_ms", t.read_ms},
               {"upload_ms", t.upload_ms},
               {"layout_ms", t.layout_ms},

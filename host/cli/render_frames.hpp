@@ -36,8 +36,9 @@ void separate_kernel_caches(const RankGroup& world);
 // Checks the output pattern before any work: a format this build writes,
 // and one file per step. Returns the first step's file.
 std::string check_output(const std::string& pattern, const VolumeSeries& series, bool is_series);
-// --range, or (auto) every step's range, read by rank 0 alone, which tells the others.
-ValueRange render_range(const std::string& range, const VolumeSeries& series, RankGroup& world);
+// --range (auto, LO:HI or P%:Q%); what reads the steps runs on rank 0 alone, which tells the others.
+ValueRange render_range(const std::string& range, const VolumeSeries& series, RankGroup& world,
+                        const DeviceOptions& device);
 // --view boxes|heat of a frame rendered with per-pixel counts.
 Image debug_view_of(const FrameStats& stats, const Image& image, const VolumeView& volume, const std::string& view,
                     double step_setting);

@@ -45,7 +45,7 @@ ValueRange parse_range(const std::string& text) {
   ValueRange r;
   char tail = 0;
   if (std::sscanf(text.c_str(), "%lf:%lf%c", &r.lo, &r.hi, &tail) != 2 || !(r.hi > r.lo))
-    throw Error("--range: expected 'auto' or LO:HI with LO < HI, got '" + text + "'");
+    throw Error("--range: expected 'auto', LO:HI with LO < HI, or P%:Q%, got '" + text + "'");
   return r;
 }
 
