@@ -1,5 +1,7 @@
-// `tvray info INPUT`: dims, type, spacing, range, and per step the emptiness
-// the skipping structures see (the device grid of the step pipeline).
+// `tvray info INPUT`: dims, type, spacing, range, the percentiles of the
+// non-background values (what --range P%:Q% takes), and per step the
+// emptiness the skipping structures see (the device grid of the step pipeline).
+#include <algorithm>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
@@ -9,11 +11,62 @@
 #include "tvray/pipeline.hpp"
 #include "tvray/skip/classification.hpp"
 #include "tvray/skip/emptiness_grid.hpp"
+#include "tvray/volume/value_histogram.hpp"
 
 namespace tvray {
 namespace {
 
 using nlohmann::json;
+
+// The percentiles info reports, and the bars of its coarse histogram.
+constexpr double kInfoPercentiles[] = {0.5, 1, 5, 25, 50, 75, 95, 99, 99.5};
+constexpr int kInfoHistogramBars = 32;
+
+// The histogram's summary for --json: the background, the percentiles (each
+// its bin's closed interval, as --range P%:Q% takes the low one's lo and the
+// high one's hi) and a coarse histogram of the non-background values.
+json histogram_summary(const ValueHistogram& h) {
+  json percentiles = json::array();
+  const bool any_finite = h.value_count() + h.background_count() > 0;  // else no percentiles
+  for (double p : kInfoPercentiles) {
+    if (!any_finite) break;
+    const ValueRange r = h.percentile(p);
+    percentiles.push_back({{"p", p}, {"lo", r.lo}, {"hi", r.hi}});
+  }
+  json bars = json::array();
+  for (const HistogramBar& b : h.coarse(kInfoHistogramBars))
+    bars.push_back({{"lo", b.values.lo}, {"hi", b.values.hi}, {"count", b.count}});
+  const double voxels = double(std::max<uint64_t>(1, h.voxel_count()));
+  return {{"background", {{"value", h.background()},
+                          {"voxels", h.background_count()},
+                          {"nonfinite", h.nonfinite_count()},
+                          {"fraction", double(h.background_count() + h.nonfinite_count()) / voxels}}},
+          {"values", h.value_count()},
+          {"bins", h.bins().count},
+          {"exact_bins", h.bins().exact()},
+          {"percentiles", percentiles},
+          {"histogram", bars}};
+}
+
+// One line: the background's share and the percentiles, the low ones by
+// their bin's lower edge and the high ones by its upper edge (the same for
+// exact bins).
+std::string histogram_line(const ValueHistogram& h) {
+  char buf[96];
+  const double voxels = double(std::max<uint64_t>(1, h.voxel_count()));
+  std::snprintf(buf, sizeof buf, "  non-background values (background %g%s: %.2f%% of voxels):", h.background(),
+                h.nonfinite_count() ? " and non-finite" : "",
+                100.0 * double(h.background_count() + h.nonfinite_count()) / voxels);
+  std::string line = buf;
+  if (h.value_count() + h.background_count() == 0) return line + " no finite voxels";
+  for (double p : kInfoPercentiles) {
+    const ValueRange r = h.percentile(p);
+    std::snprintf(buf, sizeof buf, " p%g %g", p, p < 50 ? r.lo : r.hi);
+    line += buf;
+  }
+  if (!h.bins().exact()) line += " (bin edges)";
+  return line;
+}
 
 class InfoCommand : public Command {
  public:
@@ -47,9 +100,11 @@ class InfoCommand : public Command {
     std::vector<int> all(size_t(series.step_count()));
     for (int i = 0; i < series.step_count(); ++i) all[size_t(i)] = i;
     StepPipeline pipeline(cl, series, all, tf, mapping, po);
+    ValueHistogram histogram(HistogramBins::for_range(series.type(), range));
     while (pipeline.next()) {
       const int i = pipeline.index();
       const VolumeView& v = pipeline.volume();
+      histogram.add_on_device(cl, v);
       const EmptinessGrid& grid = pipeline.skipping()->grid();
       const std::vector<uint8_t> occupied = grid.read_back().occupied;
       uint64_t occupied_count = 0;
@@ -75,6 +130,7 @@ class InfoCommand : public Command {
                 {"spacing", {sp[0], sp[1], sp[2]}},
                 {"time_steps", series.step_count()},
                 {"range", {range.lo, range.hi}},
+                {"value_histogram", histogram_summary(histogram)},
                 {"cell_size", cell_size_},
                 {"transfer_function", tf.name},
                 {"steps", steps}};
@@ -84,6 +140,7 @@ class InfoCommand : public Command {
     std::printf("%s\n  dims %s, %s, spacing %g,%g,%g, %d step(s), range %g..%g\n", series_.input.c_str(),
                 to_string(series.dims()).c_str(), voxel_type_name(series.type()), sp[0], sp[1], sp[2],
                 series.step_count(), range.lo, range.hi);
+    std::printf("%s\n", histogram_line(histogram).c_str());
     std::printf("  cells of %d^3 voxels (%s) under TF '%s':\n", cell_size_, to_string(
         Dims{(series.dims().x + cell_size_ - 1) / cell_size_, (series.dims().y + cell_size_ - 1) / cell_size_,
              (series.dims().z + cell_size_ - 1) / cell_size_}).c_str(), tf.name.c_str());
