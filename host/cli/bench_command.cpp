@@ -95,7 +95,10 @@ json run_bench(BenchOptions& o, bool baseline) {
 void add_bench_options(CLI::App* cmd, BenchOptions& o, bool input_required) {
   o.series.add(cmd, input_required);
   cmd->add_option("--tf", o.tf, "Transfer function (default: the sidecar's suggestion, else grayscale)");
-  cmd->add_option("--range", o.range, "Value range: auto (the first step's min-max), LO:HI, or P%:Q% (percentiles of the non-background values)")->capture_default_str();
+  cmd->add_option("--range", o.range,
+                  "Value range: auto (the first step's min-max), LO:HI, or P%:Q% (percentiles of the "
+                  "non-background values of all steps)")
+      ->capture_default_str();
   cmd->add_option("--sizes", o.sizes, "Image sizes, comma separated")->capture_default_str();
   cmd->add_option("--samplers", o.samplers, "Samplers, comma separated (image skipped without image support)")
       ->capture_default_str();

@@ -127,7 +127,10 @@ class QualityCommand : public Command {
     CLI::App* quality = app_;
     series_.add(quality);
     quality->add_option("--tf", tf_, "Transfer function (default: the sidecar's suggestion, else grayscale)");
-    quality->add_option("--range", range_, "Value range the TF spans: auto (min-max of all steps), LO:HI, or P%:Q% (percentiles of the non-background values)")->capture_default_str();
+    quality->add_option("--range", range_,
+                        "Value range the TF spans: auto (min-max of all steps), LO:HI, or P%:Q% (percentiles "
+                        "of the non-background values)")
+        ->capture_default_str();
     add_sampling_options(quality, settings_);
     add_transfer_options(quality, settings_);
     quality_.add(quality);

@@ -261,7 +261,9 @@ class RenderCommand : public Command {
     render->add_option("--tf", o.tf,
                        "Transfer function: preset name or ParaView colormap JSON (default: the sidecar's suggestion, "
                        "else grayscale)");
-    render->add_option("--range", o.range, "Value range the TF spans: auto (min-max of all steps), LO:HI, or P%:Q% (percentiles of the non-background values)")
+    render->add_option("--range", o.range,
+                       "Value range the TF spans: auto (min-max of all steps), LO:HI, or P%:Q% (percentiles of "
+                       "the non-background values: not NaN/Inf, not the series' minimum)")
         ->capture_default_str();
     render->add_option("--size", o.size, "Image size WxH")->capture_default_str();
     render->add_option("--camera", o.camera_file, "Camera JSON file (look-at or orbit form)");
