@@ -473,6 +473,12 @@ TEST_CASE("data/tf files load and equal the built-in presets") {
     const TransferFunction from_file = TransferFunction::load(file.string());
     const TransferFunction built_in = TransferFunction::preset(name);
     CHECK(from_file.name == name);
+    CHECK(from_file.positions.has_value() == built_in.positions.has_value());
+    if (from_file.positions && built_in.positions) {
+      CHECK(from_file.positions->lo == built_in.positions->lo);
+      CHECK(from_file.positions->hi == built_in.positions->hi);
+    }
+    CHECK(from_file.units == built_in.units);
     REQUIRE(from_file.table.size() == built_in.table.size());
     for (size_t i = 0; i < built_in.table.size(); ++i)
       for (int c = 0; c < 4; ++c) REQUIRE(from_file.table[i][c] == Approx(built_in.table[i][c]).margin(1e-6));
@@ -483,6 +489,84 @@ TEST_CASE("data/tf files load and equal the built-in presets") {
     INFO(entry.path().string());
     CHECK(entry.path().extension() == ".json");
     CHECK(std::find(names.begin(), names.end(), entry.path().stem().string()) != names.end());
+  }
+}
+
+TEST_CASE("Positions in data units are kept; normalized ones are not") {
+  // A ParaView export over a narrow data span: 1200..1600.
+  const std::string rgb = "1200, 0, 0, 0, 1400, 1, 0, 0, 1600, 1, 1, 1";
+  const std::string pts = "1250, 0, 0.5, 0, 1600, 0.8, 0.5, 0";
+  SECTION("data units by default: the span is recorded exactly, the table is over it") {
+    const TransferFunction tf = TransferFunction::from_paraview_json_text(colormap(rgb, pts), "narrow.json");
+    REQUIRE(tf.positions.has_value());
+    CHECK(tf.positions->lo == 1200.0);
+    CHECK(tf.positions->hi == 1600.0);
+    CHECK(tf.units.empty());
+    // Entry i is the data value 1200 + 400 u: opacity 0 up to 1250, then linear.
+    for (int i = 0; i < kN; ++i) {
+      const double x = 1200 + 400 * u_of(i);
+      INFO("entry " << i);
+      REQUIRE(tf.table[i][3] == Approx(lerp_nodes({{1250, 0.0}, {1600, 0.8}}, x)).margin(1e-6));
+      REQUIRE(tf.table[i][0] == Approx(lerp_nodes({{1200, 0.0}, {1400, 1.0}}, x)).margin(1e-6));
+    }
+  }
+  SECTION("\"PositionUnits\": \"data\" says the same, \"Units\" names the unit") {
+    const TransferFunction tf = TransferFunction::from_paraview_json_text(
+        colormap(rgb, pts, R"(, "PositionUnits": "data", "Units": "HU")"), "hu.json");
+    REQUIRE(tf.positions.has_value());
+    CHECK(tf.positions->lo == 1200.0);
+    CHECK(tf.positions->hi == 1600.0);
+    CHECK(tf.units == "HU");
+    CHECK(tf.table == TransferFunction::from_paraview_json_text(colormap(rgb, pts), "plain").table);
+  }
+  SECTION("\"PositionUnits\": \"normalized\": no positions, the same table") {
+    const TransferFunction tf = TransferFunction::from_paraview_json_text(
+        colormap(rgb, pts, R"(, "PositionUnits": "normalized")"), "normalized.json");
+    CHECK_FALSE(tf.positions.has_value());
+    CHECK(tf.units.empty());
+    CHECK(tf.table == TransferFunction::from_paraview_json_text(colormap(rgb, pts), "plain").table);
+  }
+  SECTION("bad PositionUnits or Units: one-line errors naming the file and key") {
+    for (const std::string& extra :
+         {std::string(R"(, "PositionUnits": "normalised")"), std::string(R"(, "PositionUnits": 1)"),
+          std::string(R"(, "Units": 3)"), std::string(R"(, "PositionUnits": "normalized", "Units": "HU")")}) {
+      INFO(extra);
+      const std::string msg =
+          error_of([&] { TransferFunction::from_paraview_json_text(colormap(rgb, pts, extra), "units.json"); });
+      CHECK(contains(msg, "units.json"));
+      CHECK(contains(msg, extra.find("\"Units\"") != std::string::npos ? "Units" : "PositionUnits"));
+    }
+  }
+}
+
+TEST_CASE("The CT presets are in Hounsfield units with the table they had over 0..4095") {
+  // The former definitions: stored values HU+1024 over 0..4095.
+  const std::string old_bone = colormap(
+      "0, 0.55, 0.25, 0.15, 1124, 0.8, 0.55, 0.4, 1324, 0.92, 0.85, 0.72, 1724, 1, 0.98, 0.94, 4095, 1, 1, 1",
+      "0, 0, 0.5, 0, 1124, 0, 0.5, 0, 1324, 0.8, 0.5, 0, 1724, 0.95, 0.5, 0, 4095, 1, 0.5, 0");
+  const std::string old_skin = colormap(
+      "0, 0.9, 0.55, 0.4, 424, 0.9, 0.55, 0.4, 1124, 0.95, 0.62, 0.5, 1324, 0.98, 0.92, 0.85, "
+      "1724, 1, 0.98, 0.95, 4095, 1, 1, 1",
+      "0, 0, 0.5, 0, 324, 0, 0.5, 0, 524, 0.12, 0.5, 0, 1124, 0.18, 0.5, 0, 1324, 0.85, 0.5, 0, "
+      "1724, 0.95, 0.5, 0, 4095, 1, 0.5, 0");
+  for (const auto& [name, old_text] : {std::pair<std::string, std::string>{"ct-bone", old_bone}, {"ct-skin", old_skin}}) {
+    INFO(name);
+    const TransferFunction tf = TransferFunction::preset(name);
+    REQUIRE(tf.positions.has_value());
+    CHECK(tf.positions->lo == -1024.0);
+    CHECK(tf.positions->hi == 3071.0);
+    CHECK(tf.units == "HU");
+    const TransferFunction old = TransferFunction::from_paraview_json_text(old_text, name + " (0..4095)");
+    REQUIRE(old.table.size() == tf.table.size());
+    for (size_t i = 0; i < tf.table.size(); ++i)
+      for (int c = 0; c < 4; ++c) REQUIRE(tf.table[i][c] == old.table[i][c]);
+  }
+  // The generic presets stay normalised.
+  for (const std::string& name : TransferFunction::preset_names()) {
+    if (name.rfind("ct-", 0) == 0) continue;
+    INFO(name);
+    CHECK_FALSE(TransferFunction::preset(name).positions.has_value());
+    CHECK(TransferFunction::preset(name).units.empty());
   }
 }
 

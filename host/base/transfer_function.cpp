@@ -22,6 +22,9 @@
 //    tables differ from ParaView's by well under one 8-bit step.
 // Both lists are rescaled together from their joint [min, max] to [0, 1], as
 // ParaView rescales a preset to the data range, and sampled at u = i/(N-1).
+// Where the positions are data values (the default; "PositionUnits":
+// "normalized" says otherwise) that [min, max] is kept as
+// TransferFunction::positions, so the caller can map the data onto it.
 // Positions must increase strictly (ParaView's duplicate-x discontinuities
 // are rejected so that every segment has a width).
 #include "tvray/base/transfer_function.hpp"
@@ -326,9 +329,11 @@ void check_unit(double value, const char* what, size_t point, const char* quanti
 }
 
 // Builds the table from flat ParaView lists; `points` empty means a linear
-// opacity ramp over the colour range.
+// opacity ramp over the colour range. `data_units`: the positions are data
+// values, recorded as the table's range.
 TransferFunction build(const std::string& name, const std::string& color_space, const std::vector<double>& rgb,
-                       const std::vector<double>& points, bool has_points, const std::string& context) {
+                       const std::vector<double>& points, bool has_points, bool data_units,
+                       const std::string& context) {
   const ColorSpace space = parse_color_space(color_space, context);
   check_flat_list(rgb, "RGBPoints", "x, r, g, b", context);
   for (size_t p = 0; p < rgb.size() / 4; ++p)
@@ -363,6 +368,7 @@ TransferFunction build(const std::string& name, const std::string& color_space, 
 
   TransferFunction tf;
   tf.name = name;
+  if (data_units) tf.positions = ValueRange{lo, hi};
   tf.table.resize(TransferFunction::kTableSize);
   for (int i = 0; i < TransferFunction::kTableSize; ++i) {
     const double u = double(i) / double(TransferFunction::kTableSize - 1);
@@ -413,6 +419,25 @@ Material parse_material(const json& doc, const std::string& context) {
   return m;
 }
 
+// "PositionUnits": "data" (the default, ParaView's convention for an
+// exported colormap) or "normalized"; true for data.
+bool parse_position_units(const json& doc, const std::string& context) {
+  if (!doc.contains("PositionUnits")) return true;
+  const json& v = doc["PositionUnits"];
+  if (v.is_string() && v.get<std::string>() == "data") return true;
+  if (v.is_string() && v.get<std::string>() == "normalized") return false;
+  fail(context, "PositionUnits must be \"data\" or \"normalized\", not " + shown(v));
+}
+
+// "Units": the data unit of the positions, e.g. "HU"; only with data positions.
+std::string parse_units(const json& doc, bool data_units, const std::string& context) {
+  if (!doc.contains("Units")) return "";
+  const json& v = doc["Units"];
+  if (!v.is_string()) fail(context, "Units is not a string: " + shown(v));
+  if (!data_units) fail(context, "Units " + shown(v) + " given with PositionUnits \"normalized\"; units need data positions");
+  return v.get<std::string>();
+}
+
 // ---------------------------------------------------------------- presets
 
 struct Preset {
@@ -421,13 +446,17 @@ struct Preset {
   std::vector<double> rgb;     // ParaView RGBPoints
   std::vector<double> points;  // ParaView Points; empty: opacity ramp
   Material material = {};
+  // Set: the positions are data values in these units; null: normalised,
+  // stretched over the range the caller picks.
+  const char* units = nullptr;
 };
 
 // Surfaces in CT read better lit: soft ambient, a moderate white highlight.
 constexpr Material kCtMaterial = {true, 0.2, 0.7, 0.3, 30.0};
 
 // The same numbers as data/tf/<name>.json (a test checks they agree). CT
-// presets use stored values HU+1024 over 0..4095, so u = (HU+1024)/4095.
+// presets are in Hounsfield units over -1024..3071 (a CT stored as HU+1024
+// over 0..4095 maps them with the range 0..4095: the same table).
 const std::vector<Preset>& presets() {
   static const std::vector<Preset> list = {
       {"grayscale", "RGB",
@@ -437,34 +466,34 @@ const std::vector<Preset>& presets() {
        {}},
       {"ct-bone", "RGB",
        // Transparent below HU 100, bone opaque white above HU ~300.
-       {0, 0.55, 0.25, 0.15,     //
-        1124, 0.8, 0.55, 0.4,    // HU 100
-        1324, 0.92, 0.85, 0.72,  // HU 300
-        1724, 1, 0.98, 0.94,     // HU 700
-        4095, 1, 1, 1},
-       {0, 0, 0.5, 0,         //
-        1124, 0, 0.5, 0,      //
-        1324, 0.8, 0.5, 0,    //
-        1724, 0.95, 0.5, 0,   //
-        4095, 1, 0.5, 0},
-       kCtMaterial},
+       {-1024, 0.55, 0.25, 0.15,  //
+        100, 0.8, 0.55, 0.4,      //
+        300, 0.92, 0.85, 0.72,    //
+        700, 1, 0.98, 0.94,       //
+        3071, 1, 1, 1},
+       {-1024, 0, 0.5, 0,   //
+        100, 0, 0.5, 0,     //
+        300, 0.8, 0.5, 0,   //
+        700, 0.95, 0.5, 0,  //
+        3071, 1, 0.5, 0},
+       kCtMaterial, "HU"},
       {"ct-skin", "RGB",
        // Air transparent, soft tissue orange-pink semi-transparent over HU
        // -500..100, bone opaque white above HU ~300.
-       {0, 0.9, 0.55, 0.4,       //
-        424, 0.9, 0.55, 0.4,     // HU -600
-        1124, 0.95, 0.62, 0.5,   // HU 100
-        1324, 0.98, 0.92, 0.85,  // HU 300
-        1724, 1, 0.98, 0.95,     // HU 700
-        4095, 1, 1, 1},
-       {0, 0, 0.5, 0,         //
-        324, 0, 0.5, 0,       // HU -700
-        524, 0.12, 0.5, 0,    // HU -500
-        1124, 0.18, 0.5, 0,   // HU 100
-        1324, 0.85, 0.5, 0,   // HU 300
-        1724, 0.95, 0.5, 0,   //
-        4095, 1, 0.5, 0},
-       kCtMaterial},
+       {-1024, 0.9, 0.55, 0.4,  //
+        -600, 0.9, 0.55, 0.4,   //
+        100, 0.95, 0.62, 0.5,   //
+        300, 0.98, 0.92, 0.85,  //
+        700, 1, 0.98, 0.95,     //
+        3071, 1, 1, 1},
+       {-1024, 0, 0.5, 0,   //
+        -700, 0, 0.5, 0,    //
+        -500, 0.12, 0.5, 0, //
+        100, 0.18, 0.5, 0,  //
+        300, 0.85, 0.5, 0,  //
+        700, 0.95, 0.5, 0,  //
+        3071, 1, 0.5, 0},
+       kCtMaterial, "HU"},
       {"cool-warm", "Diverging",
        // ParaView's "Cool to Warm" (Moreland's diverging map), opacity ramp.
        {0, 0.23137254902, 0.298039215686, 0.752941176471,  //
@@ -601,8 +630,10 @@ TransferFunction TransferFunction::from_paraview_json_text(const std::string& te
   const bool has_points = doc.contains("Points");
   std::vector<double> points;
   if (has_points) points = number_list(doc["Points"], "Points", context);
-  TransferFunction tf = build(name, space, rgb, points, has_points, context);
+  const bool data_units = parse_position_units(doc, context);
+  TransferFunction tf = build(name, space, rgb, points, has_points, data_units, context);
   tf.material = parse_material(doc, context);
+  tf.units = parse_units(doc, data_units, context);
   return tf;
 }
 
@@ -625,8 +656,10 @@ TransferFunction TransferFunction::from_paraview_json(const std::string& path) {
 TransferFunction TransferFunction::preset(const std::string& name) {
   for (const Preset& p : presets())
     if (name == p.name) {
-      TransferFunction tf = build(p.name, p.color_space, p.rgb, p.points, !p.points.empty(), "preset " + name);
+      TransferFunction tf =
+          build(p.name, p.color_space, p.rgb, p.points, !p.points.empty(), p.units != nullptr, "preset " + name);
       tf.material = p.material;
+      if (p.units) tf.units = p.units;
       return tf;
     }
   throw Error("unknown transfer function preset '" + name + "' (presets: " + preset_list() + ")");

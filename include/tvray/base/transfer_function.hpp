@@ -1,8 +1,11 @@
 #pragma once
 // 1-D RGBA transfer functions: ParaView colormap JSON and built-in presets.
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "tvray/base/value_range.hpp"
 
 namespace tvray {
 
@@ -15,21 +18,31 @@ struct Material {
   double ambient = 0.0, diffuse = 1.0, specular = 0.0, specular_power = 10.0;
 };
 
-// A table of `kTableSize` RGBA entries spanning the normalised value range
-// [0, 1] (entry i at i/(N-1)); the renderer maps the series' value range
-// [lo, hi] onto it, as ParaView rescales a preset to the data range. Colour is
-// straight (not premultiplied); alpha is the opacity of one sample taken at
-// the reference step (see RenderSettings::opacity_unit).
+// A table of `kTableSize` RGBA entries spanning the positions' own
+// [min, max] (entry i at u = i/(N-1)); the renderer maps the series' value
+// range [lo, hi] onto it, as ParaView rescales a preset to the data range.
+// Where the positions are data values (`positions` set), mapping
+// RenderSettings::range = *positions renders the file's values exactly.
+// Colour is straight (not premultiplied); alpha is the opacity of one sample
+// taken at the reference step (see RenderSettings::opacity_unit).
 struct TransferFunction {
   static constexpr int kTableSize = 1024;
   std::string name;
   std::vector<std::array<float, 4>> table;  // kTableSize entries
   Material material;
+  // The data values the table spans (its entry 0 and N-1), when the
+  // positions are data values; unset for a normalised map (the generic
+  // presets), which is stretched over whatever range the caller picks.
+  std::optional<ValueRange> positions;
+  std::string units;  // of `positions`: "HU" for the CT presets, else empty
 
   // A ParaView colormap JSON file (an object or an array whose first element
   // is used) with "RGBPoints" (x,r,g,b)* and optional "Points" (x,alpha,mid,sharp)*
   // — missing "Points" means a linear ramp of opacity — and the optional
-  // Material keys. Positions are rescaled from their own [min, max] to [0, 1].
+  // Material keys. "PositionUnits": "data" (the default: ParaView exports
+  // colormaps in data units) or "normalized" (positions are fractions of
+  // whatever range the map is stretched over; `positions` stays unset).
+  // "Units" (a string, with data positions) names the data unit, e.g. "HU".
   static TransferFunction from_paraview_json(const std::string& path);
   // Same from JSON text; `context` names the source in errors.
   static TransferFunction from_paraview_json_text(const std::string& text, const std::string& context);
