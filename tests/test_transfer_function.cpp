@@ -278,6 +278,57 @@ TEST_CASE("Colour spaces") {
   }
 }
 
+TEST_CASE("A repeated position is a step, each side evaluated as VTK does") {
+  // Positions 0..1023, so entry i sits at x = i exactly; the step is at 511.
+  const auto tf = TransferFunction::from_paraview_json_text(
+      colormap("0, 0, 0, 0, 511, 1, 0, 0, 511, 0, 0, 1, 1023, 1, 1, 1",
+               "0, 0.1, 0.5, 0, 511, 0.2, 0.5, 0, 511, 0.9, 0.5, 0, 1023, 1, 0.5, 0"),
+      "step.json");
+  REQUIRE(tf.positions.has_value());
+  CHECK(tf.positions->lo == 0.0);
+  CHECK(tf.positions->hi == 1023.0);
+  for (int i = 0; i < kN; ++i) {
+    INFO("entry " << i);
+    if (i < 511) {  // black to red, opacity 0.1 to 0.2
+      REQUIRE(tf.table[i][0] == Approx(i / 511.0).margin(1e-6));
+      REQUIRE(tf.table[i][2] == 0.0f);
+      REQUIRE(tf.table[i][3] == Approx(0.1 + 0.1 * i / 511.0).margin(1e-6));
+    } else if (i > 511) {  // blue to white, opacity 0.9 to 1
+      const double s = (i - 511) / 512.0;
+      REQUIRE(tf.table[i][0] == Approx(s).margin(1e-6));
+      REQUIRE(tf.table[i][2] == Approx(1.0).margin(1e-6));
+      REQUIRE(tf.table[i][3] == Approx(0.9 + 0.1 * s).margin(1e-6));
+    }
+  }
+  // Exactly at the step: the first point's colour (vtkColorTransferFunction)
+  // and the second point's opacity (vtkPiecewiseFunction since VTK 9.3).
+  CHECK(tf.table[511][0] == 1.0f);
+  CHECK(tf.table[511][1] == 0.0f);
+  CHECK(tf.table[511][2] == 0.0f);
+  CHECK(tf.table[511][3] == Approx(0.9).margin(1e-7));
+  CHECK(tf.table[510][3] == Approx(0.1 + 0.1 * 510 / 511.0).margin(1e-6));
+
+  SECTION("a repeat at the first position: its colour is the first, its opacity the second") {
+    const auto first = TransferFunction::from_paraview_json_text(
+        colormap("0, 1, 0, 0, 0, 0, 1, 0, 1023, 0, 0, 1", "0, 0.3, 0.5, 0, 0, 0.6, 0.5, 0, 1023, 1, 0.5, 0"),
+        "first.json");
+    CHECK(first.table[0][0] == 1.0f);
+    CHECK(first.table[0][1] == 0.0f);
+    CHECK(first.table[0][3] == Approx(0.6).margin(1e-7));
+    CHECK(first.table[1][1] == Approx(1.0 - 1 / 1023.0).margin(1e-6));  // just above: the green segment
+    CHECK(first.table[1][3] == Approx(0.6 + 0.4 / 1023.0).margin(1e-6));
+  }
+  SECTION("a repeat at the last position: the last point's values from there on") {
+    const auto last = TransferFunction::from_paraview_json_text(
+        colormap("0, 0, 0, 0, 1023, 1, 0, 0, 1023, 0, 0, 1", "0, 0, 0.5, 0, 1023, 0.4, 0.5, 0, 1023, 0.7, 0.5, 0"),
+        "last.json");
+    // Colour: x = 1023 ends the first segment (red); opacity takes the second (0.7).
+    CHECK(last.table[kN - 1][0] == Approx(1.0).margin(1e-6));
+    CHECK(last.table[kN - 1][3] == Approx(0.7).margin(1e-7));
+    CHECK(last.table[kN - 2][3] == Approx(0.4 * 1022 / 1023.0).margin(1e-6));
+  }
+}
+
 TEST_CASE("Bad transfer functions give one-line errors naming the file") {
   const std::string ctx = "my-map.json";
   auto text_error = [&](const std::string& text) {
@@ -301,7 +352,12 @@ TEST_CASE("Bad transfer functions give one-line errors naming the file") {
       {"one opacity point", colormap(ok_rgb, "0, 0, 0.5, 0"), "at least 2"},
       {"no RGB points", colormap(""), "at least 2"},
       {"decreasing RGB positions", colormap("0, 0, 0, 0, 1, 1, 1, 1, 0.5, 1, 1, 1"), "increase"},
-      {"repeated RGB position", colormap("0, 0, 0, 0, 0, 1, 1, 1"), "increase"},
+      {"repeated RGB position spanning nothing", colormap("0, 0, 0, 0, 0, 1, 1, 1"), "span no range"},
+      {"RGB position three times", colormap("0, 0, 0, 0, 0.5, 1, 1, 1, 0.5, 0, 0, 0, 0.5, 1, 1, 1, 1, 0, 0, 0"),
+       "x=0.5 appears three times"},
+      {"opacity position three times", colormap(ok_rgb, "0, 0, 0.5, 0, 1, 1, 0.5, 0, 1, 0, 0.5, 0, 1, 1, 0.5, 0"),
+       "Points position x=1 appears three times"},
+      {"decreasing after a repeat", colormap("0, 0, 0, 0, 0.5, 1, 1, 1, 0.5, 0, 0, 0, 0.4, 1, 1, 1"), "increase"},
       {"decreasing opacity positions", colormap(ok_rgb, "1, 0, 0.5, 0, 0, 1, 0.5, 0"), "increase"},
       {"colour above 1", colormap("0, 0, 0, 0, 1, 1, 1.5, 1"), "colour component 1.5"},
       {"colour below 0", colormap("0, -0.1, 0, 0, 1, 1, 1, 1"), "colour component -0.1"},

@@ -25,8 +25,8 @@
 // Where the positions are data values (the default; "PositionUnits":
 // "normalized" says otherwise) that [min, max] is kept as
 // TransferFunction::positions, so the caller can map the data onto it.
-// Positions must increase strictly (ParaView's duplicate-x discontinuities
-// are rejected so that every segment has a width).
+// Positions must increase; one may repeat once, a discontinuity as ParaView
+// writes it (see "Repeated positions" below for which side it takes).
 #include "tvray/base/transfer_function.hpp"
 
 #include <algorithm>
@@ -248,6 +248,17 @@ Rgb interpolate(ColorSpace space, double s, const Rgb& c1, const Rgb& c2) {
 
 // ---------------------------------------------------------------- evaluation
 
+// Repeated positions: one may appear twice, a step (ParaView writes sharp
+// edges so). Both lists evaluate to the left segment's end below it and the right one's
+// start above; exactly at it they follow VTK's own evaluation, which differs
+// between the two classes:
+//  - vtkColorTransferFunction::GetTable advances while x > node.x, so at a
+//    repeated x it ends the left segment: the first point's colour;
+//  - vtkPiecewiseFunction::GetTable (VTK 9.3 on, commit c33e9df9) looks up
+//    std::upper_bound, the first node with node.x > x, so it starts the right
+//    segment: the second point's opacity (at the first position too).
+// Without repeats both give the same values as plain interpolation.
+
 // Index k with nodes[k].x < u <= nodes[k+1].x, for u strictly inside the range.
 template <class Node>
 size_t segment_of(const std::vector<Node>& nodes, double u) {
@@ -273,17 +284,23 @@ double shape_opacity(double s, double midpoint, double sharpness, double y1, dou
 }
 
 double eval_opacity(const std::vector<OpacityNode>& nodes, double u) {
-  if (u <= nodes.front().x) return nodes.front().a;
+  if (u < nodes.front().x) return nodes.front().a;
   if (u >= nodes.back().x) return nodes.back().a;
-  const size_t k = segment_of(nodes, u);
-  const OpacityNode &n1 = nodes[k], &n2 = nodes[k + 1];
+  // Segment k with x_k <= u < x_k+1: the first node right of u ends it.
+  auto right = std::upper_bound(nodes.begin(), nodes.end(), u, [](double v, const OpacityNode& n) { return v < n.x; });
+  const OpacityNode &n1 = *(right - 1), &n2 = *right;
   return shape_opacity((u - n1.x) / (n2.x - n1.x), n1.midpoint, n1.sharpness, n1.a, n2.a);
 }
 
 Rgb eval_color(const std::vector<ColorNode>& nodes, ColorSpace space, double u) {
   auto rgb = [](const ColorNode& n) { return Rgb{n.r, n.g, n.b}; };
   if (u <= nodes.front().x) return rgb(nodes.front());
-  if (u >= nodes.back().x) return rgb(nodes.back());
+  if (u > nodes.back().x) return rgb(nodes.back());
+  if (u == nodes.back().x) {
+    // The end of the left segment, which is the first of a repeated last position.
+    const ColorNode& before = nodes[nodes.size() - 2];
+    return rgb(before.x == u ? before : nodes.back());
+  }
   const size_t k = segment_of(nodes, u);
   const ColorNode &n1 = nodes[k], &n2 = nodes[k + 1];
   return interpolate(space, (u - n1.x) / (n2.x - n1.x), rgb(n1), rgb(n2));
@@ -316,10 +333,15 @@ void check_flat_list(const std::vector<double>& v, const char* what, const char*
     fail(context, std::string(what) + " has " + std::to_string(v.size() / 4) + " point(s); at least 2 are needed");
   for (size_t i = 0; i < v.size(); ++i)
     if (!std::isfinite(v[i])) fail(context, std::string(what) + "[" + std::to_string(i) + "] is not finite");
-  for (size_t p = 1; p < v.size() / 4; ++p)
-    if (!(v[4 * p] > v[4 * (p - 1)]))
-      fail(context, std::string(what) + " positions must increase strictly: point " + std::to_string(p) + " at x=" +
-                        fmt(v[4 * p]) + " follows x=" + fmt(v[4 * (p - 1)]));
+  for (size_t p = 1; p < v.size() / 4; ++p) {
+    const double x = v[4 * p], prev = v[4 * (p - 1)];
+    if (x < prev)
+      fail(context, std::string(what) + " positions must increase (one may repeat, for a step): point " +
+                        std::to_string(p) + " at x=" + fmt(x) + " follows x=" + fmt(prev));
+    if (x == prev && p >= 2 && v[4 * (p - 2)] == x)
+      fail(context, std::string(what) + " position x=" + fmt(x) +
+                        " appears three times; positions must increase, one may repeat once for a step");
+  }
 }
 
 void check_unit(double value, const char* what, size_t point, const char* quantity, const std::string& context) {
@@ -352,6 +374,8 @@ TransferFunction build(const std::string& name, const std::string& color_space, 
     lo = std::min(lo, points.front());
     hi = std::max(hi, points[points.size() - 4]);
   }
+  // Possible now that a position may repeat: every point at one x.
+  if (!(hi > lo)) fail(context, "the positions span no range: all are at x=" + fmt(lo));
   // hi - lo of finite positions can overflow (-1e308 .. 1e308: the last
   // position became inf/inf = NaN and the lookup read past the nodes); then in halves.
   const bool halve = !std::isfinite(hi - lo);
