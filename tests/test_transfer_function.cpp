@@ -85,10 +85,10 @@ TEST_CASE("ParaView JSON round trip: positions rescaled jointly, linear interpol
     text << (k ? ", " : "") << rx[k] << ", " << rc[k][0] << ", " << rc[k][1] << ", " << rc[k][2];
   text << "], \"Points\": [";
   for (size_t k = 0; k < pa.size(); ++k) text << (k ? ", " : "") << pa[k].first << ", " << pa[k].second << ", 0.5, 0";
-  text << "]}, {\"Name\": \"second, ignored\", \"RGBPoints\": [0, 1, 1, 1, 1, 1, 1, 1]}]";
+  text << "]}, {\"Name\": \"second, not picked\", \"RGBPoints\": [0, 1, 1, 1, 1, 1, 1, 1]}]";
 
   const std::string path = tmp_file("round_trip.json", text.str());
-  const TransferFunction tf = TransferFunction::from_paraview_json(path);
+  const TransferFunction tf = TransferFunction::from_paraview_json(path, "round-trip");
   CHECK(tf.name == "round-trip");
   REQUIRE(tf.table.size() == size_t(kN));
 
@@ -344,6 +344,7 @@ TEST_CASE("Bad transfer functions give one-line errors naming the file") {
       {"malformed JSON", "{\"RGBPoints\": [0, 0, 0, 0,", "malformed JSON"},
       {"not an object", "42", "object"},
       {"empty list", "[]", "empty"},
+      {"two unnamed colormaps", "[{\"RGBPoints\": [0, 0, 0, 0, 1, 1, 1, 1]}, 3]", "holds 2 colormaps (#1 (unnamed), #2 (unnamed))"},
       {"missing RGBPoints", "{\"Name\": \"x\", \"Points\": [0, 0, 0.5, 0, 1, 1, 0.5, 0]}", "missing RGBPoints"},
       {"RGBPoints not a list", "{\"RGBPoints\": 3}", "RGBPoints"},
       {"RGBPoints arity", colormap("0, 0, 0, 0, 1, 1, 1"), "multiple of 4"},
@@ -399,6 +400,86 @@ TEST_CASE("Bad transfer functions give one-line errors naming the file") {
     for (const std::string& name : TransferFunction::preset_names()) CHECK(contains(msg, name));
     const std::string msg2 = error_of([] { TransferFunction::preset("ct-BONE"); });
     CHECK(contains(msg2, "ct-bone"));
+  }
+}
+
+TEST_CASE("Categorical and logarithmic colormaps are refused") {
+  const std::string rgb = "0, 0, 0, 0, 1, 1, 1, 1";
+  SECTION("IndexedColors") {
+    const std::string msg = error_of([&] {
+      TransferFunction::from_paraview_json_text(
+          R"({"Name": "labels", "IndexedColors": [1, 0, 0, 0, 1, 0], "Annotations": ["0", "a", "1", "b"]})",
+          "labels.json");
+    });
+    CHECK(contains(msg, "'labels.json': IndexedColors (a categorical colormap) is not supported"));
+    // With RGBPoints too: ParaView uses the indexed lookup whenever the key is there.
+    CHECK(contains(error_of([&] {
+                     TransferFunction::from_paraview_json_text(colormap(rgb, "", R"(, "IndexedColors": [1, 0, 0])"),
+                                                               "both.json");
+                   }),
+                   "IndexedColors"));
+  }
+  SECTION("UseLogScale") {
+    for (const char* on : {"true", "1"}) {
+      INFO(on);
+      const std::string msg = error_of([&] {
+        TransferFunction::from_paraview_json_text(colormap(rgb, "", std::string(", \"UseLogScale\": ") + on),
+                                                  "log.json");
+      });
+      CHECK(contains(msg, "'log.json': UseLogScale: true (a logarithmic colormap) is not supported"));
+    }
+    CHECK(contains(error_of([&] {
+                     TransferFunction::from_paraview_json_text(colormap(rgb, "", R"(, "UseLogScale": "no")"), "s.json");
+                   }),
+                   "UseLogScale is not a boolean"));
+    for (const char* off : {"false", "0"}) {
+      INFO(off);
+      const auto tf =
+          TransferFunction::from_paraview_json_text(colormap(rgb, "", std::string(", \"UseLogScale\": ") + off), "l");
+      CHECK(tf.table == TransferFunction::from_paraview_json_text(colormap(rgb), "plain").table);
+    }
+  }
+}
+
+TEST_CASE("A file of several colormaps needs FILE:NAME") {
+  const std::string two = R"([{"Name": "red", "RGBPoints": [0, 1, 0, 0, 1, 1, 0, 0]},
+                              {"Name": "blue", "RGBPoints": [0, 0, 0, 1, 1, 0, 0, 1]}])";
+  const std::string path = tmp_file("two_maps.json", two);
+  SECTION("refused without a name, listing the names") {
+    const std::string msg = error_of([&] { TransferFunction::load(path); });
+    CHECK(contains(msg, path));
+    CHECK(contains(msg, "holds 2 colormaps ('red', 'blue')"));
+    CHECK(contains(msg, path + ":NAME"));
+  }
+  SECTION("FILE:NAME picks by Name") {
+    const TransferFunction blue = TransferFunction::load(path + ":blue");
+    CHECK(blue.name == "blue");
+    CHECK(blue.table[0][2] == 1.0f);
+    CHECK(blue.table[0][0] == 0.0f);
+    CHECK(TransferFunction::load(path + ":red").table[0][0] == 1.0f);
+    CHECK(TransferFunction::from_paraview_json(path, "blue").table == blue.table);
+  }
+  SECTION("an unknown name lists the names") {
+    const std::string msg = error_of([&] { TransferFunction::load(path + ":green"); });
+    CHECK(contains(msg, path));
+    CHECK(contains(msg, "no colormap named 'green' (names: 'red', 'blue')"));
+    CHECK(contains(error_of([&] { TransferFunction::load(path + ":"); }), "no colormap name after the ':'"));
+  }
+  SECTION("one colormap, in a list or not, needs no name; a wrong one is an error") {
+    const std::string one = tmp_file("one_map.json", R"([{"Name": "red", "RGBPoints": [0, 1, 0, 0, 1, 1, 0, 0]}])");
+    CHECK(TransferFunction::load(one).name == "red");
+    CHECK(TransferFunction::load(one + ":red").name == "red");
+    const std::string object = tmp_file("object_map.json", R"({"Name": "red", "RGBPoints": [0, 1, 0, 0, 1, 1, 0, 0]})");
+    CHECK(TransferFunction::load(object + ":red").name == "red");
+    CHECK(contains(error_of([&] { TransferFunction::load(object + ":blue"); }), "no colormap named 'blue'"));
+  }
+  SECTION("a path with ':' is taken as given when it exists, else split at the last ':' that leaves a file") {
+    const std::string colon_one = tmp_file("a:b.json", R"({"Name": "ab", "RGBPoints": [0, 0, 1, 0, 1, 0, 1, 0]})");
+    CHECK(TransferFunction::load(colon_one).name == "ab");
+    const std::string colon_two = tmp_file("c:d.json", two);
+    CHECK(TransferFunction::load(colon_two + ":blue").name == "blue");
+    const std::string msg = error_of([&] { TransferFunction::load(colon_two + ":x:y"); });
+    CHECK(contains(msg, "no colormap named 'x:y'"));
   }
 }
 

@@ -462,6 +462,59 @@ std::string parse_units(const json& doc, bool data_units, const std::string& con
   return v.get<std::string>();
 }
 
+// ---------------------------------------------------------------- the document
+
+std::string name_of(const json& colormap, size_t index) {
+  if (colormap.is_object() && colormap.contains("Name") && colormap["Name"].is_string())
+    return "'" + colormap["Name"].get<std::string>() + "'";
+  return "#" + std::to_string(index + 1) + " (unnamed)";
+}
+
+std::string names_in(const json& list) {
+  std::string s;
+  for (size_t i = 0; i < list.size(); ++i) {
+    if (i == 20) return s + ", ...";
+    s += (i ? ", " : "") + name_of(list[i], i);
+  }
+  return s;
+}
+
+// The colormap object of a document: an object, or an array of them (what
+// ParaView exports). Several need `wanted`, the "Name" to pick (the first
+// with it, as ParaView's GetFirstPresetWithName); empty takes the only one.
+json select_colormap(const json& doc, const std::string& wanted, const std::string& context) {
+  if (doc.is_object()) {
+    if (!wanted.empty() && (!doc.contains("Name") || doc["Name"] != wanted))
+      fail(context, "no colormap named '" + wanted + "' (the file holds one, " + name_of(doc, 0) + ")");
+    return doc;
+  }
+  if (!doc.is_array()) fail(context, "expected a ParaView colormap object (or a list of them)");
+  if (doc.empty()) fail(context, "the JSON list is empty; expected a ParaView colormap object");
+  if (wanted.empty()) {
+    if (doc.size() > 1)
+      fail(context, "holds " + std::to_string(doc.size()) + " colormaps (" + names_in(doc) + "); pick one as '" +
+                        context + ":NAME'");
+    if (!doc[0].is_object()) fail(context, "expected a ParaView colormap object in the list");
+    return doc[0];
+  }
+  for (const json& colormap : doc)
+    if (colormap.is_object() && colormap.contains("Name") && colormap["Name"] == wanted) return colormap;
+  fail(context, "no colormap named '" + wanted + "' (names: " + names_in(doc) + ")");
+}
+
+// Keys that change the picture in ways tvray does not reproduce.
+void refuse_unsupported(const json& doc, const std::string& context) {
+  // ParaView switches to indexed lookup whenever the key is present.
+  if (doc.contains("IndexedColors")) fail(context, "IndexedColors (a categorical colormap) is not supported");
+  if (doc.contains("UseLogScale")) {
+    const json& v = doc["UseLogScale"];
+    const bool on = v.is_boolean() ? v.get<bool>() : v.is_number_integer() && v.get<long long>() == 1;
+    if (!v.is_boolean() && !(v.is_number_integer() && (v.get<long long>() == 0 || v.get<long long>() == 1)))
+      fail(context, "UseLogScale is not a boolean (true, false, 0 or 1): " + shown(v));
+    if (on) fail(context, "UseLogScale: true (a logarithmic colormap) is not supported");
+  }
+}
+
 // ---------------------------------------------------------------- presets
 
 struct Preset {
@@ -622,7 +675,8 @@ std::string preset_list() {
 
 }  // namespace
 
-TransferFunction TransferFunction::from_paraview_json_text(const std::string& text, const std::string& context) {
+TransferFunction TransferFunction::from_paraview_json_text(const std::string& text, const std::string& context,
+                                                           const std::string& colormap_name) {
   json doc;
   try {
     doc = json::parse(text);
@@ -631,13 +685,8 @@ TransferFunction TransferFunction::from_paraview_json_text(const std::string& te
   } catch (const json::exception& e) {  // e.g. a number too large for a double
     fail(context, std::string("invalid JSON: ") + e.what());
   }
-  if (doc.is_array()) {
-    // ParaView exports a list of colormaps; like ParaView's import of a
-    // single map, use the first.
-    if (doc.empty()) fail(context, "the JSON list is empty; expected a ParaView colormap object");
-    doc = doc[0];
-  }
-  if (!doc.is_object()) fail(context, "expected a ParaView colormap object (or a list of them)");
+  doc = select_colormap(doc, colormap_name, context);
+  refuse_unsupported(doc, context);
 
   std::string name = context;
   if (doc.contains("Name")) {
@@ -661,7 +710,7 @@ TransferFunction TransferFunction::from_paraview_json_text(const std::string& te
   return tf;
 }
 
-TransferFunction TransferFunction::from_paraview_json(const std::string& path) {
+TransferFunction TransferFunction::from_paraview_json(const std::string& path, const std::string& colormap_name) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (!fs::exists(path, ec)) fail(path, "file not found");
@@ -671,7 +720,7 @@ TransferFunction TransferFunction::from_paraview_json(const std::string& path) {
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) fail(path, "cannot read file");
-  TransferFunction tf = from_paraview_json_text(text.str(), path);
+  TransferFunction tf = from_paraview_json_text(text.str(), path, colormap_name);
   // Without a "Name", the file's stem names the map rather than its path.
   if (tf.name == path) tf.name = fs::path(path).stem().string();
   return tf;
@@ -699,10 +748,18 @@ TransferFunction TransferFunction::load(const std::string& file_or_preset) {
   for (const Preset& p : presets())
     if (file_or_preset == p.name) return preset(file_or_preset);
   std::error_code ec;
-  if (!std::filesystem::exists(file_or_preset, ec))
-    throw Error("transfer function '" + file_or_preset + "' is neither a preset (" + preset_list() +
-                ") nor an existing file");
-  return from_paraview_json(file_or_preset);
+  if (std::filesystem::exists(file_or_preset, ec)) return from_paraview_json(file_or_preset);
+  // FILE:NAME, where FILE is the longest prefix before a ':' that is a file
+  // (the path itself may hold ':').
+  for (size_t colon = file_or_preset.rfind(':'); colon != std::string::npos && colon > 0;
+       colon = file_or_preset.rfind(':', colon - 1)) {
+    const std::string file = file_or_preset.substr(0, colon), name = file_or_preset.substr(colon + 1);
+    if (!std::filesystem::is_regular_file(file, ec)) continue;
+    if (name.empty()) fail(file_or_preset, "no colormap name after the ':' (FILE:NAME picks a colormap from FILE)");
+    return from_paraview_json(file, name);
+  }
+  throw Error("transfer function '" + file_or_preset + "' is neither a preset (" + preset_list() +
+              "), an existing file nor FILE:NAME of one");
 }
 
 float TransferFunction::max_alpha(float u0, float u1) const {

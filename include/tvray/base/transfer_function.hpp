@@ -36,19 +36,27 @@ struct TransferFunction {
   std::optional<ValueRange> positions;
   std::string units;  // of `positions`: "HU" for the CT presets, else empty
 
-  // A ParaView colormap JSON file (an object or an array whose first element
-  // is used) with "RGBPoints" (x,r,g,b)* and optional "Points" (x,alpha,mid,sharp)*
-  // — missing "Points" means a linear ramp of opacity — and the optional
-  // Material keys. "PositionUnits": "data" (the default: ParaView exports
-  // colormaps in data units) or "normalized" (positions are fractions of
-  // whatever range the map is stretched over; `positions` stays unset).
-  // "Units" (a string, with data positions) names the data unit, e.g. "HU".
-  static TransferFunction from_paraview_json(const std::string& path);
+  // A ParaView colormap JSON file: an object, or an array of them. An array
+  // of several must be narrowed by `colormap_name` (the object whose "Name"
+  // it is); empty takes the only one. Keys:
+  //  - "RGBPoints" (x,r,g,b)* and optional "Points" (x,alpha,mid,sharp)*;
+  //    missing "Points" means a linear ramp of opacity. Positions increase;
+  //    one position may appear twice in a list for a sharp step (ParaView's
+  //    discontinuity), never three times.
+  //  - "PositionUnits": "data" (the default: ParaView exports colormaps in
+  //    data units) or "normalized" (positions are fractions of whatever range
+  //    the map is stretched over; `positions` stays unset). "Units" (a
+  //    string, with data positions) names the data unit, e.g. "HU".
+  //  - "ColorSpace" and the Material keys above.
+  //  - "IndexedColors" (categorical maps) and "UseLogScale": true are refused.
+  static TransferFunction from_paraview_json(const std::string& path, const std::string& colormap_name = "");
   // Same from JSON text; `context` names the source in errors.
-  static TransferFunction from_paraview_json_text(const std::string& text, const std::string& context);
+  static TransferFunction from_paraview_json_text(const std::string& text, const std::string& context,
+                                                  const std::string& colormap_name = "");
   static TransferFunction preset(const std::string& name);
   static std::vector<std::string> preset_names();
-  // A preset name, or else a file path.
+  // A preset name, else a file path, else "FILE:NAME": the colormap named
+  // NAME in FILE (a path that exists as given is never split at a ':').
   static TransferFunction load(const std::string& file_or_preset);
   // Largest table alpha over the entries to which a linear lookup of some u
   // in [u0, u1] gives a non-zero weight (tvray_tf_entry_range: exact).
