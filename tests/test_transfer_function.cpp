@@ -483,6 +483,54 @@ TEST_CASE("A file of several colormaps needs FILE:NAME") {
   }
 }
 
+TEST_CASE("Keys tvray does not use are warnings, not errors") {
+  const std::string rgb = "0, 0, 0, 0, 1, 1, 1, 1";
+  const auto plain = TransferFunction::from_paraview_json_text(colormap(rgb), "plain");
+  CHECK(plain.warnings.empty());
+  auto warnings_of = [&](const std::string& extra) {
+    const auto tf = TransferFunction::from_paraview_json_text(colormap(rgb, "", extra), "keys.json");
+    CHECK(tf.table == plain.table);  // never a change to the picture
+    return tf.warnings;
+  };
+  SECTION("an unknown key, named") {
+    const auto w = warnings_of(R"(, "Discretize": 1, "Opacity": 0.5)");
+    REQUIRE(w.size() == 2);
+    CHECK(w[0] == "transfer function 'keys.json': unknown key \"Discretize\" ignored");
+    CHECK(contains(w[1], "\"Opacity\""));
+  }
+  SECTION("NanColor and NanOpacity: NaN voxels are transparent") {
+    const auto w = warnings_of(R"(, "NanColor": [1, 1, 0], "NanOpacity": 1)");
+    REQUIRE(w.size() == 2);
+    CHECK(w[0] == "transfer function 'keys.json': NaN voxels are rendered transparent; NanColor is not used");
+    CHECK(contains(w[1], "NanOpacity is not used"));
+  }
+  SECTION("out-of-range colours: a warning only while ParaView would use them") {
+    CHECK(warnings_of(R"(, "AboveRangeColor": [1, 0, 0], "UseAboveRangeColor": false, "UseBelowRangeColor": 0)")
+              .empty());
+    const auto w = warnings_of(R"(, "AboveRangeColor": [1, 0, 0], "UseAboveRangeColor": true)");
+    REQUIRE(w.size() == 1);
+    CHECK(contains(w[0], "UseAboveRangeColor is ignored: values above the range take the last colour"));
+  }
+  SECTION("ParaView's metadata and tvray's own keys are silent") {
+    CHECK(warnings_of(R"(, "Creator": "me", "Source": "x", "License": "CC0", "Groups": ["Default"],)"
+                      R"( "DefaultMap": true, "Annotations": [], "ShowIndexedColorActiveValues": 0,)"
+                      R"( "ColorSpace": "RGB", "UseLogScale": false, "PositionUnits": "data", "Units": "HU",)"
+                      R"( "Shade": false, "Ambient": 0, "Diffuse": 1, "Specular": 0, "SpecularPower": 10)")
+              .empty());
+  }
+  SECTION("a ParaView export warns of NanColor alone") {
+    // As ParaView 5.x exports "Cool to Warm" (shortened).
+    const std::string exported = R"([{"ColorSpace": "Diverging", "Creator": "Pure Matplotlib", "Name": "Cool to Warm",)"
+                                 R"( "NanColor": [1, 1, 0], "RGBPoints": [1200, 0.23, 0.299, 0.754, 1600, 0.706, 0.016, 0.15],)"
+                                 R"( "Points": [1200, 0, 0.5, 0, 1600, 1, 0.5, 0]}])";
+    const auto tf = TransferFunction::from_paraview_json_text(exported, "export.json");
+    REQUIRE(tf.warnings.size() == 1);
+    CHECK(contains(tf.warnings[0], "NanColor"));
+    REQUIRE(tf.positions.has_value());
+    CHECK(tf.positions->lo == 1200.0);
+  }
+}
+
 TEST_CASE("Presets: sane tables") {
   const auto names = TransferFunction::preset_names();
   const std::set<std::string> expected = {"grayscale", "ct-bone", "ct-skin",   "cool-warm",       "viridis",
@@ -616,6 +664,7 @@ TEST_CASE("data/tf files load and equal the built-in presets") {
       CHECK(from_file.positions->hi == built_in.positions->hi);
     }
     CHECK(from_file.units == built_in.units);
+    CHECK(from_file.warnings.empty());
     REQUIRE(from_file.table.size() == built_in.table.size());
     for (size_t i = 0; i < built_in.table.size(); ++i)
       for (int c = 0; c < 4; ++c) REQUIRE(from_file.table[i][c] == Approx(built_in.table[i][c]).margin(1e-6));

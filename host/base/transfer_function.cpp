@@ -34,6 +34,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -515,6 +516,37 @@ void refuse_unsupported(const json& doc, const std::string& context) {
   }
 }
 
+// What tvray leaves out of a colormap object, one warning each; the caller
+// decides whether to show them.
+std::vector<std::string> key_warnings(const json& doc, const std::string& context) {
+  // Keys read above (IndexedColors and UseLogScale: true are refused).
+  static const std::set<std::string> used = {"Name",  "ColorSpace", "RGBPoints", "Points",   "PositionUnits",
+                                             "Units", "Shade",      "Ambient",   "Diffuse",  "Specular",
+                                             "SpecularPower", "UseLogScale"};
+  // ParaView's metadata, with no effect on a volume's picture: the preset
+  // browser's (Creator, Source, License, Groups, DefaultMap), the colour
+  // legend's (Annotations), indexed maps' (ShowIndexedColorActiveValues), and
+  // the out-of-range colours, used only while UseAbove/BelowRangeColor is on.
+  static const std::set<std::string> metadata = {"Creator", "Source", "License", "Groups", "DefaultMap",
+                                                 "Annotations", "ShowIndexedColorActiveValues",
+                                                 "AboveRangeColor", "BelowRangeColor"};
+  std::vector<std::string> warnings;
+  const std::string head = "transfer function '" + context + "': ";
+  for (const auto& [key, value] : doc.items()) {
+    if (used.count(key) || metadata.count(key)) continue;
+    if (key == "NanColor" || key == "NanOpacity")
+      warnings.push_back(head + "NaN voxels are rendered transparent; " + key + " is not used");
+    else if (key == "UseAboveRangeColor" || key == "UseBelowRangeColor") {
+      if (value == false || value == 0) continue;
+      const bool above = key == "UseAboveRangeColor";
+      warnings.push_back(head + key + " is ignored: values " + (above ? "above" : "below") +
+                         " the range take the " + (above ? "last" : "first") + " colour");
+    } else
+      warnings.push_back(head + "unknown key \"" + key + "\" ignored");
+  }
+  return warnings;
+}
+
 // ---------------------------------------------------------------- presets
 
 struct Preset {
@@ -707,6 +739,7 @@ TransferFunction TransferFunction::from_paraview_json_text(const std::string& te
   TransferFunction tf = build(name, space, rgb, points, has_points, data_units, context);
   tf.material = parse_material(doc, context);
   tf.units = parse_units(doc, data_units, context);
+  tf.warnings = key_warnings(doc, context);
   return tf;
 }
 

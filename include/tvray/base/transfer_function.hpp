@@ -35,6 +35,9 @@ struct TransferFunction {
   // presets), which is stretched over whatever range the caller picks.
   std::optional<ValueRange> positions;
   std::string units;  // of `positions`: "HU" for the CT presets, else empty
+  // What the file holds that tvray does not use, one sentence each naming
+  // the file and key (the library prints nothing; the CLI shows them).
+  std::vector<std::string> warnings;
 
   // A ParaView colormap JSON file: an object, or an array of them. An array
   // of several must be narrowed by `colormap_name` (the object whose "Name"
@@ -49,8 +52,12 @@ struct TransferFunction {
   //    string, with data positions) names the data unit, e.g. "HU".
   //  - "ColorSpace" and the Material keys above.
   //  - "IndexedColors" (categorical maps) and "UseLogScale": true are refused.
+  //  - ParaView's metadata (Creator, License, Source, Groups, DefaultMap,
+  //    Annotations, Above/BelowRangeColor) is accepted silently; keys whose
+  //    effect tvray does not reproduce (NanColor, NanOpacity,
+  //    UseAbove/BelowRangeColor: true) and unknown keys add `warnings`.
   static TransferFunction from_paraview_json(const std::string& path, const std::string& colormap_name = "");
-  // Same from JSON text; `context` names the source in errors.
+  // Same from JSON text; `context` names the source in errors and warnings.
   static TransferFunction from_paraview_json_text(const std::string& text, const std::string& context,
                                                   const std::string& colormap_name = "");
   static TransferFunction preset(const std::string& name);
