@@ -215,13 +215,37 @@ TEST_CASE("Midpoint and sharpness shape opacity as vtkPiecewiseFunction does") {
 }
 
 TEST_CASE("Colour spaces") {
-  SECTION("HSV takes the short way round the hue circle: red to blue via magenta") {
-    const auto tf = TransferFunction::from_paraview_json_text(
-        colormap("0, 1, 0, 0, 1, 0, 0, 1", "", ", \"ColorSpace\": \"HSV\""), "hsv");
-    for (int i = 0; i < kN; ++i) {
-      REQUIRE(tf.table[i][1] == Approx(0.0).margin(1e-6));
-      REQUIRE(std::max(tf.table[i][0], tf.table[i][2]) == Approx(1.0).margin(1e-6));
+  SECTION("HSV with HSVWrap takes the short way round the hue circle: red to blue via magenta") {
+    for (const char* wrap : {"1", "true"}) {
+      INFO(wrap);
+      const auto tf = TransferFunction::from_paraview_json_text(
+          colormap("0, 1, 0, 0, 1, 0, 0, 1", "", std::string(", \"ColorSpace\": \"HSV\", \"HSVWrap\": ") + wrap),
+          "hsv");
+      CHECK(tf.warnings.empty());
+      for (int i = 0; i < kN; ++i) {
+        REQUIRE(tf.table[i][1] == Approx(0.0).margin(1e-6));
+        REQUIRE(std::max(tf.table[i][0], tf.table[i][2]) == Approx(1.0).margin(1e-6));
+      }
     }
+  }
+  SECTION("HSV without HSVWrap (ParaView applies it as 0) interpolates hue linearly") {
+    // ParaView's "Blue to Red Rainbow": blue, cyan, green, yellow, red.
+    for (const char* extra : {"", ", \"HSVWrap\": 0", ", \"HSVWrap\": false"}) {
+      INFO(extra);
+      const auto tf = TransferFunction::from_paraview_json_text(
+          colormap("0, 0, 0, 1, 1, 1, 0, 0", "", std::string(", \"ColorSpace\": \"HSV\"") + extra), "rainbow");
+      for (int i = 0; i < kN; ++i) {
+        REQUIRE(std::min(tf.table[i][0], tf.table[i][2]) == Approx(0.0).margin(1e-6));
+        REQUIRE(std::max({tf.table[i][0], tf.table[i][1], tf.table[i][2]}) == Approx(1.0).margin(1e-6));
+      }
+      CHECK(tf.table[kN / 2][1] == Approx(1.0).margin(1e-6));  // green half way
+      CHECK(tf.table[kN / 2][0] < 0.01f);
+    }
+    CHECK(contains(error_of([] {
+                     TransferFunction::from_paraview_json_text(colormap("0, 0, 0, 1, 1, 1, 0, 0", "", ", \"HSVWrap\": 2"),
+                                                               "wrap.json");
+                   }),
+                   "HSVWrap is not a boolean"));
   }
   SECTION("Lab interpolates lightness linearly: black to white") {
     const auto tf = TransferFunction::from_paraview_json_text(

@@ -11,7 +11,8 @@
 //    Hermite curve with both end slopes (1-h)(y2-y1), clamped to [y1, y2].
 //    Midpoint 0.5 / sharpness 0 is plain linear interpolation.
 //  - colour ("RGBPoints": x, r, g, b) is interpolated in the "ColorSpace":
-//    RGB, HSV (hue takes the short way round, VTK's HSVWrap), Lab (CIE
+//    RGB, HSV (hue linear; with "HSVWrap" the short way round the circle;
+//    ParaView applies a preset without the key as HSVWrap 0), Lab (CIE
 //    L*a*b*, D65), Diverging (Moreland's Msh interpolation as in
 //    vtkColorTransferFunction, inserting white between distinct saturated
 //    hues) and Step (each segment takes its right node's colour).
@@ -49,7 +50,7 @@ using json = nlohmann::json;
 
 constexpr double kPi = 3.14159265358979323846;
 
-enum class ColorSpace { rgb, hsv, lab, diverging, step };
+enum class ColorSpace { rgb, hsv, hsv_wrap, lab, diverging, step };
 
 struct ColorNode {
   double x, r, g, b;
@@ -229,9 +230,10 @@ Rgb interpolate(ColorSpace space, double s, const Rgb& c1, const Rgb& c2) {
       return out;
     case ColorSpace::step:
       return c2;
-    case ColorSpace::hsv: {
+    case ColorSpace::hsv:
+    case ColorSpace::hsv_wrap: {
       Rgb h1 = rgb_to_hsv(c1), h2 = rgb_to_hsv(c2);
-      if (std::abs(h1[0] - h2[0]) > 0.5) (h1[0] > h2[0] ? h1[0] : h2[0]) -= 1.0;
+      if (space == ColorSpace::hsv_wrap && std::abs(h1[0] - h2[0]) > 0.5) (h1[0] > h2[0] ? h1[0] : h2[0]) -= 1.0;
       for (int i = 0; i < 3; ++i) out[i] = (1 - s) * h1[i] + s * h2[i];
       if (out[0] < 0) out[0] += 1;
       return hsv_to_rgb(out);
@@ -353,11 +355,12 @@ void check_unit(double value, const char* what, size_t point, const char* quanti
 
 // Builds the table from flat ParaView lists; `points` empty means a linear
 // opacity ramp over the colour range. `data_units`: the positions are data
-// values, recorded as the table's range.
+// values, recorded as the table's range. `hsv_wrap`: HSV hue takes the short way.
 TransferFunction build(const std::string& name, const std::string& color_space, const std::vector<double>& rgb,
-                       const std::vector<double>& points, bool has_points, bool data_units,
+                       const std::vector<double>& points, bool has_points, bool data_units, bool hsv_wrap,
                        const std::string& context) {
-  const ColorSpace space = parse_color_space(color_space, context);
+  ColorSpace space = parse_color_space(color_space, context);
+  if (space == ColorSpace::hsv && hsv_wrap) space = ColorSpace::hsv_wrap;
   check_flat_list(rgb, "RGBPoints", "x, r, g, b", context);
   for (size_t p = 0; p < rgb.size() / 4; ++p)
     for (int c = 1; c < 4; ++c) check_unit(rgb[4 * p + c], "RGBPoints", p, "colour component", context);
@@ -444,6 +447,15 @@ Material parse_material(const json& doc, const std::string& context) {
   return m;
 }
 
+// A boolean key, false when missing; ParaView's proxies store an int 0 or 1.
+bool parse_flag(const json& doc, const char* key, const std::string& context) {
+  if (!doc.contains(key)) return false;
+  const json& v = doc[key];
+  if (v.is_boolean()) return v.get<bool>();
+  if (v.is_number_integer() && (v.get<long long>() == 0 || v.get<long long>() == 1)) return v.get<long long>() == 1;
+  fail(context, std::string(key) + " is not a boolean (true, false, 0 or 1): " + shown(v));
+}
+
 // "PositionUnits": "data" (the default, ParaView's convention for an
 // exported colormap) or "normalized"; true for data.
 bool parse_position_units(const json& doc, const std::string& context) {
@@ -507,29 +519,24 @@ json select_colormap(const json& doc, const std::string& wanted, const std::stri
 void refuse_unsupported(const json& doc, const std::string& context) {
   // ParaView switches to indexed lookup whenever the key is present.
   if (doc.contains("IndexedColors")) fail(context, "IndexedColors (a categorical colormap) is not supported");
-  if (doc.contains("UseLogScale")) {
-    const json& v = doc["UseLogScale"];
-    const bool on = v.is_boolean() ? v.get<bool>() : v.is_number_integer() && v.get<long long>() == 1;
-    if (!v.is_boolean() && !(v.is_number_integer() && (v.get<long long>() == 0 || v.get<long long>() == 1)))
-      fail(context, "UseLogScale is not a boolean (true, false, 0 or 1): " + shown(v));
-    if (on) fail(context, "UseLogScale: true (a logarithmic colormap) is not supported");
-  }
+  if (parse_flag(doc, "UseLogScale", context))
+    fail(context, "UseLogScale: true (a logarithmic colormap) is not supported");
 }
 
 // What tvray leaves out of a colormap object, one warning each; the caller
 // decides whether to show them.
 std::vector<std::string> key_warnings(const json& doc, const std::string& context) {
   // Keys read above (IndexedColors and UseLogScale: true are refused).
-  static const std::set<std::string> used = {"Name",  "ColorSpace", "RGBPoints", "Points",   "PositionUnits",
-                                             "Units", "Shade",      "Ambient",   "Diffuse",  "Specular",
-                                             "SpecularPower", "UseLogScale"};
+  static const std::set<std::string> used = {
+      "Name",  "ColorSpace",  "HSVWrap", "RGBPoints", "Points",   "PositionUnits", "Units",
+      "UseLogScale", "Shade", "Ambient", "Diffuse",   "Specular", "SpecularPower"};
   // ParaView's metadata, with no effect on a volume's picture: the preset
   // browser's (Creator, Source, License, Groups, DefaultMap), the colour
   // legend's (Annotations), indexed maps' (ShowIndexedColorActiveValues), and
   // the out-of-range colours, used only while UseAbove/BelowRangeColor is on.
-  static const std::set<std::string> metadata = {"Creator", "Source", "License", "Groups", "DefaultMap",
-                                                 "Annotations", "ShowIndexedColorActiveValues",
-                                                 "AboveRangeColor", "BelowRangeColor"};
+  static const std::set<std::string> metadata = {
+      "Creator",     "Source", "License", "Groups", "DefaultMap", "Annotations", "ShowIndexedColorActiveValues",
+      "AboveRangeColor", "BelowRangeColor"};
   std::vector<std::string> warnings;
   const std::string head = "transfer function '" + context + "': ";
   for (const auto& [key, value] : doc.items()) {
@@ -736,7 +743,8 @@ TransferFunction TransferFunction::from_paraview_json_text(const std::string& te
   std::vector<double> points;
   if (has_points) points = number_list(doc["Points"], "Points", context);
   const bool data_units = parse_position_units(doc, context);
-  TransferFunction tf = build(name, space, rgb, points, has_points, data_units, context);
+  const bool hsv_wrap = parse_flag(doc, "HSVWrap", context);
+  TransferFunction tf = build(name, space, rgb, points, has_points, data_units, hsv_wrap, context);
   tf.material = parse_material(doc, context);
   tf.units = parse_units(doc, data_units, context);
   tf.warnings = key_warnings(doc, context);
@@ -763,7 +771,8 @@ TransferFunction TransferFunction::preset(const std::string& name) {
   for (const Preset& p : presets())
     if (name == p.name) {
       TransferFunction tf =
-          build(p.name, p.color_space, p.rgb, p.points, !p.points.empty(), p.units != nullptr, "preset " + name);
+          build(p.name, p.color_space, p.rgb, p.points, !p.points.empty(), p.units != nullptr, false,
+                "preset " + name);
       tf.material = p.material;
       if (p.units) tf.units = p.units;
       return tf;

@@ -50,7 +50,8 @@ struct TransferFunction {
   //    data units) or "normalized" (positions are fractions of whatever range
   //    the map is stretched over; `positions` stays unset). "Units" (a
   //    string, with data positions) names the data unit, e.g. "HU".
-  //  - "ColorSpace" and the Material keys above.
+  //  - "ColorSpace", "HSVWrap" (ParaView's default 0: hue is interpolated
+  //    linearly; 1 takes the short way round) and the Material keys above.
   //  - "IndexedColors" (categorical maps) and "UseLogScale": true are refused.
   //  - ParaView's metadata (Creator, License, Source, Groups, DefaultMap,
   //    Annotations, Above/BelowRangeColor) is accepted silently; keys whose
