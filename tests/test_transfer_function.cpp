@@ -521,6 +521,11 @@ TEST_CASE("Keys tvray does not use are warnings, not errors") {
     REQUIRE(w.size() == 2);
     CHECK(w[0] == "transfer function 'keys.json': unknown key \"Discretize\" ignored");
     CHECK(contains(w[1], "\"Opacity\""));
+    // The key is the file's text: quoted on one line, as errors are.
+    const auto odd = warnings_of(R"(, "bad\nkey": 1)");
+    REQUIRE(odd.size() == 1);
+    CHECK(odd[0].find('\n') == std::string::npos);
+    CHECK(contains(odd[0], "\"bad\\nkey\""));
   }
   SECTION("NanColor and NanOpacity: NaN voxels are transparent") {
     const auto w = warnings_of(R"(, "NanColor": [1, 1, 0], "NanOpacity": 1)");

@@ -42,6 +42,7 @@
 
 #include "host/base/kernel_math.hpp"
 #include "tvray/base/error.hpp"
+#include "tvray/base/printable_text.hpp"
 
 namespace tvray {
 namespace {
@@ -551,6 +552,8 @@ std::vector<std::string> key_warnings(const json& doc, const std::string& contex
     } else
       warnings.push_back(head + "unknown key \"" + key + "\" ignored");
   }
+  // One line each, as errors are (the key is the file's text).
+  for (std::string& w : warnings) w = printable_text(w);
   return warnings;
 }
 
