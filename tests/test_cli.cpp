@@ -1137,3 +1137,37 @@ TEST_CASE("render --shade: auto follows the TF's Shade, off is the unshaded imag
   CHECK(auto_image != off_image);
   require_one_line_error(tvray(base + " --shade maybe --out " + tmp("shade/bad/f.raw")), "--shade");
 }
+
+TEST_CASE("tvray tf: the positions' range and units, warnings on stderr", "[tf]") {
+  SECTION("a CT preset in HU, a normalised one without positions") {
+    const Run ct = tvray("tf ct-bone");
+    INFO(ct.err);
+    REQUIRE(ct.status == 0);
+    CHECK(ct.err.empty());
+    const nlohmann::json bone = nlohmann::json::parse(ct.out);
+    CHECK(bone["positions"] == nlohmann::json::array({-1024.0, 3071.0}));
+    CHECK(bone["units"] == "HU");
+    CHECK(bone["table"].size() == 1024);
+    const nlohmann::json gray = nlohmann::json::parse(tvray("tf grayscale").out);
+    CHECK(gray["positions"].is_null());
+    CHECK(gray["units"] == "");
+  }
+  SECTION("a ParaView export: data positions; NanColor and an unknown key warned, exit 0") {
+    const std::string path = tmp("tf_export.json");
+    std::ofstream(path) << R"([{"Name": "a", "NanColor": [1, 1, 0], "Discretize": 1,
+                               "RGBPoints": [1200, 0, 0, 0, 1600, 1, 1, 1]},
+                              {"Name": "b", "RGBPoints": [-5, 0, 0, 0, 5, 1, 1, 1]}])";
+    const Run r = tvray("tf " + path + ":a");
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    CHECK(count_lines(r.err) == 2);
+    CHECK_THAT(r.err, Catch::Contains("tvray: warning: transfer function '" + path + "': NaN voxels are rendered "
+                                      "transparent; NanColor is not used"));
+    CHECK_THAT(r.err, Catch::Contains("tvray: warning: transfer function '" + path + "': unknown key \"Discretize\""));
+    const nlohmann::json a = nlohmann::json::parse(r.out);
+    CHECK(a["name"] == "a");
+    CHECK(a["positions"] == nlohmann::json::array({1200.0, 1600.0}));
+    CHECK(nlohmann::json::parse(tvray("tf " + path + ":b").out)["positions"] == nlohmann::json::array({-5.0, 5.0}));
+    require_one_line_error(tvray("tf " + path), "holds 2 colormaps ('a', 'b')");
+  }
+}

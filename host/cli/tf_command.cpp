@@ -14,13 +14,17 @@ class TfCommand : public Command {
  public:
   explicit TfCommand(CLI::App& app)
       : Command(app.add_subcommand("tf", "Print a transfer function's lookup table and material as JSON")) {
-    app_->add_option("tf", name_, "Preset name or ParaView colormap JSON")->required();
+    app_->add_option("tf", name_, "Preset name, ParaView colormap JSON, or FILE:NAME (one colormap of several)")
+        ->required();
     app_->footer("Table entry i is the RGBA at u = i / (entries - 1) of the value range; lookups are linear.\n"
+                 "\"positions\": the data values entries 0 and N-1 stand for, in \"units\"; null for a\n"
+                 "normalised map, which is stretched over whatever range it renders.\n"
                  "Example:\n  tvray tf ct-bone > ct-bone-table.json");
   }
 
   int run() override {
     const TransferFunction tf = TransferFunction::load(name_);
+    for (const std::string& w : tf.warnings) std::fprintf(stderr, "tvray: warning: %s\n", w.c_str());
     nlohmann::json table = nlohmann::json::array();
     for (const auto& e : tf.table) table.push_back({e[0], e[1], e[2], e[3]});
     const Material& m = tf.material;  // under ParaView's names, as the TF JSON has them
@@ -29,8 +33,10 @@ class TfCommand : public Command {
                                      {"Diffuse", m.diffuse},
                                      {"Specular", m.specular},
                                      {"SpecularPower", m.specular_power}};
-    const nlohmann::json doc = {
-        {"name", tf.name}, {"entries", tf.table.size()}, {"material", material}, {"table", table}};
+    const nlohmann::json positions =
+        tf.positions ? nlohmann::json::array({tf.positions->lo, tf.positions->hi}) : nlohmann::json();
+    const nlohmann::json doc = {{"name", tf.name},   {"entries", tf.table.size()}, {"positions", positions},
+                                {"units", tf.units}, {"material", material},       {"table", table}};
     std::printf("%s\n", doc.dump().c_str());
     return 0;
   }
