@@ -241,10 +241,8 @@ TEST_CASE("Colour spaces") {
       CHECK(tf.table[kN / 2][1] == Approx(1.0).margin(1e-6));  // green half way
       CHECK(tf.table[kN / 2][0] < 0.01f);
     }
-    CHECK(contains(error_of([] {
-                     TransferFunction::from_paraview_json_text(colormap("0, 0, 0, 1, 1, 1, 0, 0", "", ", \"HSVWrap\": 2"),
-                                                               "wrap.json");
-                   }),
+    const std::string bad_wrap = colormap("0, 0, 0, 1, 1, 1, 0, 0", "", ", \"HSVWrap\": 2");
+    CHECK(contains(error_of([&] { TransferFunction::from_paraview_json_text(bad_wrap, "wrap.json"); }),
                    "HSVWrap is not a boolean"));
   }
   SECTION("Lab interpolates lightness linearly: black to white") {
@@ -368,7 +366,8 @@ TEST_CASE("Bad transfer functions give one-line errors naming the file") {
       {"malformed JSON", "{\"RGBPoints\": [0, 0, 0, 0,", "malformed JSON"},
       {"not an object", "42", "object"},
       {"empty list", "[]", "empty"},
-      {"two unnamed colormaps", "[{\"RGBPoints\": [0, 0, 0, 0, 1, 1, 1, 1]}, 3]", "holds 2 colormaps (#1 (unnamed), #2 (unnamed))"},
+      {"two unnamed colormaps", "[{\"RGBPoints\": [0, 0, 0, 0, 1, 1, 1, 1]}, 3]",
+       "holds 2 colormaps (#1 (unnamed), #2 (unnamed))"},
       {"missing RGBPoints", "{\"Name\": \"x\", \"Points\": [0, 0, 0.5, 0, 1, 1, 0.5, 0]}", "missing RGBPoints"},
       {"RGBPoints not a list", "{\"RGBPoints\": 3}", "RGBPoints"},
       {"RGBPoints arity", colormap("0, 0, 0, 0, 1, 1, 1"), "multiple of 4"},
@@ -549,9 +548,10 @@ TEST_CASE("Keys tvray does not use are warnings, not errors") {
   }
   SECTION("a ParaView export warns of NanColor alone") {
     // As ParaView 5.x exports "Cool to Warm" (shortened).
-    const std::string exported = R"([{"ColorSpace": "Diverging", "Creator": "Pure Matplotlib", "Name": "Cool to Warm",)"
-                                 R"( "NanColor": [1, 1, 0], "RGBPoints": [1200, 0.23, 0.299, 0.754, 1600, 0.706, 0.016, 0.15],)"
-                                 R"( "Points": [1200, 0, 0.5, 0, 1600, 1, 0.5, 0]}])";
+    const std::string exported =
+        R"([{"ColorSpace": "Diverging", "Creator": "Pure Matplotlib", "Name": "Cool to Warm", "NanColor": [1, 1, 0],)"
+        R"( "RGBPoints": [1200, 0.23, 0.299, 0.754, 1600, 0.706, 0.016, 0.15],)"
+        R"( "Points": [1200, 0, 0.5, 0, 1600, 1, 0.5, 0]}])";
     const auto tf = TransferFunction::from_paraview_json_text(exported, "export.json");
     REQUIRE(tf.warnings.size() == 1);
     CHECK(contains(tf.warnings[0], "NanColor"));
@@ -764,7 +764,9 @@ TEST_CASE("The CT presets are in Hounsfield units with the table they had over 0
       "1724, 1, 0.98, 0.95, 4095, 1, 1, 1",
       "0, 0, 0.5, 0, 324, 0, 0.5, 0, 524, 0.12, 0.5, 0, 1124, 0.18, 0.5, 0, 1324, 0.85, 0.5, 0, "
       "1724, 0.95, 0.5, 0, 4095, 1, 0.5, 0");
-  for (const auto& [name, old_text] : {std::pair<std::string, std::string>{"ct-bone", old_bone}, {"ct-skin", old_skin}}) {
+  const std::vector<std::pair<std::string, std::string>> old_definitions = {{"ct-bone", old_bone},
+                                                                            {"ct-skin", old_skin}};
+  for (const auto& [name, old_text] : old_definitions) {
     INFO(name);
     const TransferFunction tf = TransferFunction::preset(name);
     REQUIRE(tf.positions.has_value());

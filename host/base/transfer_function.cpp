@@ -253,9 +253,9 @@ Rgb interpolate(ColorSpace space, double s, const Rgb& c1, const Rgb& c2) {
 // ---------------------------------------------------------------- evaluation
 
 // Repeated positions: one may appear twice, a step (ParaView writes sharp
-// edges so). Both lists evaluate to the left segment's end below it and the right one's
-// start above; exactly at it they follow VTK's own evaluation, which differs
-// between the two classes:
+// edges so). Both lists evaluate to the left segment's end below it and to
+// the right one's start above; exactly at it they follow VTK's own
+// evaluation, which differs between the two classes:
 //  - vtkColorTransferFunction::GetTable advances while x > node.x, so at a
 //    repeated x it ends the left segment: the first point's colour;
 //  - vtkPiecewiseFunction::GetTable (VTK 9.3 on, commit c33e9df9) looks up
@@ -472,7 +472,8 @@ std::string parse_units(const json& doc, bool data_units, const std::string& con
   if (!doc.contains("Units")) return "";
   const json& v = doc["Units"];
   if (!v.is_string()) fail(context, "Units is not a string: " + shown(v));
-  if (!data_units) fail(context, "Units " + shown(v) + " given with PositionUnits \"normalized\"; units need data positions");
+  if (!data_units)
+    fail(context, "Units " + shown(v) + " given with PositionUnits \"normalized\"; units need data positions");
   return v.get<std::string>();
 }
 
@@ -607,7 +608,7 @@ const std::vector<Preset>& presets() {
         3071, 1, 1, 1},
        {-1024, 0, 0.5, 0,   //
         -700, 0, 0.5, 0,    //
-        -500, 0.12, 0.5, 0, //
+        -500, 0.12, 0.5, 0,  //
         100, 0.18, 0.5, 0,  //
         300, 0.85, 0.5, 0,  //
         700, 0.95, 0.5, 0,  //
