@@ -253,9 +253,11 @@ Rgb interpolate(ColorSpace space, double s, const Rgb& c1, const Rgb& c2) {
 // ---------------------------------------------------------------- evaluation
 
 // Repeated positions: one may appear twice, a step (ParaView writes sharp
-// edges so). Both lists evaluate to the left segment's end below it and to
-// the right one's start above; exactly at it they follow VTK's own
-// evaluation, which differs between the two classes:
+// edges so; its colour and opacity proxies set AllowDuplicateScalars 1, and
+// VTK's stable sort keeps the two nodes in the order given). Both lists
+// evaluate to the left segment's end below it and to the right one's start
+// above; exactly at it they follow VTK's own evaluation, which differs
+// between the two classes:
 //  - vtkColorTransferFunction::GetTable advances while x > node.x, so at a
 //    repeated x it ends the left segment: the first point's colour;
 //  - vtkPiecewiseFunction::GetTable (VTK 9.3 on, commit c33e9df9) looks up
