@@ -85,10 +85,10 @@ TEST_CASE("ParaView JSON round trip: positions rescaled jointly, linear interpol
     text << (k ? ", " : "") << rx[k] << ", " << rc[k][0] << ", " << rc[k][1] << ", " << rc[k][2];
   text << "], \"Points\": [";
   for (size_t k = 0; k < pa.size(); ++k) text << (k ? ", " : "") << pa[k].first << ", " << pa[k].second << ", 0.5, 0";
-  text << "]}, {\"Name\": \"second, ignored\", \"RGBPoints\": [0, 1, 1, 1, 1, 1, 1, 1]}]";
+  text << "]}, {\"Name\": \"second, not picked\", \"RGBPoints\": [0, 1, 1, 1, 1, 1, 1, 1]}]";
 
   const std::string path = tmp_file("round_trip.json", text.str());
-  const TransferFunction tf = TransferFunction::from_paraview_json(path);
+  const TransferFunction tf = TransferFunction::from_paraview_json(path, "round-trip");
   CHECK(tf.name == "round-trip");
   REQUIRE(tf.table.size() == size_t(kN));
 
@@ -215,13 +215,35 @@ TEST_CASE("Midpoint and sharpness shape opacity as vtkPiecewiseFunction does") {
 }
 
 TEST_CASE("Colour spaces") {
-  SECTION("HSV takes the short way round the hue circle: red to blue via magenta") {
-    const auto tf = TransferFunction::from_paraview_json_text(
-        colormap("0, 1, 0, 0, 1, 0, 0, 1", "", ", \"ColorSpace\": \"HSV\""), "hsv");
-    for (int i = 0; i < kN; ++i) {
-      REQUIRE(tf.table[i][1] == Approx(0.0).margin(1e-6));
-      REQUIRE(std::max(tf.table[i][0], tf.table[i][2]) == Approx(1.0).margin(1e-6));
+  SECTION("HSV with HSVWrap takes the short way round the hue circle: red to blue via magenta") {
+    for (const char* wrap : {"1", "true"}) {
+      INFO(wrap);
+      const auto tf = TransferFunction::from_paraview_json_text(
+          colormap("0, 1, 0, 0, 1, 0, 0, 1", "", std::string(", \"ColorSpace\": \"HSV\", \"HSVWrap\": ") + wrap),
+          "hsv");
+      CHECK(tf.warnings.empty());
+      for (int i = 0; i < kN; ++i) {
+        REQUIRE(tf.table[i][1] == Approx(0.0).margin(1e-6));
+        REQUIRE(std::max(tf.table[i][0], tf.table[i][2]) == Approx(1.0).margin(1e-6));
+      }
     }
+  }
+  SECTION("HSV without HSVWrap (ParaView applies it as 0) interpolates hue linearly") {
+    // ParaView's "Blue to Red Rainbow": blue, cyan, green, yellow, red.
+    for (const char* extra : {"", ", \"HSVWrap\": 0", ", \"HSVWrap\": false"}) {
+      INFO(extra);
+      const auto tf = TransferFunction::from_paraview_json_text(
+          colormap("0, 0, 0, 1, 1, 1, 0, 0", "", std::string(", \"ColorSpace\": \"HSV\"") + extra), "rainbow");
+      for (int i = 0; i < kN; ++i) {
+        REQUIRE(std::min(tf.table[i][0], tf.table[i][2]) == Approx(0.0).margin(1e-6));
+        REQUIRE(std::max({tf.table[i][0], tf.table[i][1], tf.table[i][2]}) == Approx(1.0).margin(1e-6));
+      }
+      CHECK(tf.table[kN / 2][1] == Approx(1.0).margin(1e-6));  // green half way
+      CHECK(tf.table[kN / 2][0] < 0.01f);
+    }
+    const std::string bad_wrap = colormap("0, 0, 0, 1, 1, 1, 0, 0", "", ", \"HSVWrap\": 2");
+    CHECK(contains(error_of([&] { TransferFunction::from_paraview_json_text(bad_wrap, "wrap.json"); }),
+                   "HSVWrap is not a boolean"));
   }
   SECTION("Lab interpolates lightness linearly: black to white") {
     const auto tf = TransferFunction::from_paraview_json_text(
@@ -278,6 +300,57 @@ TEST_CASE("Colour spaces") {
   }
 }
 
+TEST_CASE("A repeated position is a step, each side evaluated as VTK does") {
+  // Positions 0..1023, so entry i sits at x = i exactly; the step is at 511.
+  const auto tf = TransferFunction::from_paraview_json_text(
+      colormap("0, 0, 0, 0, 511, 1, 0, 0, 511, 0, 0, 1, 1023, 1, 1, 1",
+               "0, 0.1, 0.5, 0, 511, 0.2, 0.5, 0, 511, 0.9, 0.5, 0, 1023, 1, 0.5, 0"),
+      "step.json");
+  REQUIRE(tf.positions.has_value());
+  CHECK(tf.positions->lo == 0.0);
+  CHECK(tf.positions->hi == 1023.0);
+  for (int i = 0; i < kN; ++i) {
+    INFO("entry " << i);
+    if (i < 511) {  // black to red, opacity 0.1 to 0.2
+      REQUIRE(tf.table[i][0] == Approx(i / 511.0).margin(1e-6));
+      REQUIRE(tf.table[i][2] == 0.0f);
+      REQUIRE(tf.table[i][3] == Approx(0.1 + 0.1 * i / 511.0).margin(1e-6));
+    } else if (i > 511) {  // blue to white, opacity 0.9 to 1
+      const double s = (i - 511) / 512.0;
+      REQUIRE(tf.table[i][0] == Approx(s).margin(1e-6));
+      REQUIRE(tf.table[i][2] == Approx(1.0).margin(1e-6));
+      REQUIRE(tf.table[i][3] == Approx(0.9 + 0.1 * s).margin(1e-6));
+    }
+  }
+  // Exactly at the step: the first point's colour (vtkColorTransferFunction)
+  // and the second point's opacity (vtkPiecewiseFunction since VTK 9.3).
+  CHECK(tf.table[511][0] == 1.0f);
+  CHECK(tf.table[511][1] == 0.0f);
+  CHECK(tf.table[511][2] == 0.0f);
+  CHECK(tf.table[511][3] == Approx(0.9).margin(1e-7));
+  CHECK(tf.table[510][3] == Approx(0.1 + 0.1 * 510 / 511.0).margin(1e-6));
+
+  SECTION("a repeat at the first position: its colour is the first, its opacity the second") {
+    const auto first = TransferFunction::from_paraview_json_text(
+        colormap("0, 1, 0, 0, 0, 0, 1, 0, 1023, 0, 0, 1", "0, 0.3, 0.5, 0, 0, 0.6, 0.5, 0, 1023, 1, 0.5, 0"),
+        "first.json");
+    CHECK(first.table[0][0] == 1.0f);
+    CHECK(first.table[0][1] == 0.0f);
+    CHECK(first.table[0][3] == Approx(0.6).margin(1e-7));
+    CHECK(first.table[1][1] == Approx(1.0 - 1 / 1023.0).margin(1e-6));  // just above: the green segment
+    CHECK(first.table[1][3] == Approx(0.6 + 0.4 / 1023.0).margin(1e-6));
+  }
+  SECTION("a repeat at the last position: the last point's values from there on") {
+    const auto last = TransferFunction::from_paraview_json_text(
+        colormap("0, 0, 0, 0, 1023, 1, 0, 0, 1023, 0, 0, 1", "0, 0, 0.5, 0, 1023, 0.4, 0.5, 0, 1023, 0.7, 0.5, 0"),
+        "last.json");
+    // Colour: x = 1023 ends the first segment (red); opacity takes the second (0.7).
+    CHECK(last.table[kN - 1][0] == Approx(1.0).margin(1e-6));
+    CHECK(last.table[kN - 1][3] == Approx(0.7).margin(1e-7));
+    CHECK(last.table[kN - 2][3] == Approx(0.4 * 1022 / 1023.0).margin(1e-6));
+  }
+}
+
 TEST_CASE("Bad transfer functions give one-line errors naming the file") {
   const std::string ctx = "my-map.json";
   auto text_error = [&](const std::string& text) {
@@ -293,6 +366,8 @@ TEST_CASE("Bad transfer functions give one-line errors naming the file") {
       {"malformed JSON", "{\"RGBPoints\": [0, 0, 0, 0,", "malformed JSON"},
       {"not an object", "42", "object"},
       {"empty list", "[]", "empty"},
+      {"two unnamed colormaps", "[{\"RGBPoints\": [0, 0, 0, 0, 1, 1, 1, 1]}, 3]",
+       "holds 2 colormaps (#1 (unnamed), #2 (unnamed))"},
       {"missing RGBPoints", "{\"Name\": \"x\", \"Points\": [0, 0, 0.5, 0, 1, 1, 0.5, 0]}", "missing RGBPoints"},
       {"RGBPoints not a list", "{\"RGBPoints\": 3}", "RGBPoints"},
       {"RGBPoints arity", colormap("0, 0, 0, 0, 1, 1, 1"), "multiple of 4"},
@@ -301,7 +376,12 @@ TEST_CASE("Bad transfer functions give one-line errors naming the file") {
       {"one opacity point", colormap(ok_rgb, "0, 0, 0.5, 0"), "at least 2"},
       {"no RGB points", colormap(""), "at least 2"},
       {"decreasing RGB positions", colormap("0, 0, 0, 0, 1, 1, 1, 1, 0.5, 1, 1, 1"), "increase"},
-      {"repeated RGB position", colormap("0, 0, 0, 0, 0, 1, 1, 1"), "increase"},
+      {"repeated RGB position spanning nothing", colormap("0, 0, 0, 0, 0, 1, 1, 1"), "span no range"},
+      {"RGB position three times", colormap("0, 0, 0, 0, 0.5, 1, 1, 1, 0.5, 0, 0, 0, 0.5, 1, 1, 1, 1, 0, 0, 0"),
+       "x=0.5 appears three times"},
+      {"opacity position three times", colormap(ok_rgb, "0, 0, 0.5, 0, 1, 1, 0.5, 0, 1, 0, 0.5, 0, 1, 1, 0.5, 0"),
+       "Points position x=1 appears three times"},
+      {"decreasing after a repeat", colormap("0, 0, 0, 0, 0.5, 1, 1, 1, 0.5, 0, 0, 0, 0.4, 1, 1, 1"), "increase"},
       {"decreasing opacity positions", colormap(ok_rgb, "1, 0, 0.5, 0, 0, 1, 0.5, 0"), "increase"},
       {"colour above 1", colormap("0, 0, 0, 0, 1, 1, 1.5, 1"), "colour component 1.5"},
       {"colour below 0", colormap("0, -0.1, 0, 0, 1, 1, 1, 1"), "colour component -0.1"},
@@ -343,6 +423,140 @@ TEST_CASE("Bad transfer functions give one-line errors naming the file") {
     for (const std::string& name : TransferFunction::preset_names()) CHECK(contains(msg, name));
     const std::string msg2 = error_of([] { TransferFunction::preset("ct-BONE"); });
     CHECK(contains(msg2, "ct-bone"));
+  }
+}
+
+TEST_CASE("Categorical and logarithmic colormaps are refused") {
+  const std::string rgb = "0, 0, 0, 0, 1, 1, 1, 1";
+  SECTION("IndexedColors") {
+    const std::string msg = error_of([&] {
+      TransferFunction::from_paraview_json_text(
+          R"({"Name": "labels", "IndexedColors": [1, 0, 0, 0, 1, 0], "Annotations": ["0", "a", "1", "b"]})",
+          "labels.json");
+    });
+    CHECK(contains(msg, "'labels.json': IndexedColors (a categorical colormap) is not supported"));
+    // With RGBPoints too: ParaView uses the indexed lookup whenever the key is there.
+    CHECK(contains(error_of([&] {
+                     TransferFunction::from_paraview_json_text(colormap(rgb, "", R"(, "IndexedColors": [1, 0, 0])"),
+                                                               "both.json");
+                   }),
+                   "IndexedColors"));
+  }
+  SECTION("UseLogScale") {
+    for (const char* on : {"true", "1"}) {
+      INFO(on);
+      const std::string msg = error_of([&] {
+        TransferFunction::from_paraview_json_text(colormap(rgb, "", std::string(", \"UseLogScale\": ") + on),
+                                                  "log.json");
+      });
+      CHECK(contains(msg, "'log.json': UseLogScale: true (a logarithmic colormap) is not supported"));
+    }
+    CHECK(contains(error_of([&] {
+                     TransferFunction::from_paraview_json_text(colormap(rgb, "", R"(, "UseLogScale": "no")"), "s.json");
+                   }),
+                   "UseLogScale is not a boolean"));
+    for (const char* off : {"false", "0"}) {
+      INFO(off);
+      const auto tf =
+          TransferFunction::from_paraview_json_text(colormap(rgb, "", std::string(", \"UseLogScale\": ") + off), "l");
+      CHECK(tf.table == TransferFunction::from_paraview_json_text(colormap(rgb), "plain").table);
+    }
+  }
+}
+
+TEST_CASE("A file of several colormaps needs FILE:NAME") {
+  const std::string two = R"([{"Name": "red", "RGBPoints": [0, 1, 0, 0, 1, 1, 0, 0]},
+                              {"Name": "blue", "RGBPoints": [0, 0, 0, 1, 1, 0, 0, 1]}])";
+  const std::string path = tmp_file("two_maps.json", two);
+  SECTION("refused without a name, listing the names") {
+    const std::string msg = error_of([&] { TransferFunction::load(path); });
+    CHECK(contains(msg, path));
+    CHECK(contains(msg, "holds 2 colormaps ('red', 'blue')"));
+    CHECK(contains(msg, path + ":NAME"));
+  }
+  SECTION("FILE:NAME picks by Name") {
+    const TransferFunction blue = TransferFunction::load(path + ":blue");
+    CHECK(blue.name == "blue");
+    CHECK(blue.table[0][2] == 1.0f);
+    CHECK(blue.table[0][0] == 0.0f);
+    CHECK(TransferFunction::load(path + ":red").table[0][0] == 1.0f);
+    CHECK(TransferFunction::from_paraview_json(path, "blue").table == blue.table);
+  }
+  SECTION("an unknown name lists the names") {
+    const std::string msg = error_of([&] { TransferFunction::load(path + ":green"); });
+    CHECK(contains(msg, path));
+    CHECK(contains(msg, "no colormap named 'green' (names: 'red', 'blue')"));
+    CHECK(contains(error_of([&] { TransferFunction::load(path + ":"); }), "no colormap name after the ':'"));
+  }
+  SECTION("one colormap, in a list or not, needs no name; a wrong one is an error") {
+    const std::string one = tmp_file("one_map.json", R"([{"Name": "red", "RGBPoints": [0, 1, 0, 0, 1, 1, 0, 0]}])");
+    CHECK(TransferFunction::load(one).name == "red");
+    CHECK(TransferFunction::load(one + ":red").name == "red");
+    const std::string object = tmp_file("object_map.json", R"({"Name": "red", "RGBPoints": [0, 1, 0, 0, 1, 1, 0, 0]})");
+    CHECK(TransferFunction::load(object + ":red").name == "red");
+    CHECK(contains(error_of([&] { TransferFunction::load(object + ":blue"); }), "no colormap named 'blue'"));
+  }
+  SECTION("a path with ':' is taken as given when it exists, else split at the last ':' that leaves a file") {
+    const std::string colon_one = tmp_file("a:b.json", R"({"Name": "ab", "RGBPoints": [0, 0, 1, 0, 1, 0, 1, 0]})");
+    CHECK(TransferFunction::load(colon_one).name == "ab");
+    const std::string colon_two = tmp_file("c:d.json", two);
+    CHECK(TransferFunction::load(colon_two + ":blue").name == "blue");
+    const std::string msg = error_of([&] { TransferFunction::load(colon_two + ":x:y"); });
+    CHECK(contains(msg, "no colormap named 'x:y'"));
+  }
+}
+
+TEST_CASE("Keys tvray does not use are warnings, not errors") {
+  const std::string rgb = "0, 0, 0, 0, 1, 1, 1, 1";
+  const auto plain = TransferFunction::from_paraview_json_text(colormap(rgb), "plain");
+  CHECK(plain.warnings.empty());
+  auto warnings_of = [&](const std::string& extra) {
+    const auto tf = TransferFunction::from_paraview_json_text(colormap(rgb, "", extra), "keys.json");
+    CHECK(tf.table == plain.table);  // never a change to the picture
+    return tf.warnings;
+  };
+  SECTION("an unknown key, named") {
+    const auto w = warnings_of(R"(, "Discretize": 1, "Opacity": 0.5)");
+    REQUIRE(w.size() == 2);
+    CHECK(w[0] == "transfer function 'keys.json': unknown key \"Discretize\" ignored");
+    CHECK(contains(w[1], "\"Opacity\""));
+    // The key is the file's text: quoted on one line, as errors are.
+    const auto odd = warnings_of(R"(, "bad\nkey": 1)");
+    REQUIRE(odd.size() == 1);
+    CHECK(odd[0].find('\n') == std::string::npos);
+    CHECK(contains(odd[0], "\"bad\\nkey\""));
+  }
+  SECTION("NanColor and NanOpacity: NaN voxels are transparent") {
+    const auto w = warnings_of(R"(, "NanColor": [1, 1, 0], "NanOpacity": 1)");
+    REQUIRE(w.size() == 2);
+    CHECK(w[0] == "transfer function 'keys.json': NaN voxels are rendered transparent; NanColor is not used");
+    CHECK(contains(w[1], "NanOpacity is not used"));
+  }
+  SECTION("out-of-range colours: a warning only while ParaView would use them") {
+    CHECK(warnings_of(R"(, "AboveRangeColor": [1, 0, 0], "UseAboveRangeColor": false, "UseBelowRangeColor": 0)")
+              .empty());
+    const auto w = warnings_of(R"(, "AboveRangeColor": [1, 0, 0], "UseAboveRangeColor": true)");
+    REQUIRE(w.size() == 1);
+    CHECK(contains(w[0], "UseAboveRangeColor is ignored: values above the range take the last colour"));
+  }
+  SECTION("ParaView's metadata and tvray's own keys are silent") {
+    CHECK(warnings_of(R"(, "Creator": "me", "Source": "x", "License": "CC0", "Groups": ["Default"],)"
+                      R"( "DefaultMap": true, "Annotations": [], "ShowIndexedColorActiveValues": 0,)"
+                      R"( "ColorSpace": "RGB", "UseLogScale": false, "PositionUnits": "data", "Units": "HU",)"
+                      R"( "Shade": false, "Ambient": 0, "Diffuse": 1, "Specular": 0, "SpecularPower": 10)")
+              .empty());
+  }
+  SECTION("a ParaView export warns of NanColor alone") {
+    // As ParaView 5.x exports "Cool to Warm" (shortened).
+    const std::string exported =
+        R"([{"ColorSpace": "Diverging", "Creator": "Pure Matplotlib", "Name": "Cool to Warm", "NanColor": [1, 1, 0],)"
+        R"( "RGBPoints": [1200, 0.23, 0.299, 0.754, 1600, 0.706, 0.016, 0.15],)"
+        R"( "Points": [1200, 0, 0.5, 0, 1600, 1, 0.5, 0]}])";
+    const auto tf = TransferFunction::from_paraview_json_text(exported, "export.json");
+    REQUIRE(tf.warnings.size() == 1);
+    CHECK(contains(tf.warnings[0], "NanColor"));
+    REQUIRE(tf.positions.has_value());
+    CHECK(tf.positions->lo == 1200.0);
   }
 }
 
@@ -473,6 +687,13 @@ TEST_CASE("data/tf files load and equal the built-in presets") {
     const TransferFunction from_file = TransferFunction::load(file.string());
     const TransferFunction built_in = TransferFunction::preset(name);
     CHECK(from_file.name == name);
+    CHECK(from_file.positions.has_value() == built_in.positions.has_value());
+    if (from_file.positions && built_in.positions) {
+      CHECK(from_file.positions->lo == built_in.positions->lo);
+      CHECK(from_file.positions->hi == built_in.positions->hi);
+    }
+    CHECK(from_file.units == built_in.units);
+    CHECK(from_file.warnings.empty());
     REQUIRE(from_file.table.size() == built_in.table.size());
     for (size_t i = 0; i < built_in.table.size(); ++i)
       for (int c = 0; c < 4; ++c) REQUIRE(from_file.table[i][c] == Approx(built_in.table[i][c]).margin(1e-6));
@@ -483,6 +704,86 @@ TEST_CASE("data/tf files load and equal the built-in presets") {
     INFO(entry.path().string());
     CHECK(entry.path().extension() == ".json");
     CHECK(std::find(names.begin(), names.end(), entry.path().stem().string()) != names.end());
+  }
+}
+
+TEST_CASE("Positions in data units are kept; normalized ones are not") {
+  // A ParaView export over a narrow data span: 1200..1600.
+  const std::string rgb = "1200, 0, 0, 0, 1400, 1, 0, 0, 1600, 1, 1, 1";
+  const std::string pts = "1250, 0, 0.5, 0, 1600, 0.8, 0.5, 0";
+  SECTION("data units by default: the span is recorded exactly, the table is over it") {
+    const TransferFunction tf = TransferFunction::from_paraview_json_text(colormap(rgb, pts), "narrow.json");
+    REQUIRE(tf.positions.has_value());
+    CHECK(tf.positions->lo == 1200.0);
+    CHECK(tf.positions->hi == 1600.0);
+    CHECK(tf.units.empty());
+    // Entry i is the data value 1200 + 400 u: opacity 0 up to 1250, then linear.
+    for (int i = 0; i < kN; ++i) {
+      const double x = 1200 + 400 * u_of(i);
+      INFO("entry " << i);
+      REQUIRE(tf.table[i][3] == Approx(lerp_nodes({{1250, 0.0}, {1600, 0.8}}, x)).margin(1e-6));
+      REQUIRE(tf.table[i][0] == Approx(lerp_nodes({{1200, 0.0}, {1400, 1.0}}, x)).margin(1e-6));
+    }
+  }
+  SECTION("\"PositionUnits\": \"data\" says the same, \"Units\" names the unit") {
+    const TransferFunction tf = TransferFunction::from_paraview_json_text(
+        colormap(rgb, pts, R"(, "PositionUnits": "data", "Units": "HU")"), "hu.json");
+    REQUIRE(tf.positions.has_value());
+    CHECK(tf.positions->lo == 1200.0);
+    CHECK(tf.positions->hi == 1600.0);
+    CHECK(tf.units == "HU");
+    CHECK(tf.table == TransferFunction::from_paraview_json_text(colormap(rgb, pts), "plain").table);
+  }
+  SECTION("\"PositionUnits\": \"normalized\": no positions, the same table") {
+    const TransferFunction tf = TransferFunction::from_paraview_json_text(
+        colormap(rgb, pts, R"(, "PositionUnits": "normalized")"), "normalized.json");
+    CHECK_FALSE(tf.positions.has_value());
+    CHECK(tf.units.empty());
+    CHECK(tf.table == TransferFunction::from_paraview_json_text(colormap(rgb, pts), "plain").table);
+  }
+  SECTION("bad PositionUnits or Units: one-line errors naming the file and key") {
+    for (const std::string& extra :
+         {std::string(R"(, "PositionUnits": "normalised")"), std::string(R"(, "PositionUnits": 1)"),
+          std::string(R"(, "Units": 3)"), std::string(R"(, "PositionUnits": "normalized", "Units": "HU")")}) {
+      INFO(extra);
+      const std::string msg =
+          error_of([&] { TransferFunction::from_paraview_json_text(colormap(rgb, pts, extra), "units.json"); });
+      CHECK(contains(msg, "units.json"));
+      CHECK(contains(msg, extra.find("\"Units\"") != std::string::npos ? "Units" : "PositionUnits"));
+    }
+  }
+}
+
+TEST_CASE("The CT presets are in Hounsfield units with the table they had over 0..4095") {
+  // The former definitions: stored values HU+1024 over 0..4095.
+  const std::string old_bone = colormap(
+      "0, 0.55, 0.25, 0.15, 1124, 0.8, 0.55, 0.4, 1324, 0.92, 0.85, 0.72, 1724, 1, 0.98, 0.94, 4095, 1, 1, 1",
+      "0, 0, 0.5, 0, 1124, 0, 0.5, 0, 1324, 0.8, 0.5, 0, 1724, 0.95, 0.5, 0, 4095, 1, 0.5, 0");
+  const std::string old_skin = colormap(
+      "0, 0.9, 0.55, 0.4, 424, 0.9, 0.55, 0.4, 1124, 0.95, 0.62, 0.5, 1324, 0.98, 0.92, 0.85, "
+      "1724, 1, 0.98, 0.95, 4095, 1, 1, 1",
+      "0, 0, 0.5, 0, 324, 0, 0.5, 0, 524, 0.12, 0.5, 0, 1124, 0.18, 0.5, 0, 1324, 0.85, 0.5, 0, "
+      "1724, 0.95, 0.5, 0, 4095, 1, 0.5, 0");
+  const std::vector<std::pair<std::string, std::string>> old_definitions = {{"ct-bone", old_bone},
+                                                                            {"ct-skin", old_skin}};
+  for (const auto& [name, old_text] : old_definitions) {
+    INFO(name);
+    const TransferFunction tf = TransferFunction::preset(name);
+    REQUIRE(tf.positions.has_value());
+    CHECK(tf.positions->lo == -1024.0);
+    CHECK(tf.positions->hi == 3071.0);
+    CHECK(tf.units == "HU");
+    const TransferFunction old = TransferFunction::from_paraview_json_text(old_text, name + " (0..4095)");
+    REQUIRE(old.table.size() == tf.table.size());
+    for (size_t i = 0; i < tf.table.size(); ++i)
+      for (int c = 0; c < 4; ++c) REQUIRE(tf.table[i][c] == old.table[i][c]);
+  }
+  // The generic presets stay normalised.
+  for (const std::string& name : TransferFunction::preset_names()) {
+    if (name.rfind("ct-", 0) == 0) continue;
+    INFO(name);
+    CHECK_FALSE(TransferFunction::preset(name).positions.has_value());
+    CHECK(TransferFunction::preset(name).units.empty());
   }
 }
 

@@ -11,7 +11,8 @@
 //    Hermite curve with both end slopes (1-h)(y2-y1), clamped to [y1, y2].
 //    Midpoint 0.5 / sharpness 0 is plain linear interpolation.
 //  - colour ("RGBPoints": x, r, g, b) is interpolated in the "ColorSpace":
-//    RGB, HSV (hue takes the short way round, VTK's HSVWrap), Lab (CIE
+//    RGB, HSV (hue linear; with "HSVWrap" the short way round the circle;
+//    ParaView applies a preset without the key as HSVWrap 0), Lab (CIE
 //    L*a*b*, D65), Diverging (Moreland's Msh interpolation as in
 //    vtkColorTransferFunction, inserting white between distinct saturated
 //    hues) and Step (each segment takes its right node's colour).
@@ -22,8 +23,11 @@
 //    tables differ from ParaView's by well under one 8-bit step.
 // Both lists are rescaled together from their joint [min, max] to [0, 1], as
 // ParaView rescales a preset to the data range, and sampled at u = i/(N-1).
-// Positions must increase strictly (ParaView's duplicate-x discontinuities
-// are rejected so that every segment has a width).
+// Where the positions are data values (the default; "PositionUnits":
+// "normalized" says otherwise) that [min, max] is kept as
+// TransferFunction::positions, so the caller can map the data onto it.
+// Positions must increase; one may repeat once, a discontinuity as ParaView
+// writes it (see "Repeated positions" below for which side it takes).
 #include "tvray/base/transfer_function.hpp"
 
 #include <algorithm>
@@ -31,12 +35,14 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "host/base/kernel_math.hpp"
 #include "tvray/base/error.hpp"
+#include "tvray/base/printable_text.hpp"
 
 namespace tvray {
 namespace {
@@ -45,7 +51,7 @@ using json = nlohmann::json;
 
 constexpr double kPi = 3.14159265358979323846;
 
-enum class ColorSpace { rgb, hsv, lab, diverging, step };
+enum class ColorSpace { rgb, hsv, hsv_wrap, lab, diverging, step };
 
 struct ColorNode {
   double x, r, g, b;
@@ -225,9 +231,10 @@ Rgb interpolate(ColorSpace space, double s, const Rgb& c1, const Rgb& c2) {
       return out;
     case ColorSpace::step:
       return c2;
-    case ColorSpace::hsv: {
+    case ColorSpace::hsv:
+    case ColorSpace::hsv_wrap: {
       Rgb h1 = rgb_to_hsv(c1), h2 = rgb_to_hsv(c2);
-      if (std::abs(h1[0] - h2[0]) > 0.5) (h1[0] > h2[0] ? h1[0] : h2[0]) -= 1.0;
+      if (space == ColorSpace::hsv_wrap && std::abs(h1[0] - h2[0]) > 0.5) (h1[0] > h2[0] ? h1[0] : h2[0]) -= 1.0;
       for (int i = 0; i < 3; ++i) out[i] = (1 - s) * h1[i] + s * h2[i];
       if (out[0] < 0) out[0] += 1;
       return hsv_to_rgb(out);
@@ -244,6 +251,19 @@ Rgb interpolate(ColorSpace space, double s, const Rgb& c1, const Rgb& c2) {
 }
 
 // ---------------------------------------------------------------- evaluation
+
+// Repeated positions: one may appear twice, a step (ParaView writes sharp
+// edges so; its colour and opacity proxies set AllowDuplicateScalars 1, and
+// VTK's stable sort keeps the two nodes in the order given). Both lists
+// evaluate to the left segment's end below it and to the right one's start
+// above; exactly at it they follow VTK's own evaluation, which differs
+// between the two classes:
+//  - vtkColorTransferFunction::GetTable advances while x > node.x, so at a
+//    repeated x it ends the left segment: the first point's colour;
+//  - vtkPiecewiseFunction::GetTable (VTK 9.3 on, commit c33e9df9) looks up
+//    std::upper_bound, the first node with node.x > x, so it starts the right
+//    segment: the second point's opacity (at the first position too).
+// Without repeats both give the same values as plain interpolation.
 
 // Index k with nodes[k].x < u <= nodes[k+1].x, for u strictly inside the range.
 template <class Node>
@@ -270,17 +290,23 @@ double shape_opacity(double s, double midpoint, double sharpness, double y1, dou
 }
 
 double eval_opacity(const std::vector<OpacityNode>& nodes, double u) {
-  if (u <= nodes.front().x) return nodes.front().a;
+  if (u < nodes.front().x) return nodes.front().a;
   if (u >= nodes.back().x) return nodes.back().a;
-  const size_t k = segment_of(nodes, u);
-  const OpacityNode &n1 = nodes[k], &n2 = nodes[k + 1];
+  // Segment k with x_k <= u < x_k+1: the first node right of u ends it.
+  auto right = std::upper_bound(nodes.begin(), nodes.end(), u, [](double v, const OpacityNode& n) { return v < n.x; });
+  const OpacityNode &n1 = *(right - 1), &n2 = *right;
   return shape_opacity((u - n1.x) / (n2.x - n1.x), n1.midpoint, n1.sharpness, n1.a, n2.a);
 }
 
 Rgb eval_color(const std::vector<ColorNode>& nodes, ColorSpace space, double u) {
   auto rgb = [](const ColorNode& n) { return Rgb{n.r, n.g, n.b}; };
   if (u <= nodes.front().x) return rgb(nodes.front());
-  if (u >= nodes.back().x) return rgb(nodes.back());
+  if (u > nodes.back().x) return rgb(nodes.back());
+  if (u == nodes.back().x) {
+    // The end of the left segment, which is the first of a repeated last position.
+    const ColorNode& before = nodes[nodes.size() - 2];
+    return rgb(before.x == u ? before : nodes.back());
+  }
   const size_t k = segment_of(nodes, u);
   const ColorNode &n1 = nodes[k], &n2 = nodes[k + 1];
   return interpolate(space, (u - n1.x) / (n2.x - n1.x), rgb(n1), rgb(n2));
@@ -313,10 +339,15 @@ void check_flat_list(const std::vector<double>& v, const char* what, const char*
     fail(context, std::string(what) + " has " + std::to_string(v.size() / 4) + " point(s); at least 2 are needed");
   for (size_t i = 0; i < v.size(); ++i)
     if (!std::isfinite(v[i])) fail(context, std::string(what) + "[" + std::to_string(i) + "] is not finite");
-  for (size_t p = 1; p < v.size() / 4; ++p)
-    if (!(v[4 * p] > v[4 * (p - 1)]))
-      fail(context, std::string(what) + " positions must increase strictly: point " + std::to_string(p) + " at x=" +
-                        fmt(v[4 * p]) + " follows x=" + fmt(v[4 * (p - 1)]));
+  for (size_t p = 1; p < v.size() / 4; ++p) {
+    const double x = v[4 * p], prev = v[4 * (p - 1)];
+    if (x < prev)
+      fail(context, std::string(what) + " positions must increase (one may repeat, for a step): point " +
+                        std::to_string(p) + " at x=" + fmt(x) + " follows x=" + fmt(prev));
+    if (x == prev && p >= 2 && v[4 * (p - 2)] == x)
+      fail(context, std::string(what) + " position x=" + fmt(x) +
+                        " appears three times; positions must increase, one may repeat once for a step");
+  }
 }
 
 void check_unit(double value, const char* what, size_t point, const char* quantity, const std::string& context) {
@@ -326,10 +357,13 @@ void check_unit(double value, const char* what, size_t point, const char* quanti
 }
 
 // Builds the table from flat ParaView lists; `points` empty means a linear
-// opacity ramp over the colour range.
+// opacity ramp over the colour range. `data_units`: the positions are data
+// values, recorded as the table's range. `hsv_wrap`: HSV hue takes the short way.
 TransferFunction build(const std::string& name, const std::string& color_space, const std::vector<double>& rgb,
-                       const std::vector<double>& points, bool has_points, const std::string& context) {
-  const ColorSpace space = parse_color_space(color_space, context);
+                       const std::vector<double>& points, bool has_points, bool data_units, bool hsv_wrap,
+                       const std::string& context) {
+  ColorSpace space = parse_color_space(color_space, context);
+  if (space == ColorSpace::hsv && hsv_wrap) space = ColorSpace::hsv_wrap;
   check_flat_list(rgb, "RGBPoints", "x, r, g, b", context);
   for (size_t p = 0; p < rgb.size() / 4; ++p)
     for (int c = 1; c < 4; ++c) check_unit(rgb[4 * p + c], "RGBPoints", p, "colour component", context);
@@ -347,6 +381,8 @@ TransferFunction build(const std::string& name, const std::string& color_space, 
     lo = std::min(lo, points.front());
     hi = std::max(hi, points[points.size() - 4]);
   }
+  // Possible now that a position may repeat: every point at one x.
+  if (!(hi > lo)) fail(context, "the positions span no range: all are at x=" + fmt(lo));
   // hi - lo of finite positions can overflow (-1e308 .. 1e308: the last
   // position became inf/inf = NaN and the lookup read past the nodes); then in halves.
   const bool halve = !std::isfinite(hi - lo);
@@ -363,6 +399,7 @@ TransferFunction build(const std::string& name, const std::string& color_space, 
 
   TransferFunction tf;
   tf.name = name;
+  if (data_units) tf.positions = ValueRange{lo, hi};
   tf.table.resize(TransferFunction::kTableSize);
   for (int i = 0; i < TransferFunction::kTableSize; ++i) {
     const double u = double(i) / double(TransferFunction::kTableSize - 1);
@@ -413,6 +450,116 @@ Material parse_material(const json& doc, const std::string& context) {
   return m;
 }
 
+// A boolean key, false when missing; ParaView's proxies store an int 0 or 1.
+bool parse_flag(const json& doc, const char* key, const std::string& context) {
+  if (!doc.contains(key)) return false;
+  const json& v = doc[key];
+  if (v.is_boolean()) return v.get<bool>();
+  if (v.is_number_integer() && (v.get<long long>() == 0 || v.get<long long>() == 1)) return v.get<long long>() == 1;
+  fail(context, std::string(key) + " is not a boolean (true, false, 0 or 1): " + shown(v));
+}
+
+// "PositionUnits": "data" (the default, ParaView's convention for an
+// exported colormap) or "normalized"; true for data.
+bool parse_position_units(const json& doc, const std::string& context) {
+  if (!doc.contains("PositionUnits")) return true;
+  const json& v = doc["PositionUnits"];
+  if (v.is_string() && v.get<std::string>() == "data") return true;
+  if (v.is_string() && v.get<std::string>() == "normalized") return false;
+  fail(context, "PositionUnits must be \"data\" or \"normalized\", not " + shown(v));
+}
+
+// "Units": the data unit of the positions, e.g. "HU"; only with data positions.
+std::string parse_units(const json& doc, bool data_units, const std::string& context) {
+  if (!doc.contains("Units")) return "";
+  const json& v = doc["Units"];
+  if (!v.is_string()) fail(context, "Units is not a string: " + shown(v));
+  if (!data_units)
+    fail(context, "Units " + shown(v) + " given with PositionUnits \"normalized\"; units need data positions");
+  return v.get<std::string>();
+}
+
+// ---------------------------------------------------------------- the document
+
+std::string name_of(const json& colormap, size_t index) {
+  if (colormap.is_object() && colormap.contains("Name") && colormap["Name"].is_string())
+    return "'" + colormap["Name"].get<std::string>() + "'";
+  return "#" + std::to_string(index + 1) + " (unnamed)";
+}
+
+std::string names_in(const json& list) {
+  std::string s;
+  for (size_t i = 0; i < list.size(); ++i) {
+    if (i == 20) return s + ", ...";
+    s += (i ? ", " : "") + name_of(list[i], i);
+  }
+  return s;
+}
+
+// The colormap object of a document: an object, or an array of them (what
+// ParaView exports). Several need `wanted`, the "Name" to pick (the first
+// with it, as ParaView's GetFirstPresetWithName); empty takes the only one.
+json select_colormap(const json& doc, const std::string& wanted, const std::string& context) {
+  if (doc.is_object()) {
+    if (!wanted.empty() && (!doc.contains("Name") || doc["Name"] != wanted))
+      fail(context, "no colormap named '" + wanted + "' (the file holds one, " + name_of(doc, 0) + ")");
+    return doc;
+  }
+  if (!doc.is_array()) fail(context, "expected a ParaView colormap object (or a list of them)");
+  if (doc.empty()) fail(context, "the JSON list is empty; expected a ParaView colormap object");
+  if (wanted.empty()) {
+    if (doc.size() > 1)
+      fail(context, "holds " + std::to_string(doc.size()) + " colormaps (" + names_in(doc) + "); pick one as '" +
+                        context + ":NAME'");
+    if (!doc[0].is_object()) fail(context, "expected a ParaView colormap object in the list");
+    return doc[0];
+  }
+  for (const json& colormap : doc)
+    if (colormap.is_object() && colormap.contains("Name") && colormap["Name"] == wanted) return colormap;
+  fail(context, "no colormap named '" + wanted + "' (names: " + names_in(doc) + ")");
+}
+
+// Keys that change the picture in ways tvray does not reproduce.
+void refuse_unsupported(const json& doc, const std::string& context) {
+  // ParaView switches to indexed lookup whenever the key is present.
+  if (doc.contains("IndexedColors")) fail(context, "IndexedColors (a categorical colormap) is not supported");
+  if (parse_flag(doc, "UseLogScale", context))
+    fail(context, "UseLogScale: true (a logarithmic colormap) is not supported");
+}
+
+// What tvray leaves out of a colormap object, one warning each; the caller
+// decides whether to show them.
+std::vector<std::string> key_warnings(const json& doc, const std::string& context) {
+  // Keys read above (IndexedColors and UseLogScale: true are refused).
+  static const std::set<std::string> used = {
+      "Name",  "ColorSpace",  "HSVWrap", "RGBPoints", "Points",   "PositionUnits", "Units",
+      "UseLogScale", "Shade", "Ambient", "Diffuse",   "Specular", "SpecularPower"};
+  // ParaView's metadata, with no effect on a volume's picture: the preset
+  // browser's (Creator, Source, License, Groups, DefaultMap), the colour
+  // legend's (Annotations), indexed maps' (ShowIndexedColorActiveValues), and
+  // the out-of-range colours, used only while UseAbove/BelowRangeColor is on.
+  static const std::set<std::string> metadata = {
+      "Creator",     "Source", "License", "Groups", "DefaultMap", "Annotations", "ShowIndexedColorActiveValues",
+      "AboveRangeColor", "BelowRangeColor"};
+  std::vector<std::string> warnings;
+  const std::string head = "transfer function '" + context + "': ";
+  for (const auto& [key, value] : doc.items()) {
+    if (used.count(key) || metadata.count(key)) continue;
+    if (key == "NanColor" || key == "NanOpacity")
+      warnings.push_back(head + "NaN voxels are rendered transparent; " + key + " is not used");
+    else if (key == "UseAboveRangeColor" || key == "UseBelowRangeColor") {
+      if (value == false || value == 0) continue;
+      const bool above = key == "UseAboveRangeColor";
+      warnings.push_back(head + key + " is ignored: values " + (above ? "above" : "below") +
+                         " the range take the " + (above ? "last" : "first") + " colour");
+    } else
+      warnings.push_back(head + "unknown key \"" + key + "\" ignored");
+  }
+  // One line each, as errors are (the key is the file's text).
+  for (std::string& w : warnings) w = printable_text(w);
+  return warnings;
+}
+
 // ---------------------------------------------------------------- presets
 
 struct Preset {
@@ -421,13 +568,17 @@ struct Preset {
   std::vector<double> rgb;     // ParaView RGBPoints
   std::vector<double> points;  // ParaView Points; empty: opacity ramp
   Material material = {};
+  // Set: the positions are data values in these units; null: normalised,
+  // stretched over the range the caller picks.
+  const char* units = nullptr;
 };
 
 // Surfaces in CT read better lit: soft ambient, a moderate white highlight.
 constexpr Material kCtMaterial = {true, 0.2, 0.7, 0.3, 30.0};
 
 // The same numbers as data/tf/<name>.json (a test checks they agree). CT
-// presets use stored values HU+1024 over 0..4095, so u = (HU+1024)/4095.
+// presets are in Hounsfield units over -1024..3071 (a CT stored as HU+1024
+// over 0..4095 maps them with the range 0..4095: the same table).
 const std::vector<Preset>& presets() {
   static const std::vector<Preset> list = {
       {"grayscale", "RGB",
@@ -437,34 +588,34 @@ const std::vector<Preset>& presets() {
        {}},
       {"ct-bone", "RGB",
        // Transparent below HU 100, bone opaque white above HU ~300.
-       {0, 0.55, 0.25, 0.15,     //
-        1124, 0.8, 0.55, 0.4,    // HU 100
-        1324, 0.92, 0.85, 0.72,  // HU 300
-        1724, 1, 0.98, 0.94,     // HU 700
-        4095, 1, 1, 1},
-       {0, 0, 0.5, 0,         //
-        1124, 0, 0.5, 0,      //
-        1324, 0.8, 0.5, 0,    //
-        1724, 0.95, 0.5, 0,   //
-        4095, 1, 0.5, 0},
-       kCtMaterial},
+       {-1024, 0.55, 0.25, 0.15,  //
+        100, 0.8, 0.55, 0.4,      //
+        300, 0.92, 0.85, 0.72,    //
+        700, 1, 0.98, 0.94,       //
+        3071, 1, 1, 1},
+       {-1024, 0, 0.5, 0,   //
+        100, 0, 0.5, 0,     //
+        300, 0.8, 0.5, 0,   //
+        700, 0.95, 0.5, 0,  //
+        3071, 1, 0.5, 0},
+       kCtMaterial, "HU"},
       {"ct-skin", "RGB",
        // Air transparent, soft tissue orange-pink semi-transparent over HU
        // -500..100, bone opaque white above HU ~300.
-       {0, 0.9, 0.55, 0.4,       //
-        424, 0.9, 0.55, 0.4,     // HU -600
-        1124, 0.95, 0.62, 0.5,   // HU 100
-        1324, 0.98, 0.92, 0.85,  // HU 300
-        1724, 1, 0.98, 0.95,     // HU 700
-        4095, 1, 1, 1},
-       {0, 0, 0.5, 0,         //
-        324, 0, 0.5, 0,       // HU -700
-        524, 0.12, 0.5, 0,    // HU -500
-        1124, 0.18, 0.5, 0,   // HU 100
-        1324, 0.85, 0.5, 0,   // HU 300
-        1724, 0.95, 0.5, 0,   //
-        4095, 1, 0.5, 0},
-       kCtMaterial},
+       {-1024, 0.9, 0.55, 0.4,  //
+        -600, 0.9, 0.55, 0.4,   //
+        100, 0.95, 0.62, 0.5,   //
+        300, 0.98, 0.92, 0.85,  //
+        700, 1, 0.98, 0.95,     //
+        3071, 1, 1, 1},
+       {-1024, 0, 0.5, 0,   //
+        -700, 0, 0.5, 0,    //
+        -500, 0.12, 0.5, 0,  //
+        100, 0.18, 0.5, 0,  //
+        300, 0.85, 0.5, 0,  //
+        700, 0.95, 0.5, 0,  //
+        3071, 1, 0.5, 0},
+       kCtMaterial, "HU"},
       {"cool-warm", "Diverging",
        // ParaView's "Cool to Warm" (Moreland's diverging map), opacity ramp.
        {0, 0.23137254902, 0.298039215686, 0.752941176471,  //
@@ -569,7 +720,8 @@ std::string preset_list() {
 
 }  // namespace
 
-TransferFunction TransferFunction::from_paraview_json_text(const std::string& text, const std::string& context) {
+TransferFunction TransferFunction::from_paraview_json_text(const std::string& text, const std::string& context,
+                                                           const std::string& colormap_name) {
   json doc;
   try {
     doc = json::parse(text);
@@ -578,13 +730,8 @@ TransferFunction TransferFunction::from_paraview_json_text(const std::string& te
   } catch (const json::exception& e) {  // e.g. a number too large for a double
     fail(context, std::string("invalid JSON: ") + e.what());
   }
-  if (doc.is_array()) {
-    // ParaView exports a list of colormaps; like ParaView's import of a
-    // single map, use the first.
-    if (doc.empty()) fail(context, "the JSON list is empty; expected a ParaView colormap object");
-    doc = doc[0];
-  }
-  if (!doc.is_object()) fail(context, "expected a ParaView colormap object (or a list of them)");
+  doc = select_colormap(doc, colormap_name, context);
+  refuse_unsupported(doc, context);
 
   std::string name = context;
   if (doc.contains("Name")) {
@@ -601,12 +748,16 @@ TransferFunction TransferFunction::from_paraview_json_text(const std::string& te
   const bool has_points = doc.contains("Points");
   std::vector<double> points;
   if (has_points) points = number_list(doc["Points"], "Points", context);
-  TransferFunction tf = build(name, space, rgb, points, has_points, context);
+  const bool data_units = parse_position_units(doc, context);
+  const bool hsv_wrap = parse_flag(doc, "HSVWrap", context);
+  TransferFunction tf = build(name, space, rgb, points, has_points, data_units, hsv_wrap, context);
   tf.material = parse_material(doc, context);
+  tf.units = parse_units(doc, data_units, context);
+  tf.warnings = key_warnings(doc, context);
   return tf;
 }
 
-TransferFunction TransferFunction::from_paraview_json(const std::string& path) {
+TransferFunction TransferFunction::from_paraview_json(const std::string& path, const std::string& colormap_name) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (!fs::exists(path, ec)) fail(path, "file not found");
@@ -616,7 +767,7 @@ TransferFunction TransferFunction::from_paraview_json(const std::string& path) {
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) fail(path, "cannot read file");
-  TransferFunction tf = from_paraview_json_text(text.str(), path);
+  TransferFunction tf = from_paraview_json_text(text.str(), path, colormap_name);
   // Without a "Name", the file's stem names the map rather than its path.
   if (tf.name == path) tf.name = fs::path(path).stem().string();
   return tf;
@@ -625,8 +776,11 @@ TransferFunction TransferFunction::from_paraview_json(const std::string& path) {
 TransferFunction TransferFunction::preset(const std::string& name) {
   for (const Preset& p : presets())
     if (name == p.name) {
-      TransferFunction tf = build(p.name, p.color_space, p.rgb, p.points, !p.points.empty(), "preset " + name);
+      TransferFunction tf =
+          build(p.name, p.color_space, p.rgb, p.points, !p.points.empty(), p.units != nullptr, false,
+                "preset " + name);
       tf.material = p.material;
+      if (p.units) tf.units = p.units;
       return tf;
     }
   throw Error("unknown transfer function preset '" + name + "' (presets: " + preset_list() + ")");
@@ -642,10 +796,18 @@ TransferFunction TransferFunction::load(const std::string& file_or_preset) {
   for (const Preset& p : presets())
     if (file_or_preset == p.name) return preset(file_or_preset);
   std::error_code ec;
-  if (!std::filesystem::exists(file_or_preset, ec))
-    throw Error("transfer function '" + file_or_preset + "' is neither a preset (" + preset_list() +
-                ") nor an existing file");
-  return from_paraview_json(file_or_preset);
+  if (std::filesystem::exists(file_or_preset, ec)) return from_paraview_json(file_or_preset);
+  // FILE:NAME, where FILE is the longest prefix before a ':' that is a file
+  // (the path itself may hold ':').
+  for (size_t colon = file_or_preset.rfind(':'); colon != std::string::npos && colon > 0;
+       colon = file_or_preset.rfind(':', colon - 1)) {
+    const std::string file = file_or_preset.substr(0, colon), name = file_or_preset.substr(colon + 1);
+    if (!std::filesystem::is_regular_file(file, ec)) continue;
+    if (name.empty()) fail(file_or_preset, "no colormap name after the ':' (FILE:NAME picks a colormap from FILE)");
+    return from_paraview_json(file, name);
+  }
+  throw Error("transfer function '" + file_or_preset + "' is neither a preset (" + preset_list() +
+              "), an existing file nor FILE:NAME of one");
 }
 
 float TransferFunction::max_alpha(float u0, float u1) const {
