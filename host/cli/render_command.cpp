@@ -11,6 +11,8 @@
 
 #include "host/cli/command.hpp"
 #include "host/cli/frame_settings.hpp"
+#include "host/cli/input_warnings.hpp"
+#include "host/cli/options/tf_range.hpp"
 #include "host/cli/options/device_options.hpp"
 #include "host/cli/options/number_checks.hpp"
 #include "host/cli/interrupt.hpp"
@@ -36,7 +38,8 @@ namespace {
 struct RenderOptions {
   SeriesOptions series;
   DeviceOptions device;
-  std::string sampler = "auto", layout = "auto", range = "auto", tf, size = "512x512";
+  std::string sampler = "auto", layout = "auto", range = "auto", tf_range = "auto", tf, size = "512x512";
+  std::optional<double> rescale_intercept;  // --rescale-intercept: HU = stored + this
   std::string camera_file, eye, target, up, out, stats, background = "0,0,0";
   double azimuth = 30, elevation = 20, distance = 0, fov = 30, orbit_step = 0;
   bool ortho = false, force = false, no_progress = false;
@@ -117,6 +120,8 @@ int run_render(RenderOptions& o) {
   VolumeSeries series = VolumeSeries::open(o.series.spec());
   const std::string tf_source = default_tf(o.tf, series);
   const TransferFunction tf = TransferFunction::load(tf_source);
+  const SidecarHints hints = sidecar_hints(series);
+  if (root) print_input_warnings(hints, tf);
   const Camera base_camera = make_camera(o, series);
   const auto camera_of = [&](int i) { return o.orbit_step != 0 ? base_camera.orbited(o.orbit_step * i) : base_camera; };
   const bool is_series = series.step_count() > 1;
@@ -143,7 +148,10 @@ int run_render(RenderOptions& o) {
     if (const int stale = remove_stale_temporaries(out_folder))
       std::fprintf(stderr, "tvray: removed %d temporary file(s) of an interrupted run from %s\n", stale,
                    out_folder.c_str());
-  o.settings.range = render_range(o.range, series, world, o.device);
+  const TfMapping mapping = tf_mapping(o.tf_range, tf, tf_source, value_units(hints, o.rescale_intercept),
+                                      [&] { return render_range(o.range, series, world, o.device); }, o.range);
+  o.settings.range = mapping.range;
+  if (root) std::fprintf(stderr, "tvray: note: %s\n", mapping.note.c_str());
 
   // Rank 0 writes the stats file; with several ranks each writes a part of
   // its own, which rank 0 merges in step order at the end.
@@ -304,9 +312,18 @@ class RenderCommand : public Command {
                        "Transfer function: preset name or ParaView colormap JSON (default: the sidecar's suggestion, "
                        "else grayscale)");
     render->add_option("--range", o.range,
-                       "Value range the TF spans: auto (min-max of all steps), LO:HI, or P%:Q% (percentiles of "
-                       "the non-background values: not NaN/Inf, not the series' minimum)")
+                       "The data's value range, which --tf-range data stretches a TF over: auto (min..max of all "
+                       "steps), LO:HI, or P%:Q% (percentiles of the non-background values: not NaN/Inf, not the "
+                       "series' minimum)")
         ->capture_default_str();
+    render->add_option("--tf-range", o.tf_range,
+                       "Values the TF is mapped onto: auto (its own positions where they are data values, as in a "
+                       "ParaView export or the CT presets' HU; else data), data (--range), preset, or LO:HI")
+        ->capture_default_str();
+    render->add_option("--rescale-intercept", o.rescale_intercept,
+                       "HU = stored value + this, for the HU presets (default: the sidecar's rescale_intercept or "
+                       "value_mapping; -1024 for CT stored as HU + 1024)")
+        ->check(finite_number());
     render->add_option("--size", o.size, "Image size WxH")->capture_default_str();
     render->add_option("--camera", o.camera_file, "Camera file: tvray's JSON (look-at or orbit form) or a ParaView .pvcc");
     render->add_option("--azimuth", o.azimuth, "Orbit azimuth in degrees")->capture_default_str()->check(finite_number());

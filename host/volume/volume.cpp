@@ -5,6 +5,7 @@
 // in volume_format.hpp. Every user-facing failure is a one-line tvray::Error
 // that names the file and the problem.
 #include "tvray/volume/volume.hpp"
+#include "tvray/volume/sidecar_hints.hpp"
 
 #include <zlib.h>
 
@@ -19,6 +20,7 @@
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <utility>
 #include <nlohmann/json.hpp>
 
 #include "host/volume/format.hpp"
@@ -181,6 +183,30 @@ bool has_suffix(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && lower(s.substr(s.size() - suffix.size())) == suffix;
 }
 
+// Formats users bring that tvray does not read yet, by name (a raw file's
+// own extension is anything else): so they are not mistaken for raw data
+// with unknown dims.
+const char* unsupported_format(const std::string& path) {
+  static const std::pair<const char*, const char*> known[] = {
+      {".mhd", "MetaImage (.mhd)"},        {".mha", "MetaImage (.mha)"},      {".tif", "TIFF (.tif)"},
+      {".tiff", "TIFF (.tiff)"},           {".vti", "VTK image data (.vti)"}, {".vtk", "legacy VTK (.vtk)"},
+      {".h5", "HDF5 (.h5)"},               {".hdf5", "HDF5 (.hdf5)"},         {".hdf", "HDF (.hdf)"},
+      {".nc", "NetCDF (.nc)"},             {".dcm", "DICOM (.dcm)"},          {".vdb", "OpenVDB (.vdb)"},
+      {".nvdb", "NanoVDB (.nvdb)"},        {".zarr", "Zarr (.zarr)"},         {".mrc", "MRC (.mrc)"},
+      {".png", "a PNG image"},             {".jpg", "a JPEG image"},          {".exr", "an OpenEXR image"},
+      {".mnc", "MINC (.mnc)"},             {".mgz", "FreeSurfer MGH (.mgz)"}, {".mgh", "FreeSurfer MGH (.mgh)"},
+      {".series", "a ParaView .series file"}};
+  const std::string ext = lower(fs::path(path).extension().string());
+  for (const auto& [e, name] : known)
+    if (ext == e) return name;
+  // DICOM files often have no extension: "DICM" at byte 128.
+  FilePtr f = open_read(path);
+  char magic[132] = {};
+  if (std::fread(magic, 1, sizeof magic, f.get()) == sizeof magic && std::memcmp(magic + 128, "DICM", 4) == 0)
+    return "DICOM";
+  return nullptr;
+}
+
 FileLayout describe_file(const std::string& path, const SeriesSpec& spec) {
   file_size_of(path);  // missing or not a file: one clear message first
   std::string ext = lower(fs::path(path).extension().string());
@@ -200,6 +226,8 @@ FileLayout describe_file(const std::string& path, const SeriesSpec& spec) {
     if (std::fread(magic, 1, 8, f.get()) == 8 && std::memcmp(magic, "NRRD000", 7) == 0) return describe_nrrd(path, spec);
   }
   if (looks_like_nifti(path)) return describe_nifti(path, spec);
+  if (const char* format = unsupported_format(path))
+    fail(path + ": " + format + " is not supported yet (tvray reads raw with a sidecar or --dims, NRRD and NIfTI-1)");
   return describe_raw(path, spec, "");
 }
 
@@ -567,15 +595,6 @@ ValueRange VolumeSeries::scan_range(const ReadOptions& options) const {
   return acc.result();
 }
 
-std::string suggested_transfer_function(const VolumeSeries& series) {
-  if (series.step_count() == 0) return "";
-  const std::string path = sidecar_path_for(series.step_file(0));
-  if (path == series.step_file(0) || !fs::is_regular_file(path)) return "";
-  std::ifstream in(path);
-  // The sidecar was validated when the series was opened; a hint is optional.
-  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-  if (!j.is_object() || !j.contains("transfer_function") || !j["transfer_function"].is_string()) return "";
-  return j["transfer_function"].get<std::string>();
-}
+std::string suggested_transfer_function(const VolumeSeries& series) { return sidecar_hints(series).transfer_function; }
 
 }  // namespace tvray

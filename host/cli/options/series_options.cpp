@@ -5,6 +5,7 @@
 
 #include "host/cli/options/number_checks.hpp"
 #include "tvray/render/renderer.hpp"
+#include "tvray/volume/sidecar_hints.hpp"
 
 namespace tvray {
 
@@ -52,8 +53,9 @@ ValueRange parse_range(const std::string& text) {
 
 std::string default_tf(const std::string& given, const VolumeSeries& series) {
   if (!given.empty()) return given;
-  const std::string hint = suggested_transfer_function(series);
-  return hint.empty() ? "grayscale" : hint;
+  const SidecarHints hints = sidecar_hints(series);
+  if (!hints.transfer_function.empty()) return hints.transfer_function;
+  return hints.units == "HU" ? "ct-bone" : "grayscale";  // a CT's first picture: its bone
 }
 
 void warn_nonfinite(const VolumeView& v, bool& warned) {
