@@ -16,7 +16,7 @@ __kernel void layout_probe(__global uint* out) {
   out[7] = TVRAY_OFFSET(tvray_render_params, dims);
   out[8] = TVRAY_OFFSET(tvray_render_params, width);
   out[9] = TVRAY_OFFSET(tvray_render_params, max_samples);
-  out[10] = TVRAY_OFFSET(tvray_render_params, pad);
+  out[10] = TVRAY_OFFSET(tvray_render_params, band_group);
   out[11] = TVRAY_OFFSET(tvray_render_params, plane_distance);
   out[12] = TVRAY_OFFSET(tvray_render_params, ambient);
   out[13] = TVRAY_OFFSET(tvray_render_params, specular_power);

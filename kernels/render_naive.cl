@@ -5,6 +5,7 @@
  * mode's per-cell limits (any buffer otherwise). */
 #define TVRAY_REAL float
 #include "tvray_render_params.h"
+#include "tvray_band.h"
 #include "tvray_render_math.h"
 #include "tvray_shade.h"
 #include "tvray_sampler.h"
@@ -13,7 +14,7 @@
 __kernel void render_naive(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY_TF_SPACE const float* restrict tf,
                            __global float4* restrict image, __global uint* restrict samples_per_pixel,
                            __global uint* bound_hits, __global const uchar* restrict stride_limits) {
-  int px = (int)get_global_id(0), py = (int)get_global_id(1);
+  int px = (int)get_global_id(0), py = tvray_band_row(&p); /* a launch is one band of the frame */
   if (px >= p.width || py >= p.height) return;
 
   tvray_shade s = tvray_shade_from_params(&p);

@@ -15,6 +15,7 @@
  * tests/test_adaptive.cpp measures it). */
 #define TVRAY_REAL float
 #include "tvray_render_params.h"
+#include "tvray_band.h"
 #include "tvray_skip_params.h"
 #include "tvray_render_math.h"
 #include "tvray_shade.h"
@@ -128,7 +129,7 @@ __kernel void render_skip(const tvray_render_params p, TVRAY_VOLUME_PARAM, TVRAY
                          __global const uchar* restrict structure, const tvray_skip_params sk,
                          __local tvray_skip_stack_entry* stacks, __global const uchar* restrict cells_occ,
                          __global const uchar* restrict stride_limits, __global const uchar* restrict sample_mask) {
-  const int px = (int)get_global_id(0), py = (int)get_global_id(1);
+  const int px = (int)get_global_id(0), py = tvray_band_row(&p); /* a launch is one band of the frame */
   const int lid = (int)(get_local_id(1) * get_local_size(0) + get_local_id(0));
   if (px >= p.width || py >= p.height) return;
 

@@ -34,7 +34,8 @@ typedef struct tvray_render_params {
   float diffuse;           /*  4B (172) only by programs built with -DTVRAY_LIGHTING */
   float specular;          /*  4B (176) */
   float specular_power;    /*  4B (180) */
-  tvray_i32 pad[2];        /*  8B (184) to 192 bytes */
+  tvray_i32 band_group;    /*  4B (184) row bands: the launch's first work-group row in band order (tvray_band.h) */
+  tvray_i32 band_scatter;  /*  4B (188) row bands: band order -> the frame's work-group rows (tvray_band.h) */
 } tvray_render_params;     /* 192B */
 
 #endif /* TVRAY_RENDER_PARAMS_H */

@@ -90,7 +90,7 @@ TEST_CASE("shared structs have the same layout on host and device", "[layout]") 
   CHECK(got[7] == offsetof(tvray_render_params, dims));
   CHECK(got[8] == offsetof(tvray_render_params, width));
   CHECK(got[9] == offsetof(tvray_render_params, max_samples));
-  CHECK(got[10] == offsetof(tvray_render_params, pad));
+  CHECK(got[10] == offsetof(tvray_render_params, band_group));
   CHECK(got[11] == offsetof(tvray_render_params, plane_distance));
   CHECK(got[12] == offsetof(tvray_render_params, ambient));
   CHECK(got[13] == offsetof(tvray_render_params, specular_power));

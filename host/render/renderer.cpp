@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "host/base/kernel_math.hpp"
+#include "host/render/frame_bands.hpp"
 #include "host/render/frame_readback.hpp"
 #include "host/render/render_setup.hpp"
 #include "kernels/tvray_layout.h"
@@ -122,6 +123,7 @@ struct Renderer::Impl {
   Dims stride_cells{0, 0, 0};
   int stride_cell_size = 0;
   std::string fallback;  // why the last upload took the buffer sampler instead of the image one
+  std::function<bool()> stop;  // asked between a frame's bands (set_stop_check)
 
   Impl(ClContext& c, SamplerKind s, VolumeLayout l) : cl(c), requested(s), layout_requested(l) {}
 
@@ -451,6 +453,8 @@ std::vector<uint8_t> Renderer::sample_mask(const RenderSettings& settings) {
   return mask;
 }
 
+void Renderer::set_stop_check(std::function<bool()> stop) { impl_->stop = std::move(stop); }
+
 void Renderer::set_transfer_function(const TransferFunction& tf) {
   Impl& m = *impl_;
   if (tf.table.empty()) throw Error("transfer function '" + tf.name + "' has an empty table");
@@ -532,6 +536,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   p.diffuse = float(m.material.diffuse);
   p.specular = float(m.material.specular);
   p.specular_power = float(m.material.specular_power);
+  p.band_scatter = 1;  // one band: the launch's own rows (kernels/tvray_band.h)
 
   const size_t pixels = size_t(settings.width) * settings.height;
   cl_int err = CL_SUCCESS;
@@ -610,10 +615,28 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   set_kernel_arg(k, arg++, m.stride_limits, "stride limits");
   // Read only with -DTVRAY_SAMPLE_MASK; any valid buffer otherwise.
   if (skipping) set_kernel_arg(k, arg++, masked ? m.sample_mask : m.stride_limits, "sample mask");
-  const cl::NDRange global((settings.width + lx - 1) / lx * lx, (settings.height + ly - 1) / ly * ly);
-  cl::Event ev;
-  err = m.cl.queue().enqueueNDRangeKernel(k, cl::NullRange, global, cl::NDRange(lx, ly), nullptr, &ev);
-  cl_check(err, "clEnqueueNDRangeKernel", kernel_name);
+  // The frame in row bands, one launch each (host/render/frame_bands.hpp):
+  // the stop check is asked between them. The last (on GPUs mostly the
+  // only) band is waited for by the read-backs, as a frame of one launch.
+  const size_t global_w = (settings.width + lx - 1) / lx * lx, group_rows = (settings.height + ly - 1) / ly;
+  FrameBands bands(global_w, group_rows, ly, m.cl.is_cpu(), m.cl.developer().band_pixels);
+  std::vector<cl::Event> band_events;
+  for (;;) {
+    if (!bands.last() || bands.first_group() > 0) {  // a frame of one band keeps its parameters' 0 and 1
+      p.band_group = int(bands.first_group());
+      p.band_scatter = bands.scatter();
+      cl_check(k.setArg(0, sizeof p, &p), "clSetKernelArg", "render params");
+    }
+    cl::Event ev;
+    err = m.cl.queue().enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global_w, bands.groups() * ly),
+                                            cl::NDRange(lx, ly), nullptr, &ev);
+    cl_check(err, "clEnqueueNDRangeKernel", kernel_name);
+    band_events.push_back(ev);
+    if (bands.last()) break;
+    cl_check(ev.wait(), "clWaitForEvents", kernel_name);
+    bands.advance(ClContext::event_ms(ev));  // the device's time: a first launch's build does not count
+    if (m.stop && m.stop()) throw RenderStopped();
+  }
 
   Image img;
   img.width = settings.width;
@@ -643,10 +666,12 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   const cl_uint* samples = static_cast<const cl_uint*>(m.host_samples.data());
   const cl_uint* counts = static_cast<const cl_uint*>(m.host_counts.data());
   const size_t count_values = skipping ? pixels * 4 : 0;
-  const double ms = ClContext::event_ms(ev);
+  double ms = 0;
+  for (const cl::Event& ev : band_events) ms += ClContext::event_ms(ev);
   m.cl.record(kernel_name, ms);
   if (stats) {
     stats->render_ms = ms;
+    stats->bands = int(band_events.size());
     stats->readback_ms = readback_ms;
     stats->group_w = int(lx);
     stats->group_h = int(ly);

@@ -51,6 +51,9 @@ struct DeveloperOptions {
   // device class's default (host/render/renderer.cpp).
   int sample_batch_naive = 0, sample_batch_skipping = 0;
   int group_w = 0, group_h = 0;  // the render kernels' work-group shape; 0: the default
+  // Pixels per render launch of a frame in row bands; 0: the band rule of
+  // host/render/frame_bands.hpp (one launch on GPUs up to 4096^2).
+  uint64_t band_pixels = 0;
   // kd-tree summed build: construct_depth_group for depths with at most this
   // many live nodes; -1: the default (KdTree).
   long kd_group_nodes = -1;

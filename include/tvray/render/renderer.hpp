@@ -1,6 +1,8 @@
 #pragma once
 // The device renderer: uploads one time step, renders images of it.
 #include <cstdint>
+#include <exception>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -40,6 +42,8 @@ struct FrameStats {
   // The skipping kernels' sample mask, classified for this step before this
   // frame on CPUs (0: kept from the last, or not used).
   double sample_mask_ms = 0;
+  // Launches the frame took: its row bands (host/render/frame_bands.hpp).
+  int bands = 0;
   // Per pixel, row 0 at the top, filled if keep_pixel_counts is set before render().
   bool keep_pixel_counts = false;
   std::vector<uint32_t> pixel_samples, pixel_visited, pixel_empty_boxes, pixel_filled_boxes;
@@ -48,6 +52,13 @@ struct FrameStats {
 };
 
 struct SkipView;  // tvray/skip/skipping.hpp
+
+// Thrown by Renderer::render when its stop check said so between two bands
+// of a frame: the frame is dropped, nothing of it comes back.
+class RenderStopped : public std::exception {
+ public:
+  const char* what() const noexcept override { return "the frame was stopped between two of its bands"; }
+};
 
 class Renderer {
  public:
@@ -73,6 +84,11 @@ class Renderer {
   // Bounded adaptive sampling's per-cell stride limits (tvray::cell_stride_limits)
   // over cells of `cell_size` voxels of the uploaded volume; kept until replaced.
   void set_stride_limits(const std::vector<uint8_t>& limits, const Dims& cells, int cell_size);
+  // Asked between the launches of a frame rendered in row bands (one too
+  // large for one band, host/render/frame_bands.hpp): true drops the frame,
+  // render() throws RenderStopped. A frame of one band always finishes.
+  // Empty (the default): never stops.
+  void set_stop_check(std::function<bool()> stop);
   // With `skip` (a structure of EmptySpaceSkipping over the same step), only
   // the intervals its traversal reports as non-empty are sampled; the image
   // is bitwise the naive one.
