@@ -482,6 +482,7 @@ StepPipeline::StepPipeline(ClContext& cl, const VolumeSeries& series, std::vecto
                            const TransferFunction& tf, const RenderSettings& settings, const PipelineOptions& options)
     : impl_(std::make_unique<Impl>(cl, series, std::move(steps), tf, settings, options)) {
   impl_->renderer.set_transfer_function(tf);
+  impl_->renderer.set_stop_check(options.stop_requested);  // also between a large frame's bands
 }
 
 StepPipeline::~StepPipeline() = default;
@@ -506,7 +507,13 @@ Image StepPipeline::render(const Camera& camera, const RenderSettings& settings,
   if (!m.current) throw Error("StepPipeline::render: no current step (call next() first)");
   FrameStats local;
   FrameStats& st = stats ? *stats : local;
-  Image img = m.renderer.render(camera, settings, &st, m.has_view ? &m.view : nullptr, display_background);
+  Image img;
+  try {
+    img = m.renderer.render(camera, settings, &st, m.has_view ? &m.view : nullptr, display_background);
+  } catch (const RenderStopped&) {
+    m.stopped = true;  // the frame is dropped; the caller ends the series
+    throw;
+  }
   if (m.has_view) m.skipping->record_render(m.structure, st.render_ms);
   m.times.render_ms += st.render_ms;
   m.times.readback_ms += st.readback_ms;

@@ -66,8 +66,10 @@ struct PipelineOptions {
   ReadOptions read;
   // Asked before each step starts: true ends the series there, after the
   // step before has been finished (next() returns false, stopped() says
-  // why). The CLI answers it from its SIGINT flag; the core installs no
-  // signal handler.
+  // why). Also asked between the row bands of a frame too large for one
+  // launch (Renderer::set_stop_check): true there drops that frame, render()
+  // throws RenderStopped and stopped() says so. The CLI answers it from its
+  // SIGINT flag; the core installs no signal handler.
   std::function<bool()> stop_requested;
 };
 
@@ -86,7 +88,8 @@ class StepPipeline {
   // step before it has been processed. Also false once
   // PipelineOptions::stop_requested says so, with steps left.
   bool next();
-  // Whether next() ended the series early because stop_requested said so.
+  // Whether next() ended the series early, or render() dropped a frame
+  // (RenderStopped), because stop_requested said so.
   bool stopped() const;
   // The current step: its series index and host voxels (borrowed staging
   // memory, valid until next(); a resident step's later visits read nothing,
@@ -95,6 +98,7 @@ class StepPipeline {
   const VolumeView& volume() const;
   // Renders the current step; its render and readback times add to the step's.
   // `display_background`: as Renderer::render (the PNG's bytes, read back as 8 bits).
+  // Throws RenderStopped where stop_requested stopped the frame between its bands.
   Image render(const Camera& camera, const RenderSettings& settings, FrameStats* stats = nullptr,
                const float* display_background = nullptr);
   // Ends the current step's wall clock (call after its outputs are written).
