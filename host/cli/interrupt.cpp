@@ -1,7 +1,9 @@
 // SIGINT and SIGTERM during `tvray render`: the handler only records the
-// signal; the step pipeline asks between frames (PipelineOptions::
-// stop_requested), so the frame in progress is finished and written, and
-// the run ends with status 128 + signal. The core installs no handler.
+// signal; the step pipeline asks between frames and between the row bands
+// of a large frame (PipelineOptions::stop_requested), so a frame of one
+// band is finished and written, a frame stopped between its bands is
+// dropped (nothing of it written), and the run ends with status
+// 128 + signal. The core installs no handler.
 #include <csignal>
 
 #include "host/cli/interrupt.hpp"

@@ -85,7 +85,7 @@ int run_render(RenderOptions& o) {
   if (o.ranks > 1 && !world.distributed()) return run_ranks(o.ranks, without_option(o.args, "--ranks"));
   const bool root = world.rank() == 0;
   if (world.distributed()) separate_kernel_caches(world);
-  catch_interrupts();  // from here a Ctrl-C finishes the frame in progress
+  catch_interrupts();  // from here a Ctrl-C ends the run after the frame or band in progress
   if (o.quality != "default" && o.quality != "auto")
     throw Error("--quality: expected default or auto, got '" + o.quality + "'");
   if (world.distributed() && o.quality == "auto")
@@ -213,6 +213,8 @@ int run_render(RenderOptions& o) {
         world.report_frame();
     }
     writer.finish();  // every frame in place, its record written
+  } catch (const RenderStopped&) {
+    writer.finish();  // the frames before are whole; the stopped one is dropped, nothing of it written
   } catch (const std::exception& e) {
     if (!world.distributed()) throw;
     // One rank's failure ends the whole job: frames already written are whole.

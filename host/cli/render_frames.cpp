@@ -160,6 +160,7 @@ json frame_record(const StepTimes& t, const FrameStats& st, StepPipeline& pipeli
               {"grid_ms", t.grid_ms},
               {"build_ms", t.build_ms},
               {"render_ms", t.render_ms},
+              {"bands", st.bands},
               {"readback_ms", t.readback_ms},
               {"wall_ms", t.wall_ms},
               {"wait_ms", t.wait_ms},

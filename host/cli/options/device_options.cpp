@@ -18,6 +18,11 @@ void DeviceOptions::add(CLI::App* cmd, bool developer_flags) {
       ->group(group);
   cmd->add_option("--work-group", work_group, "Render work-group shape WxH in pixels (default 32x4 CPU, 16x8 GPU)")
       ->group(group);
+  cmd->add_option("--band-pixels", developer.band_pixels,
+                  "Pixels per render launch of a frame in row bands, between which Ctrl-C is honoured (default: "
+                  "16384 first, then about 100 ms a band, CPU; 4096x4096 first, GPU)")
+      ->check(CLI::PositiveNumber)
+      ->group(group);
   cmd->add_option("--kd-group-nodes", developer.kd_group_nodes,
                   "kd-tree summed build: a work-group per node at depths with at most N live nodes (default 4096 "
                   "GPU, 0 CPU)")
