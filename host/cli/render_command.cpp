@@ -29,6 +29,10 @@ namespace fs = std::filesystem;
 namespace tvray {
 namespace {
 
+// 8192x8192: 1 GiB of float pixels and about 80 s a frame on a 2-core PoCL
+// machine (16384x16384 took 325 s); larger sizes are mostly a slip.
+constexpr uint64_t kDefaultMaxPixels = 8192ull * 8192;
+
 struct RenderOptions {
   SeriesOptions series;
   DeviceOptions device;
@@ -43,6 +47,7 @@ struct RenderOptions {
   StreamOptions stream;
   int loop = 1;                   // --loop: passes over the steps
   int ranks = 1;                  // --ranks: start mpirun with this many ranks
+  uint64_t max_pixels = kDefaultMaxPixels;  // --max-pixels: larger frames need --force
   std::vector<std::string> args;  // the command line, for --ranks to pass on
 };
 
@@ -80,7 +85,18 @@ std::string choose_render_quality(ClContext& cl, const VolumeSeries& series, con
   return choice.config.name;
 }
 
+// A frame over the pixel budget is refused before any work, unless --force.
+void check_pixel_budget(const RenderOptions& o) {
+  const auto [w, h] = parse_image_size(o.size, "--size");
+  const uint64_t pixels = uint64_t(w) * uint64_t(h);
+  if (pixels <= o.max_pixels || o.force) return;
+  throw Error("--size " + o.size + ": " + std::to_string(pixels) + " pixels a frame, more than --max-pixels " +
+              std::to_string(o.max_pixels) + "; pass --force to render it anyway (it also redoes existing frames) " +
+              "or raise --max-pixels");
+}
+
 int run_render(RenderOptions& o) {
+  check_pixel_budget(o);
   RankGroup& world = RankGroup::world();
   if (o.ranks > 1 && !world.distributed()) return run_ranks(o.ranks, without_option(o.args, "--ranks"));
   const bool root = world.rank() == 0;
@@ -297,7 +313,12 @@ class RenderCommand : public Command {
         ->capture_default_str()
         ->check(CLI::Range(1.0, 200.0));
     render->add_option("--stats", o.stats, "JSON-lines stats file, '-' for stdout (default OUTDIR/stats.jsonl)");
-    render->add_flag("--force", o.force, "Overwrite existing images (default: keep them, so reruns resume)");
+    render->add_flag("--force", o.force,
+                     "Overwrite existing images (default: keep them, so reruns resume); also renders frames over "
+                     "--max-pixels");
+    render->add_option("--max-pixels", o.max_pixels, "Pixel budget of a frame: a larger --size needs --force")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
     render->add_flag("--no-progress", o.no_progress, "No progress bar on stderr");
     render->add_option("--ranks", o.ranks,
                        "Render over N MPI ranks: starts mpirun -n N with this command (each rank takes a contiguous "
