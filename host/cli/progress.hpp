@@ -14,10 +14,12 @@ class Progress {
   void update(int done, const std::string& what) {
     if (!enabled_) return;
     const double elapsed = seconds();
-    const double eta = done > 0 ? elapsed / done * (total_ - done) : 0.0;
+    // No estimate before the first frame is done: "--", not a made-up 0.0 s.
+    char eta[16] = "  --  ";
+    if (done > 0) std::snprintf(eta, sizeof eta, "%5.1fs", elapsed / done * (total_ - done));
     const int width = 30, filled = total_ > 0 ? width * done / total_ : width;
-    std::fprintf(stderr, "\r[%.*s%*s] %d/%d  %5.1fs  ETA %5.1fs  %-30.30s", filled,
-                 "##############################", width - filled, "", done, total_, elapsed, eta, what.c_str());
+    std::fprintf(stderr, "\r[%.*s%*s] %d/%d  %5.1fs  ETA %s  %-30.30s", filled, "##############################",
+                 width - filled, "", done, total_, elapsed, eta, what.c_str());
     std::fflush(stderr);
   }
   void finish() {
