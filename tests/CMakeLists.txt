@@ -36,7 +36,7 @@ foreach(src IN LISTS TVRAY_TEST_SOURCES)
     target_compile_definitions(${name} PRIVATE TVRAY_TEST_WITH_MPI=1)
   endif()
   if(name STREQUAL "test_cli" OR name STREQUAL "test_batch" OR name STREQUAL "test_device_limits" OR
-     name STREQUAL "test_ranks" OR name STREQUAL "test_stream")
+     name STREQUAL "test_ranks" OR name STREQUAL "test_stream" OR name STREQUAL "test_cancel")
     add_dependencies(${name} tvray)
   endif()
   if(name STREQUAL "test_fuzz_regressions")
