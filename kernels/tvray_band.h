@@ -11,6 +11,8 @@
 #include "tvray_render_params.h"
 
 TVRAY_INLINE int tvray_band_row(const TVRAY_PRIVATE tvray_render_params* p) {
+  /* Frame order (one band; the same rows as below with band_scatter 1) without the division. */
+  if (p->band_scatter == 1) return (int)get_global_id(1) + p->band_group * (int)get_local_size(1);
   const uint h = (uint)get_local_size(1);
   const uint groups = ((uint)p->height + h - 1) / h;
   const uint g = ((uint)p->band_group + (uint)get_group_id(1)) * (uint)p->band_scatter % groups;
