@@ -8,13 +8,16 @@
 #include <catch2/catch.hpp>
 
 #include <chrono>
+#include <cmath>
 #include <cstring>
+#include <numeric>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <thread>
 
 #include "cli_test_util.hpp"
 #include "device_test_util.hpp"
+#include "host/render/frame_bands.hpp"
 #include "tvray/pipeline.hpp"
 #include "tvray/render/renderer.hpp"
 #include "tvray/tools/generate.hpp"
@@ -78,6 +81,46 @@ bool same_floats(const std::vector<float>& a, const std::vector<float>& b) {
 }
 
 }  // namespace
+
+TEST_CASE("Bands cover every work-group row once, in a scattered order, sized by the rule", "[cancel][bands]") {
+  for (size_t groups = 1; groups <= 3000; ++groups) {
+    const int s = band_scatter(groups);
+    INFO("groups " << groups << ", scatter " << s);
+    REQUIRE(s >= 1);
+    REQUIRE(std::gcd(size_t(s), groups) == 1);  // g * s mod groups is a permutation
+    if (groups >= 20) CHECK(std::abs(double(s) / double(groups) - 0.618) < 0.1);  // far apart
+  }
+  CHECK(band_scatter(70000) == 1);  // its products would overflow the kernel's 32 bits
+  // GPUs: a 4096^2 frame (16x8 work-groups) is one launch in frame order.
+  const FrameBands gpu(4096, 4096 / 8, 8, false, 0);
+  CHECK(gpu.last());
+  CHECK(gpu.groups() == 512);
+  CHECK(gpu.scatter() == 1);
+  // CPUs: 16384 pixels first, at most 4x the band before, the rows of the frame once.
+  FrameBands cpu(3072, 768, 4, true, 0);
+  CHECK(cpu.groups() == 1);  // 12288 pixels: one work-group row
+  CHECK(cpu.scatter() > 1);
+  size_t covered = 0, before = 0;
+  int launches = 0;
+  while (true) {
+    CHECK(cpu.first_group() == covered);
+    if (before > 0) CHECK(cpu.groups() <= 4 * before);
+    covered += cpu.groups();
+    before = cpu.groups();
+    ++launches;
+    if (cpu.last()) break;
+    cpu.advance(launches == 3 ? 400.0 : 10.0);  // a slow band shrinks the next one
+    if (launches == 3) CHECK(cpu.groups() == std::max<size_t>(before / 4, 1));
+  }
+  CHECK(covered == 768);
+  // Forced: the same size every band.
+  FrameBands forced(64, 10, 4, true, 256);
+  for (int i = 0; i < 9; ++i) {
+    CHECK(forced.groups() == 1);
+    forced.advance(1000);
+  }
+  CHECK(forced.last());
+}
 
 TEST_CASE("A frame in row bands is bitwise the frame of one launch, with the same counters", "[cancel][bands]") {
   const VolumeSeries series = generated_series("blobs", Dims{24, 20, 28});
