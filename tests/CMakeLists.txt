@@ -37,7 +37,7 @@ foreach(src IN LISTS TVRAY_TEST_SOURCES)
   endif()
   if(name STREQUAL "test_cli" OR name STREQUAL "test_batch" OR name STREQUAL "test_device_limits" OR
      name STREQUAL "test_ranks" OR name STREQUAL "test_stream" OR name STREQUAL "test_pictures" OR
-     name STREQUAL "test_histogram")
+     name STREQUAL "test_histogram" OR name STREQUAL "test_cancel")
     add_dependencies(${name} tvray)
   endif()
   if(name STREQUAL "test_fuzz_regressions")
