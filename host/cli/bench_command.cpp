@@ -5,7 +5,11 @@
 #include <nlohmann/json.hpp>
 
 #include "host/cli/bench/bench_runs.hpp"
+#include <cstdio>
+
 #include "host/cli/command.hpp"
+#include "host/cli/input_warnings.hpp"
+#include "host/cli/options/tf_range.hpp"
 #include "host/cli/json_output.hpp"
 #include "host/cli/options/option_values.hpp"
 #include "host/cli/options/range_option.hpp"
@@ -22,6 +26,7 @@ struct BenchOptions {
   SeriesOptions series;
   SkipBenchOptions skip;
   std::string tf, range = "auto", sizes = "512x512", samplers = "buffer,image", json_path;
+  TfRangeOptions tf_range;
   std::string layouts = "linear,bricked,padded";
   std::string ranks;  // --ranks 1,2,4: the series over MPI ranks (run_ranks_bench)
   int repeat = 5, orbit = 4;
@@ -40,13 +45,21 @@ json run_bench(BenchOptions& o, bool baseline) {
   if (o.repeat < 1 || o.orbit < 1) throw Error("bench: --repeat and --orbit must be >= 1");
   VolumeSeries series = VolumeSeries::open(o.series.spec());
   Volume vol = series.load(0);
-  const TransferFunction tf = TransferFunction::load(default_tf(o.tf, series));
+  const std::string tf_source = default_tf(o.tf, series);
+  const TransferFunction tf = TransferFunction::load(tf_source);
+  print_input_warnings(sidecar_hints(series), tf);
   RenderSettings base = o.settings;
   // auto: the first step's min-max, the data the bench renders.
   const RangeRequest range = parse_range_request(o.range);
-  base.range = range.kind == RangeRequest::Kind::Auto
+  const TfMapping mapping = o.tf_range.map(
+      tf, tf_source, series,
+      [&] {
+        return range.kind == RangeRequest::Kind::Auto
                    ? vol.finite_range()
                    : resolve_range(range, series, [&] { return o.skip.device.context(); });
+      },
+      o.range);
+  base.range = mapping.range;
   if (o.playback) {
     PlaybackOptions p;
     p.device = &o.skip.device;
@@ -99,6 +112,7 @@ void add_bench_options(CLI::App* cmd, BenchOptions& o, bool input_required) {
                   "Value range: auto (the first step's min-max), LO:HI, or P%:Q% (percentiles of the "
                   "non-background values of all steps)")
       ->capture_default_str();
+  o.tf_range.add(cmd);
   cmd->add_option("--sizes", o.sizes, "Image sizes, comma separated")->capture_default_str();
   cmd->add_option("--samplers", o.samplers, "Samplers, comma separated (image skipped without image support)")
       ->capture_default_str();

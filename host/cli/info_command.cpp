@@ -6,6 +6,8 @@
 #include <nlohmann/json.hpp>
 
 #include "host/cli/command.hpp"
+#include "host/cli/input_warnings.hpp"
+#include "host/cli/options/tf_range.hpp"
 #include "host/cli/options/device_options.hpp"
 #include "host/cli/options/series_options.hpp"
 #include "tvray/pipeline.hpp"
@@ -77,14 +79,19 @@ class InfoCommand : public Command {
     app_->add_option("--cell-size", cell_size_, "Emptiness cell size in voxels")->capture_default_str()
         ->check(CLI::Range(1, 256));
     app_->add_flag("--json", as_json_, "Print one JSON object");
+    tf_range_.add(app_);
     device_.add(app_, false);
     app_->footer("Example:\n  tvray info data/generated/blobs_96x96x96x8_uint8.raw --tf blobs");
   }
 
   int run() override {
     VolumeSeries series = VolumeSeries::open(series_.spec());
-    const TransferFunction tf = TransferFunction::load(default_tf(tf_, series));
+    const std::string tf_source = default_tf(tf_, series);
+    const TransferFunction tf = TransferFunction::load(tf_source);
+    print_input_warnings(sidecar_hints(series), tf);
     const ValueRange range = series.scan_range();
+    // The empty cells are those under the TF as render maps it.
+    const TfMapping tf_mapped = tf_range_.map(tf, tf_source, series, [&] { return range; }, "auto");
     json steps = json::array();
     std::vector<uint8_t> previous;
     // The renderer's device emptiness grid (thesis 4.1), through the step
@@ -92,7 +99,7 @@ class InfoCommand : public Command {
     // (the buffer sampler's exact classification).
     ClContext cl = device_.context();
     RenderSettings mapping;
-    mapping.range = range;
+    mapping.range = tf_mapped.range;
     PipelineOptions po;
     po.grid = true;
     po.cell_size = cell_size_;
@@ -159,6 +166,7 @@ class InfoCommand : public Command {
  private:
   SeriesOptions series_;
   DeviceOptions device_;
+  TfRangeOptions tf_range_;
   std::string tf_;
   int cell_size_ = 8;
   bool as_json_ = false;

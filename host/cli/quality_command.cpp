@@ -7,6 +7,8 @@
 
 #include "host/cli/bench/bench_runs.hpp"
 #include "host/cli/command.hpp"
+#include "host/cli/input_warnings.hpp"
+#include "host/cli/options/tf_range.hpp"
 #include "host/cli/options/device_options.hpp"
 #include "host/cli/json_output.hpp"
 #include "host/cli/options/option_values.hpp"
@@ -131,6 +133,7 @@ class QualityCommand : public Command {
                         "Value range the TF spans: auto (min-max of all steps), LO:HI, or P%:Q% (percentiles "
                         "of the non-background values)")
         ->capture_default_str();
+    tf_range_.add(quality);
     add_sampling_options(quality, settings_);
     add_transfer_options(quality, settings_);
     quality_.add(quality);
@@ -146,9 +149,15 @@ class QualityCommand : public Command {
 
   int run() override {
     VolumeSeries series = VolumeSeries::open(series_.spec());
-    const TransferFunction tf = TransferFunction::load(default_tf(tf_, series));
+    const std::string tf_source = default_tf(tf_, series);
+    const TransferFunction tf = TransferFunction::load(tf_source);
+    print_input_warnings(sidecar_hints(series), tf);
     RenderSettings base = settings_;
-    base.range = resolve_range(parse_range_request(range_), series, [&] { return quality_.device.context(); });
+    const TfMapping mapping = tf_range_.map(
+        tf, tf_source, series,
+        [&] { return resolve_range(parse_range_request(range_), series, [&] { return quality_.device.context(); }); },
+        range_);
+    base.range = mapping.range;
     quality_.input = series_.input;
     const json doc = run_quality(quality_, series, tf, base, fit_distance(series, 30.0));
     if (!quality_.json_path.empty()) write_json_atomically(doc, quality_.json_path);
@@ -158,6 +167,7 @@ class QualityCommand : public Command {
  private:
   SeriesOptions series_;
   QualityOptions quality_;
+  TfRangeOptions tf_range_;
   std::string tf_, range_ = "auto";
   RenderSettings settings_;
 };

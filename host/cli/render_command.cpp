@@ -42,8 +42,8 @@ constexpr uint64_t kDefaultMaxPixels = 8192ull * 8192;
 struct RenderOptions {
   SeriesOptions series;
   DeviceOptions device;
-  std::string sampler = "auto", layout = "auto", range = "auto", tf_range = "auto", tf, size = "512x512";
-  std::optional<double> rescale_intercept;  // --rescale-intercept: HU = stored + this
+  std::string sampler = "auto", layout = "auto", range = "auto", tf, size = "512x512";
+  TfRangeOptions tf_range;
   std::string camera_file, eye, target, up, out, stats, background = "0,0,0";
   double azimuth = 30, elevation = 20, distance = 0, fov = 30, orbit_step = 0;
   bool ortho = false, force = false, no_progress = false;
@@ -164,10 +164,9 @@ int run_render(RenderOptions& o) {
     if (const int stale = remove_stale_temporaries(out_folder))
       std::fprintf(stderr, "tvray: removed %d temporary file(s) of an interrupted run from %s\n", stale,
                    out_folder.c_str());
-  const TfMapping mapping = tf_mapping(o.tf_range, tf, tf_source, value_units(hints, o.rescale_intercept),
-                                      [&] { return render_range(o.range, series, world, o.device); }, o.range);
+  const TfMapping mapping =
+      o.tf_range.map(tf, tf_source, series, [&] { return render_range(o.range, series, world, o.device); }, o.range);
   o.settings.range = mapping.range;
-  if (root) std::fprintf(stderr, "tvray: note: %s\n", mapping.note.c_str());
 
   // Rank 0 writes the stats file; with several ranks each writes a part of
   // its own, which rank 0 merges in step order at the end.
@@ -215,6 +214,8 @@ int run_render(RenderOptions& o) {
   StepPipeline pipeline(cl, series, todo, tf, o.settings, po);
   if (o.skip.view == "boxes" && pipeline.structure().structure == Structure::Naive)
     throw Error("--view boxes needs a skipping structure (--structure auto chose naive)");
+  // Once the device is up: a run that fails before says its one line only.
+  if (root) std::fprintf(stderr, "tvray: note: %s\n", mapping.note.c_str());
   if (root && !pipeline.residency_note().empty()) std::fprintf(stderr, "tvray: note: %s\n", pipeline.residency_note().c_str());
 
   // Frames are encoded and written beside the next steps' work; each
@@ -334,14 +335,7 @@ class RenderCommand : public Command {
                        "steps), LO:HI, or P%:Q% (percentiles of the non-background values: not NaN/Inf, not the "
                        "series' minimum)")
         ->capture_default_str();
-    render->add_option("--tf-range", o.tf_range,
-                       "Values the TF is mapped onto: auto (its own positions where they are data values, as in a "
-                       "ParaView export or the CT presets' HU; else data), data (--range), preset, or LO:HI")
-        ->capture_default_str();
-    render->add_option("--rescale-intercept", o.rescale_intercept,
-                       "HU = stored value + this, for the HU presets (default: the sidecar's rescale_intercept or "
-                       "value_mapping; -1024 for CT stored as HU + 1024)")
-        ->check(finite_number());
+    o.tf_range.add(render);
     render->add_option("--size", o.size, "Image size WxH")->capture_default_str();
     render->add_option("--camera", o.camera_file, "Camera file: tvray's JSON (look-at or orbit form) or a ParaView .pvcc");
     render->add_option("--azimuth", o.azimuth, "Orbit azimuth in degrees")->capture_default_str()->check(finite_number());

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "host/cli/options/number_checks.hpp"
 #include "tvray/base/error.hpp"
 
 namespace tvray {
@@ -49,7 +50,9 @@ TfMapping tf_mapping(const std::string& option, const TransferFunction& tf, cons
   const bool preset_span = tf.positions && tf.units.empty() &&
                            ((tf.positions->lo == 0 && tf.positions->hi == 1) ||
                             (tf.positions->lo == -1 && tf.positions->hi == 1));
-  if (option == "data" || (option == "auto" && (!tf.positions || preset_span))) {
+  // An explicit --range is what the TF spans, as it always was.
+  const bool range_given = data_range_option != "auto";
+  if (option == "data" || (option == "auto" && (!tf.positions || preset_span || range_given))) {
     m.range = data_range();
     m.note = tf_name + (!tf.positions ? " (normalised)" : preset_span ? " (a preset's span, " + span(*tf.positions) + ")" : "") +
              " stretched over the data range " + span(m.range) + " (--range " + data_range_option + ")";
@@ -87,6 +90,24 @@ TfMapping tf_mapping(const std::string& option, const TransferFunction& tf, cons
     throw Error("--tf-range: expected auto, data, preset or LO:HI with LO < HI, got '" + option + "'");
   m.note = tf_name + " mapped onto " + span(m.range) + " (--tf-range)";
   return m;
+}
+
+void TfRangeOptions::add(CLI::App* cmd) {
+  cmd->add_option("--tf-range", tf_range,
+                  "Values the TF is mapped onto: auto (without --range: its own positions where they are data "
+                  "values, as in a ParaView export or the CT presets' HU; else --range), data (--range), preset, or "
+                  "LO:HI")
+      ->capture_default_str();
+  cmd->add_option("--rescale-intercept", rescale_intercept,
+                  "HU = stored value + this, for the HU presets (default: the sidecar's rescale_intercept or "
+                  "value_mapping; -1024 for CT stored as HU + 1024)")
+      ->check(finite_number());
+}
+
+TfMapping TfRangeOptions::map(const TransferFunction& tf, const std::string& tf_source, const VolumeSeries& series,
+                              const std::function<ValueRange()>& data_range, const std::string& range_option) const {
+  return tf_mapping(tf_range, tf, tf_source, value_units(sidecar_hints(series), rescale_intercept), data_range,
+                    range_option);
 }
 
 }  // namespace tvray

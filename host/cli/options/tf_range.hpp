@@ -1,6 +1,8 @@
 #pragma once
 // Which data values a transfer function is mapped onto (--tf-range), and the
 // one note that tells the user.
+#include <CLI/CLI.hpp>
+
 #include <functional>
 #include <optional>
 #include <string>
@@ -34,5 +36,16 @@ struct TfMapping {
 TfMapping tf_mapping(const std::string& option, const TransferFunction& tf, const std::string& tf_source,
                      const ValueUnits& units, const std::function<ValueRange()>& data_range,
                      const std::string& data_range_option);
+
+// --tf-range and --rescale-intercept, the same on render, bench, quality and info.
+struct TfRangeOptions {
+  std::string tf_range = "auto";
+  std::optional<double> rescale_intercept;
+  void add(CLI::App* cmd);
+  // The mapping for `tf` (named `tf_source`) on `series`; `data_range` gives
+  // --range's values (given as `range_option`), asked only where they are used.
+  TfMapping map(const TransferFunction& tf, const std::string& tf_source, const VolumeSeries& series,
+                const std::function<ValueRange()>& data_range, const std::string& range_option) const;
+};
 
 }  // namespace tvray
