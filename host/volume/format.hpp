@@ -133,6 +133,36 @@ struct RangeAcc {
   }
 };
 
+// ---- orientation (orientation.cpp) ---------------------------------------------------
+
+// A file's own orientation, as its header gives it: file axis i runs along
+// world axis world_axis[i] (RAS+ for anatomical worlds), toward minus where
+// negative[i].
+struct HeaderOrientation {
+  std::array<int, 3> world_axis{0, 1, 2};
+  std::array<bool, 3> negative{false, false, false};
+  bool from_header = false;
+  bool anatomical = false;
+  std::string note;  // the oblique note, see Orientation::note
+};
+// A 3x3 direction matrix, m[world][file axis]: its columns are the voxel axes.
+using DirectionMatrix = std::array<std::array<double, 3>, 3>;
+// The nearest signed axis permutation: the one whose columns' components
+// along their axes sum largest (each column's largest |component| wherever
+// that is a permutation). Oblique beyond a small tolerance sets the note; a
+// zero, non-finite or dependent column is an error naming `file` and `what`
+// (e.g. "NIfTI sform").
+HeaderOrientation nearest_axes(const DirectionMatrix& m, bool anatomical, const std::string& file, const std::string& what);
+// The header's orientation, then `flip` over the array axes.
+Orientation orient(const HeaderOrientation& header, const std::array<bool, 3>& flip);
+// Dims and spacing of file axes as the array axes deliver them.
+Dims oriented_dims(const Dims& file_dims, const Orientation& o);
+std::array<double, 3> oriented_spacing(const std::array<double, 3>& file_spacing, const Orientation& o);
+// Copies one step from file order (`src`, `file_dims`) into array order
+// (`dst`), by `threads` threads over the slices of `dst`.
+void reorient(const uint8_t* src, uint8_t* dst, const Dims& file_dims, const Orientation& o, size_t voxel_bytes,
+              int threads);
+
 // ---- file descriptions --------------------------------------------------------------
 
 // Where one file's voxels are and what they are; a series is built from these.
@@ -149,6 +179,7 @@ struct FileLayout {
   // Set when the file's voxels are not `type` (NIfTI with scl_slope/scl_inter:
   // stored as this, delivered as float32); steps are this far apart.
   std::optional<VoxelType> stored;
+  HeaderOrientation orientation;  // dims and spacing above are in file axes
 };
 
 // Each format's reader, chosen by describe_file in volume.cpp.
@@ -176,6 +207,7 @@ struct Sidecar {
   std::optional<uint64_t> bytes;
   bool big_endian = false;
   std::string file;  // the "file" key: the raw file it describes
+  std::array<bool, 3> flip{false, false, false};  // the "flip" key: axes stored mirrored
 };
 Sidecar read_sidecar(const std::string& path);
 // A .json given as the volume: the raw file is its "file" key, else NAME.raw.

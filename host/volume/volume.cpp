@@ -19,6 +19,7 @@
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <new>
 #include <nlohmann/json.hpp>
 
 #include "host/volume/format.hpp"
@@ -398,11 +399,9 @@ class SeriesBuilder {
         fail(file + ": holds " + std::to_string(L.steps) + " time steps, but each file of a pattern series must hold one");
       if (first_file.empty()) {
         first_file = file;
-        s.dims_ = L.dims;
-        s.type_ = L.type;
-        s.spacing_ = L.spacing;
+        set_shape(s, L, spec);
       } else {
-        check_same(s, L, file, first_file);
+        check_same(s, L, spec, file, first_file);
       }
       s.steps_.push_back(step_of(L, 0, int(i)));
     }
@@ -413,9 +412,7 @@ class SeriesBuilder {
     FileLayout L = describe_file(spec.path, spec);
     VolumeSeries s;
     s.strict_ = spec.strict;
-    s.dims_ = L.dims;
-    s.type_ = L.type;
-    s.spacing_ = L.spacing;
+    set_shape(s, L, spec);
     if (spec.time) {
       const auto& t = *spec.time;
       if (uint64_t(t[1]) >= L.steps)
@@ -426,6 +423,16 @@ class SeriesBuilder {
       for (uint64_t i = 0; i < L.steps; ++i) s.steps_.push_back(step_of(L, i, int(i)));
     }
     return s;
+  }
+
+  // Dims, type, spacing and orientation from the first file; dims and spacing
+  // as the array axes deliver them.
+  static void set_shape(VolumeSeries& s, const FileLayout& L, const SeriesSpec& spec) {
+    s.orientation_ = orient(L.orientation, spec.flip);
+    s.file_dims_ = L.dims;
+    s.dims_ = oriented_dims(L.dims, s.orientation_);
+    s.type_ = L.type;
+    s.spacing_ = oriented_spacing(L.spacing, s.orientation_);
   }
 
   static VolumeSeries::Step step_of(const FileLayout& L, uint64_t index, int time_index) {
@@ -445,14 +452,19 @@ class SeriesBuilder {
     return st;
   }
 
-  static void check_same(const VolumeSeries& s, const FileLayout& L, const std::string& file,
+  static void check_same(const VolumeSeries& s, const FileLayout& L, const SeriesSpec& spec, const std::string& file,
                          const std::string& first_file) {
-    if (L.dims != s.dims_)
-      fail(file + ": dims " + to_string(L.dims) + " differ from " + to_string(s.dims_) + " of " + first_file +
+    if (L.dims != s.file_dims_)
+      fail(file + ": dims " + to_string(L.dims) + " differ from " + to_string(s.file_dims_) + " of " + first_file +
            " (all steps of a series must have the same dims and type)");
     if (L.type != s.type_)
       fail(file + ": type " + voxel_type_name(L.type) + " differs from " + voxel_type_name(s.type_) + " of " +
            first_file + " (all steps of a series must have the same dims and type)");
+    const Orientation o = orient(L.orientation, spec.flip);
+    const Orientation& first = s.orientation_;
+    if (o.file_axis != first.file_axis || o.flipped != first.flipped || o.from_header != first.from_header)
+      fail(file + ": orientation " + o.text() + " differs from " + first.text() + " of " + first_file +
+           " (all steps of a series must have the same orientation)");
   }
 };
 
@@ -490,20 +502,34 @@ StepRead VolumeSeries::read_into(int i, uint8_t* dst, const ReadOptions& options
   VoxelType stored = scaling ? scaling->stored : type_;
   uint64_t stored_bytes = count * voxel_size(stored);
   const bool swap = st.big_endian != kHostBigEndian;
+  // File order lands in `dst` itself; any other orientation in a scratch step
+  // first, reordered into `dst` at the end.
+  const bool reorder = !orientation_.identity();
+  std::unique_ptr<uint8_t[]> scratch;
+  if (reorder) {
+    scratch.reset(new (std::nothrow) uint8_t[size_t(step_bytes())]);
+    if (!scratch)
+      fail(st.file + ": cannot allocate " + std::to_string(step_bytes()) + " bytes to reorder a " +
+           to_string(dims_) + " " + voxel_type_name(type_) + " step");
+  }
+  uint8_t* const into = reorder ? scratch.get() : dst;
   StepRead r;
   r.inflated = st.gzip;
   if (st.gzip) {
     StepReader reader(st, stored_bytes);
-    reader.read(dst, size_t(stored_bytes));
+    reader.read(into, size_t(stored_bytes));
     reader.finish();
-    r.nonfinite_count = fix_voxels(dst, count, stored, swap);
+    r.nonfinite_count = fix_voxels(into, count, stored, swap);
   } else {
-    r.nonfinite_count = read_raw_pieces(st.file, st.offset, dst, stored_bytes, stored, swap, options, &r.threads);
+    r.nonfinite_count = read_raw_pieces(st.file, st.offset, into, stored_bytes, stored, swap, options, &r.threads);
   }
-  if (scaling) r.nonfinite_count = scale_to_float(dst, count, stored, scaling->slope, scaling->inter);
+  if (scaling) r.nonfinite_count = scale_to_float(into, count, stored, scaling->slope, scaling->inter);
   if (strict_ && r.nonfinite_count > 0)
     fail(st.file + ": " + std::to_string(r.nonfinite_count) + " non-finite voxels (NaN or Inf) in time step " +
          std::to_string(st.time_index) + "; strict mode rejects them");
+  if (reorder)
+    reorient(into, dst, file_dims_, orientation_, voxel_size(type_),
+             options.threads > 0 ? options.threads : default_read_threads());
   return r;
 }
 

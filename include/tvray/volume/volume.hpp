@@ -87,13 +87,39 @@ struct StepRead {
 };
 int default_read_threads();
 
+// Which way a series' voxels run as delivered. Array axis a (0 x, 1 y, 2 z) of
+// every step read is the file's axis file_axis[a], mirrored where flipped[a]:
+// a header orientation (NIfTI sform/qform, NRRD space directions) is applied
+// so that x, y, z run along world +x, +y, +z (RAS+: Right, Anterior, Superior;
+// z is up in tvray's world), then the series' flip mirrors array axes.
+struct Orientation {
+  std::array<int, 3> file_axis{0, 1, 2};
+  std::array<bool, 3> flipped{false, false, false};  // the header's mirrors and flip together
+  std::array<bool, 3> flip{false, false, false};     // SeriesSpec::flip alone
+  bool from_header = false;  // the file gave its orientation; else voxels keep file order
+  bool anatomical = false;   // the header's world is anatomical (RAS, LPS, ...): axes named R/A/S
+  // Set when the header's axes are oblique and the nearest axes are used:
+  // "FILE: orientation is oblique (9.3° from the axes); rendered along the nearest axes".
+  std::string note;
+
+  bool identity() const;  // file order: reading costs no reordering
+  // With a header orientation, where the array axes run: "x+R y+A z+S"
+  // (anatomical), "x+R y+A z+I" after a flip of z, "x+X y+Y z+Z" (another
+  // world); without one "file order" or "file order, flipped z".
+  std::string text() const;
+};
+// Parses --flip's "x", "z", "x,z", "x,y,z" (axes once each); errors name `what`.
+std::array<bool, 3> parse_flip(const std::string& text, const std::string& what = "flip");
+
 // How to open a series. Any field left empty comes from the file's header,
 // sidecar or Open SciVis name.
 struct SeriesSpec {
   std::string path;                         // a file, or a printf pattern such as step_%03d.raw
   std::optional<Dims> dims;
   std::optional<VoxelType> type;
-  std::optional<std::array<double, 3>> spacing;
+  std::optional<std::array<double, 3>> spacing;  // with dims: in the file's axis order
+  // Array axes (x, y, z) to mirror after the header's orientation, any format.
+  std::array<bool, 3> flip{false, false, false};
   // FIRST:LAST[:STRIDE]; with a pattern the numbers fill the pattern, with a
   // single multi-step file they index its steps.
   std::optional<std::array<int, 3>> time;
@@ -119,13 +145,17 @@ class VolumeSeries {
   const Dims& dims() const { return dims_; }
   VoxelType type() const { return type_; }
   const std::array<double, 3>& spacing() const { return spacing_; }
+  // How the delivered voxels relate to the file's (dims and spacing above are
+  // the delivered ones); anything but file order reads through a reordering.
+  const Orientation& orientation() const { return orientation_; }
 
   Volume load(int i) const;
   // Bytes of one step as delivered (dims x voxel size).
   uint64_t step_bytes() const { return dims_.count() * voxel_size(type_); }
   // Reads step i straight into `dst` (step_bytes() of caller memory, e.g.
-  // pinned staging): no allocation, no copy beyond the read itself. Same
-  // checks and errors as load(); what load() uses.
+  // pinned staging): in file order no allocation, no copy beyond the read
+  // itself; any other orientation reads into a scratch step and reorders it
+  // into `dst`. Same checks and errors as load(); what load() uses.
   StepRead read_into(int i, uint8_t* dst, const ReadOptions& options = {}) const;
   // Where step i's bytes lie on disk: its file, offset and stored size (a
   // gzip step: the whole compressed file). For read-speed references.
@@ -152,6 +182,8 @@ class VolumeSeries {
   Dims dims_;
   VoxelType type_ = VoxelType::UInt8;
   std::array<double, 3> spacing_{1, 1, 1};
+  Dims file_dims_;  // dims_ before the orientation's permutation
+  Orientation orientation_;
   bool strict_ = false;
   std::vector<Step> steps_;
   friend class SeriesBuilder;
