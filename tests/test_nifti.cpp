@@ -1,6 +1,7 @@
 // NIfTI-1 loading: round trips for 3-D and 4-D, every supported datatype,
 // .nii and .nii.gz, both byte orders, scl_slope/scl_inter, time selection,
-// .hdr/.img pairs, detection by magic, and one test per kind of bad header.
+// .hdr/.img pairs, detection by magic, orientation (sform, qform, qfac, oblique
+// and degenerate matrices), and one test per kind of bad header.
 // The files are written here by a small writer, independent of the loader.
 #include <zlib.h>
 
@@ -10,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -67,6 +69,10 @@ struct Nifti {
   int32_t sizeof_hdr = 348;
   char magic[4] = {'n', '+', '1', '\0'};
   bool big_endian = false;
+  // Orientation: none by default (file order).
+  int16_t qform_code = 0, sform_code = 0;
+  float quatern[3] = {0, 0, 0};  // b, c, d
+  float srow[3][4] = {{0, 0, 0, 0}, {0, 0, 0, 0}, {0, 0, 0, 0}};
 
   // Bad dims (the error tests) write no voxels.
   uint64_t voxels() const { return dim[1] > 0 && dim[2] > 0 && dim[3] > 0 ? uint64_t(dim[1]) * dim[2] * dim[3] : 0; }
@@ -98,6 +104,11 @@ struct Nifti {
     put(h, 108, vox_offset);
     put(h, 112, slope);
     put(h, 116, inter);
+    put(h, 252, qform_code);
+    put(h, 254, sform_code);
+    for (int i = 0; i < 3; ++i) put(h, size_t(256 + 4 * i), quatern[i]);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) put(h, size_t(280 + 16 * r + 4 * c), srow[r][c]);
     std::memcpy(h.data() + 344, magic, 4);
     return h;
   }
@@ -491,4 +502,182 @@ TEST_CASE("NIfTI bad headers give one-line errors naming the file and the proble
     std::memcpy(n.magic, "ni1", 4);
     expect_error(n.write("pair_gz.hdr", true), {"gzip", "pairs"});
   }
+  SECTION("a degenerate orientation matrix") {
+    Nifti n;
+    n.sform_code = 1;
+    n.srow[0][0] = 1;
+    n.srow[1][1] = 1;  // voxel axis 2 has no direction
+    expect_error(n.write("sform_zero_column.nii"), {"NIfTI sform", "voxel axis 2", "zero column"});
+    n.srow[0][2] = 1;  // axes 0 and 2 both along R
+    expect_error(n.write("sform_same_axis.nii"), {"NIfTI sform", "degenerate", "voxel axes 0 and 2"});
+    n.srow[0][2] = 0.5f;
+    n.srow[1][2] = 0.5f;  // axis 2 in the plane of axes 0 and 1
+    expect_error(n.write("sform_coplanar.nii.gz", true), {"NIfTI sform", "degenerate", "one plane"});
+    n.srow[2][2] = std::numeric_limits<float>::quiet_NaN();
+    expect_error(n.write("sform_nan.nii"), {"NIfTI sform", "non-finite"});
+    Nifti q;
+    q.qform_code = 1;
+    q.quatern[0] = std::numeric_limits<float>::infinity();
+    expect_error(q.write("qform_inf.nii"), {"NIfTI qform", "non-finite"});
+  }
 }
+
+namespace {
+
+using FileVoxel = std::function<std::array<uint32_t, 3>(uint32_t, uint32_t, uint32_t)>;
+
+// Every voxel of every step: array voxel (x, y, z) of the loaded series holds
+// file voxel from(x, y, z) (file axes i, j, k); read_into over several threads
+// and small pieces delivers the same bytes.
+void check_oriented(const Nifti& n, const std::string& path, Dims want, std::array<double, 3> spacing,
+                    const FileVoxel& from, const std::string& text) {
+  INFO(path);
+  VolumeSeries s = VolumeSeries::open(spec_of(path));
+  CHECK(s.orientation().text() == text);
+  REQUIRE(s.dims() == want);
+  for (int k = 0; k < 3; ++k) CHECK(s.spacing()[size_t(k)] == Approx(spacing[size_t(k)]));
+  REQUIRE(s.step_count() == int(n.steps()));
+  const uint32_t fx = uint32_t(n.dim[1]), fy = uint32_t(n.dim[2]);
+  for (int step = 0; step < s.step_count(); ++step) {
+    const Volume v = s.load(step);
+    uint64_t mismatches = 0;
+    for (uint32_t z = 0; z < want.z; ++z)
+      for (uint32_t y = 0; y < want.y; ++y)
+        for (uint32_t x = 0; x < want.x; ++x) {
+          const std::array<uint32_t, 3> f = from(x, y, z);
+          const double expected = expected_value(n, (uint64_t(f[2]) * fy + f[1]) * fx + f[0], uint64_t(step));
+          if (v.value(x, y, z) != expected && mismatches++ == 0)
+            FAIL_CHECK("step " << step << " voxel " << x << "," << y << "," << z << ": " << v.value(x, y, z)
+                               << " != " << expected);
+        }
+    CHECK(mismatches == 0);
+    ReadOptions ro;
+    ro.threads = 3;
+    ro.piece_bytes = 64;
+    std::vector<uint8_t> into(size_t(s.step_bytes()));
+    s.read_into(step, into.data(), ro);
+    CHECK(into == v.bytes);
+  }
+}
+
+// An sform of the default spacings 0.5, 0.75, 2.5 along the axes.
+Nifti with_sform(float xx, float yy, float zz) {
+  Nifti n;
+  n.sform_code = 1;
+  n.srow[0][0] = xx;
+  n.srow[1][1] = yy;
+  n.srow[2][2] = zz;
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("NIfTI orientation: the sform, else the qform, reorders voxels along RAS+") {
+  const Dims file{6, 5, 4};
+  const std::array<double, 3> sp{0.5, 0.75, 2.5};
+  const FileVoxel same = [](uint32_t x, uint32_t y, uint32_t z) { return std::array<uint32_t, 3>{x, y, z}; };
+
+  SECTION("no orientation codes: file order, read without reordering") {
+    Nifti n;
+    n.srow[0][0] = -1;  // ignored: sform_code 0
+    const std::string path = n.write("orient_none.nii");
+    check_oriented(n, path, file, sp, same, "file order");
+    CHECK(VolumeSeries::open(spec_of(path)).orientation().identity());
+    CHECK_FALSE(VolumeSeries::open(spec_of(path)).orientation().from_header);
+  }
+  SECTION("an identity sform: RAS+ already, no reordering") {
+    Nifti n = with_sform(0.5f, 0.75f, 2.5f);
+    const std::string path = n.write("orient_identity.nii");
+    check_oriented(n, path, file, sp, same, "x+R y+A z+S");
+    const Orientation o = VolumeSeries::open(spec_of(path)).orientation();
+    CHECK(o.identity());
+    CHECK(o.from_header);
+    CHECK(o.note.empty());
+  }
+  SECTION("an sform flipping x: the data reversed along x, every byte order, gzip, scaling and 4-D") {
+    for (bool gz : {false, true})
+      for (bool big : {false, true})
+        for (bool scaled : {false, true}) {
+          Nifti n = with_sform(-0.5f, 0.75f, 2.5f);
+          n.big_endian = big;
+          n.dim[0] = 4;
+          n.dim[4] = 2;  // two steps back to back
+          if (scaled) n.slope = 2, n.inter = -3;
+          const std::string path = n.write(std::string("orient_flipx_") + (big ? "be" : "le") + (scaled ? "_scaled" : "") +
+                                           (gz ? ".nii.gz" : ".nii"), gz);
+          check_oriented(n, path, file, sp, [](uint32_t x, uint32_t y, uint32_t z) {
+            return std::array<uint32_t, 3>{5 - x, y, z};
+          }, "x+R y+A z+S");
+          CHECK_FALSE(VolumeSeries::open(spec_of(path)).orientation().identity());
+        }
+  }
+  SECTION("an sform permuting the axes permutes dims, spacing and voxels") {
+    Nifti n;
+    n.sform_code = 2;
+    n.srow[1][0] = 0.5f;   // file i runs along A
+    n.srow[2][1] = 0.75f;  // j along S
+    n.srow[0][2] = 2.5f;   // k along R
+    const std::string path = n.write("orient_permuted.nii");
+    check_oriented(n, path, Dims{4, 6, 5}, {2.5, 0.5, 0.75}, [](uint32_t x, uint32_t y, uint32_t z) {
+      return std::array<uint32_t, 3>{y, z, x};
+    }, "x+R y+A z+S");
+    const Orientation o = VolumeSeries::open(spec_of(path)).orientation();
+    CHECK(o.file_axis == std::array<int, 3>{2, 0, 1});
+    CHECK(o.flipped == std::array<bool, 3>{false, false, false});
+  }
+  SECTION("the sform wins over the qform") {
+    Nifti n = with_sform(-0.5f, 0.75f, 2.5f);
+    n.qform_code = 1;
+    n.pixdim[0] = -1;  // the qform alone would flip z
+    check_oriented(n, n.write("orient_sform_first.nii"), file, sp, [](uint32_t x, uint32_t y, uint32_t z) {
+      return std::array<uint32_t, 3>{5 - x, y, z};
+    }, "x+R y+A z+S");
+  }
+  SECTION("qform: qfac -1 flips z, a half turn about z flips x and y") {
+    Nifti n;
+    n.qform_code = 1;
+    n.pixdim[0] = -1;
+    check_oriented(n, n.write("orient_qfac.nii"), file, sp, [](uint32_t x, uint32_t y, uint32_t z) {
+      return std::array<uint32_t, 3>{x, y, 3 - z};
+    }, "x+R y+A z+S");
+    Nifti h;
+    h.qform_code = 1;
+    h.quatern[2] = 1;  // d = 1: 180 degrees about z
+    check_oriented(h, h.write("orient_half_turn.nii.gz", true), file, sp, [](uint32_t x, uint32_t y, uint32_t z) {
+      return std::array<uint32_t, 3>{5 - x, 4 - y, z};
+    }, "x+R y+A z+S");
+    // A quarter turn about z (b = c = 0, d = sin 45): file i along A, j along L.
+    Nifti q;
+    q.qform_code = 1;
+    q.quatern[2] = float(std::sqrt(0.5));
+    check_oriented(q, q.write("orient_quarter_turn.nii"), Dims{5, 6, 4}, {0.75, 0.5, 2.5},
+                   [](uint32_t x, uint32_t y, uint32_t z) { return std::array<uint32_t, 3>{y, 4 - x, z}; },
+                   "x+R y+A z+S");
+  }
+  SECTION("an oblique sform: the nearest axes and a note naming the file and the angle") {
+    const double t = 9.3 * M_PI / 180;
+    Nifti n = with_sform(float(0.5 * std::cos(t)), float(0.75 * std::cos(t)), 2.5f);
+    n.srow[0][1] = float(-0.75 * std::sin(t));
+    n.srow[1][0] = float(0.5 * std::sin(t));
+    n.srow[2][2] = -2.5f;  // and z mirrored
+    const std::string path = n.write("orient_oblique.nii");
+    check_oriented(n, path, file, sp, [](uint32_t x, uint32_t y, uint32_t z) {
+      return std::array<uint32_t, 3>{x, y, 3 - z};
+    }, "x+R y+A z+S");
+    const std::string note = VolumeSeries::open(spec_of(path)).orientation().note;
+    CHECK(note == path + ": orientation is oblique (9.3\u00b0 from the axes); rendered along the nearest axes");
+    CHECK(VolumeSeries::open(spec_of(with_sform(1, 1, 1).write("orient_straight.nii"))).orientation().note.empty());
+  }
+  SECTION("--flip mirrors array axes after the header's orientation") {
+    Nifti n = with_sform(-0.5f, 0.75f, 2.5f);
+    SeriesSpec spec = spec_of(n.write("orient_flip_after.nii"));
+    spec.flip = {true, false, true};
+    const VolumeSeries s = VolumeSeries::open(spec);
+    CHECK(s.orientation().text() == "x+L y+A z+I");
+    const Volume v = s.load(0);
+    for (uint32_t z = 0; z < 4; ++z)
+      for (uint32_t y = 0; y < 5; ++y)
+        for (uint32_t x = 0; x < 6; ++x) REQUIRE(v.value(x, y, z) == expected_value(n, (uint64_t(3 - z) * 5 + y) * 6 + x, 0));
+  }
+}
+

@@ -7,7 +7,9 @@
 //  - scl_slope 0 or non-finite means unscaled (the NIfTI rule); any other slope
 //    with (slope, inter) != (1, 0) gives physical values: stored * slope + inter,
 //    computed in double and delivered as float32 (a non-finite inter counts as 0);
-//  - orientation (qform/sform) is not applied: voxels are rendered in file order.
+//  - orientation: the sform if sform_code > 0, else the qform if qform_code > 0
+//    (quaternion b, c, d; qfac from pixdim[0]), else none (file order); its
+//    nearest signed axis permutation of RAS+ is applied (orientation.cpp).
 #include "host/volume/format.hpp"
 
 #include <zlib.h>
@@ -36,6 +38,7 @@ struct NiftiHeader {
   uint64_t vox_offset = 0;
   bool scaled = false;
   double slope = 1, inter = 0;
+  HeaderOrientation orientation;
 };
 
 bool starts_with_gzip_magic(const std::string& path) {
@@ -126,6 +129,38 @@ const char* nifti_datatype_name(int code) {
   return "not a NIfTI datatype";
 }
 
+// The voxel axes' directions in RAS+ world (columns), from the sform or the
+// qform (the NIfTI-1 rules: sform_code first, then qform_code).
+HeaderOrientation nifti_orientation(const HeaderView& hv, const std::string& path) {
+  const int qform_code = hv.i16(252), sform_code = hv.i16(254);
+  DirectionMatrix m{};
+  if (sform_code > 0) {
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) m[size_t(r)][size_t(c)] = hv.f32(size_t(280 + 16 * r + 4 * c));
+    return nearest_axes(m, true, path, "NIfTI sform");
+  }
+  if (qform_code > 0) {
+    double b = hv.f32(256), c = hv.f32(260), d = hv.f32(264);
+    if (!std::isfinite(b) || !std::isfinite(c) || !std::isfinite(d))
+      fail(path + ": NIfTI qform quaternion has a non-finite entry");
+    double a = 1 - (b * b + c * c + d * d);
+    if (a < 1e-7) {  // a 180 degree turn: normalise (b, c, d), as nifti1_io does
+      const double n = std::sqrt(b * b + c * c + d * d);
+      if (n == 0) fail(path + ": NIfTI qform quaternion is degenerate");
+      b /= n, c /= n, d /= n;
+      a = 0;
+    } else {
+      a = std::sqrt(a);
+    }
+    const double qfac = hv.f32(76) < 0 ? -1 : 1;
+    m = {{{a * a + b * b - c * c - d * d, 2 * (b * c - a * d), 2 * (b * d + a * c) * qfac},
+          {2 * (b * c + a * d), a * a + c * c - b * b - d * d, 2 * (c * d - a * b) * qfac},
+          {2 * (b * d - a * c), 2 * (c * d + a * b), (a * a + d * d - c * c - b * b) * qfac}}};
+    return nearest_axes(m, true, path, "NIfTI qform");
+  }
+  return {};
+}
+
 std::string number_text(double v) {
   std::ostringstream s;
   s << v;
@@ -191,6 +226,8 @@ NiftiHeader read_nifti_header(const std::string& path) {
     H.spacing[size_t(i)] = std::isfinite(v) && v > 0 ? v : 1.0;
   }
 
+  H.orientation = nifti_orientation(hv, path);
+
   double off = hv.f32(108);
   double min_off = pair ? 0 : 352;  // a single file holds the header and the 4-byte extension flag first
   if (!std::isfinite(off) || off < min_off || off != std::floor(off) || off > 9e15)
@@ -253,6 +290,7 @@ FileLayout describe_nifti(const std::string& path, const SeriesSpec& spec) {
   L.spacing = H.spacing;
   L.data_file = H.data_file;
   L.big_endian = H.big_endian;
+  L.orientation = H.orientation;
   if (spec.dims && *spec.dims != L.dims)
     fail(path + ": " + spec.names.dims + " " + to_string(*spec.dims) + " differ from the NIfTI header's " + to_string(L.dims));
   if (spec.type && *spec.type != L.type)
