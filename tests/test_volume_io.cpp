@@ -1,5 +1,6 @@
 // Volume file I/O: round trips for every format and voxel type, time series,
-// range scans, non-finite voxels, and one test per kind of bad input.
+// range scans, non-finite voxels, orientation (NRRD space directions, --flip,
+// a sidecar's flip), and one test per kind of bad input.
 #include <zlib.h>
 
 #include <catch2/catch.hpp>
@@ -7,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -326,11 +328,12 @@ TEST_CASE("NRRD attached raw and gzip, detached, big endian, skips, 4-D", "[volu
     check_spacing(sa.spacing(), {0.5, 0.25, 3});
     check_volume(sa.load(0), t, kDims, 7);
 
-    // Attached gzip, space directions (lengths become the spacing), CRLF line ends.
+    // Attached gzip, space directions (lengths become the spacing; the oblique
+    // second axis is nearest to A, so file order stays), CRLF line ends.
     std::string g = tmp("att_gz_" + tname(t) + ".nrrd");
     write_file(g, concat(text_bytes("NRRD0005\r\ntype: " + ty +
                                     "\r\ndimension: 3\r\nspace: right-anterior-superior\r\nsizes: 7 5 3\r\n"
-                                    "space directions: (0,0.5,0) (3,0,4) (0,0,1.25)\r\nendian: little\r\n"
+                                    "space directions: (0.5,0,0) (0,4,3) (0,0,1.25)\r\nendian: little\r\n"
                                     "encoding: gzip\r\nspace origin: (0,0,0)\r\n\r\n"),
                          gzip(le)));
     VolumeSeries sg = VolumeSeries::open(spec_of(g));
@@ -928,4 +931,207 @@ TEST_CASE("read_into: any pieces and threads deliver load()'s bytes, byte order,
                       Contains(cut) && Contains("ends early") && Contains("2002 bytes") && Contains("has only 1000"));
   fs::remove(cut);
   REQUIRE_THROWS_WITH(s.read_into(0, got.data(), ro), Contains(cut));
+}
+
+namespace {
+
+using FileVoxel = std::function<std::array<uint32_t, 3>(uint32_t, uint32_t, uint32_t)>;
+
+// Every voxel of every step of `s`: array voxel (x, y, z) holds voxel from(x, y, z)
+// of `file_steps` (in file order, dims `file`); read_into on several threads
+// and in small pieces gives load()'s bytes.
+void check_oriented(const VolumeSeries& s, const std::vector<Volume>& file_steps, Dims want, const FileVoxel& from) {
+  REQUIRE(s.dims() == want);
+  REQUIRE(s.step_count() == int(file_steps.size()));
+  for (int step = 0; step < s.step_count(); ++step) {
+    const Volume& f = file_steps[size_t(step)];
+    const Volume v = s.load(step);
+    REQUIRE(v.dims == want);
+    uint64_t bad = 0;
+    for (uint32_t z = 0; z < want.z; ++z)
+      for (uint32_t y = 0; y < want.y; ++y)
+        for (uint32_t x = 0; x < want.x; ++x) {
+          const std::array<uint32_t, 3> i = from(x, y, z);
+          if (v.value(x, y, z) != f.value(i[0], i[1], i[2]) && bad++ == 0)
+            FAIL_CHECK("step " << step << " voxel " << x << "," << y << "," << z);
+        }
+    CHECK(bad == 0);
+    ReadOptions ro;
+    ro.threads = 3;
+    ro.piece_bytes = 40;
+    std::vector<uint8_t> got(size_t(s.step_bytes()));
+    s.read_into(step, got.data(), ro);
+    CHECK(got == v.bytes);
+  }
+}
+
+std::array<uint32_t, 3> same_voxel(uint32_t x, uint32_t y, uint32_t z) { return {x, y, z}; }
+
+}  // namespace
+
+TEST_CASE("NRRD space directions orient the voxels along RAS+", "[volume][orientation]") {
+  for (VoxelType t : kTypes) {
+    INFO("type " << tname(t));
+    const Volume v0 = make_volume(t, kDims, 5), v1 = make_volume(t, kDims, 6);
+    const std::string head = "NRRD0004\ntype: " + std::string(nrrd_type(t, 0)) + "\nendian: little\n";
+    auto nrrd = [&](const std::string& name, const std::string& fields, bool gz = false, bool two_steps = false) {
+      const std::string p = tmp(name + "_" + tname(t) + ".nrrd");
+      const std::vector<uint8_t> data = two_steps ? concat(v0.bytes, v1.bytes) : v0.bytes;
+      write_file(p, concat(text_bytes(head + fields + "encoding: " + (gz ? "gzip" : "raw") + "\n\n"),
+                           gz ? gzip(data) : data));
+      return VolumeSeries::open(spec_of(p));
+    };
+    const std::string dim3 = "dimension: 3\nsizes: 7 5 3\n";
+
+    SECTION("RAS along the axes: file order, no reordering") {
+      const VolumeSeries s = nrrd("ras_identity", dim3 + "space: RAS\nspace directions: (1,0,0) (0,1,0) (0,0,2)\n");
+      CHECK(s.orientation().identity());
+      CHECK(s.orientation().text() == "x+R y+A z+S");
+      check_spacing(s.spacing(), {1, 1, 2});
+      check_oriented(s, {v0}, kDims, same_voxel);
+    }
+    SECTION("LPS: x and y mirrored, raw and gzip, one step and two") {
+      for (bool gz : {false, true}) {
+        const VolumeSeries s =
+            nrrd(std::string("lps") + (gz ? "_gz" : ""), "dimension: 4\nsizes: 7 5 3 2\nspace: left-posterior-superior\n"
+                 "space directions: (1,0,0) (0,1,0) (0,0,1) none\n", gz, true);
+        CHECK(s.orientation().text() == "x+R y+A z+S");
+        CHECK(s.orientation().flipped == std::array<bool, 3>{true, true, false});
+        check_oriented(s, {v0, v1}, kDims, [](uint32_t x, uint32_t y, uint32_t z) {
+          return std::array<uint32_t, 3>{6 - x, 4 - y, z};
+        });
+      }
+      // LPS vectors pointing to L and P are RAS's own axes.
+      const VolumeSeries r = nrrd("lps_mirrored", dim3 + "space: LPS\nspace directions: (-1,0,0) (0,-1,0) (0,0,1)\n");
+      CHECK(r.orientation().identity());
+      check_oriented(r, {v0}, kDims, same_voxel);
+      // LAS mirrors x only.
+      const VolumeSeries l = nrrd("las", dim3 + "space: left-anterior-superior\nspace directions: (1,0,0) (0,1,0) (0,0,1)\n");
+      check_oriented(l, {v0}, kDims, [](uint32_t x, uint32_t y, uint32_t z) { return std::array<uint32_t, 3>{6 - x, y, z}; });
+    }
+    SECTION("permuted axes permute dims, spacing and voxels") {
+      const VolumeSeries s = nrrd("permuted", dim3 + "space: RAS\nspace directions: (0,2,0) (0,0,3) (1.5,0,0)\n");
+      CHECK(s.orientation().file_axis == std::array<int, 3>{2, 0, 1});
+      check_spacing(s.spacing(), {1.5, 2, 3});
+      check_oriented(s, {v0}, Dims{3, 7, 5}, [](uint32_t x, uint32_t y, uint32_t z) {
+        return std::array<uint32_t, 3>{y, z, x};
+      });
+    }
+    SECTION("a world that is not anatomical keeps its axes' names") {
+      const VolumeSeries s = nrrd("scanner", dim3 + "space: scanner-xyz\nspace directions: (1,0,0) (0,1,0) (0,0,-1)\n");
+      CHECK(s.orientation().text() == "x+X y+Y z+Z");  // after the mirror of z
+      check_oriented(s, {v0}, kDims, [](uint32_t x, uint32_t y, uint32_t z) { return std::array<uint32_t, 3>{x, y, 2 - z}; });
+      // Without 'space' the vectors are in a world of their own: no mirroring.
+      const VolumeSeries d = nrrd("space_dimension", dim3 + "space dimension: 3\nspace directions: (1,0,0) (0,1,0) (0,0,1)\n");
+      CHECK(d.orientation().text() == "x+X y+Y z+Z");
+      CHECK(d.orientation().identity());
+    }
+    SECTION("oblique directions: the nearest axes, and a note") {
+      // 9.3 degrees about z, then LPS: the nearest axes are L and P.
+      const double c = std::cos(9.3 * M_PI / 180), sn = std::sin(9.3 * M_PI / 180);
+      char dirs[200];
+      std::snprintf(dirs, sizeof dirs, "space directions: (%.17g,%.17g,0) (%.17g,%.17g,0) (0,0,1)\n", c, sn, -sn, c);
+      const VolumeSeries s = nrrd("oblique", dim3 + "space: LPS\n" + dirs);
+      CHECK_THAT(s.orientation().note, Contains(tmp("oblique_" + tname(t) + ".nrrd") +
+                                                ": orientation is oblique (9.3\u00b0 from the axes)"));
+      check_oriented(s, {v0}, kDims, [](uint32_t x, uint32_t y, uint32_t z) {
+        return std::array<uint32_t, 3>{6 - x, 4 - y, z};
+      });
+      CHECK(nrrd("straight", dim3 + "space: LPS\nspace directions: (1,0,0) (0,1,0) (0,0,1)\n").orientation().note.empty());
+    }
+  }
+}
+
+TEST_CASE("bad input: degenerate NRRD space directions and unknown spaces", "[volume][errors][orientation]") {
+  const std::string data(105, '\x01');
+  auto open = [&](const std::string& name, const std::string& fields) {
+    const std::string p = tmp(name);
+    write_text(p, "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 7 5 3\nencoding: raw\n" + fields + "\n" + data);
+    return VolumeSeries::open(spec_of(p));
+  };
+  auto one_line = [](const std::string& m) { return m.find('\n') == std::string::npos; };
+  const struct {
+    const char* name;
+    const char* fields;
+    const char* problem;
+  } bad[] = {
+      {"sd_zero.nrrd", "space: RAS\nspace directions: (1,0,0) (0,0,0) (0,0,1)\n", "voxel axis 1 no direction (a zero column)"},
+      {"sd_same.nrrd", "space: RAS\nspace directions: (1,0,0) (2,0,0) (0,0,1)\n", "voxel axes 0 and 1 run along the same direction"},
+      {"sd_opposite.nrrd", "space: LPS\nspace directions: (0,0,1) (0,1,0) (0,0,-3)\n", "voxel axes 0 and 2 run along the same"},
+      {"sd_plane.nrrd", "space: RAS\nspace directions: (1,0,0) (0,1,0) (1,1,0)\n", "lie in one plane"},
+      {"sd_space.nrrd", "space: upside-down\nspace directions: (1,0,0) (0,1,0) (0,0,1)\n", "unknown NRRD space 'upside-down'"},
+  };
+  for (const auto& b : bad) {
+    INFO(b.name);
+    try {
+      open(b.name, b.fields);
+      FAIL("no error");
+    } catch (const Error& e) {
+      CHECK(one_line(e.what()));
+      CHECK_THAT(e.what(), Contains(tmp(b.name)) && Contains(b.problem));
+    }
+  }
+  // Vectors of two components give spacings only, as before.
+  const VolumeSeries s = open("sd_2d.nrrd", "space dimension: 2\nspace directions: (2,0) (0,3) (0,4)\n");
+  check_spacing(s.spacing(), {2, 3, 4});
+  CHECK(s.orientation().text() == "file order");
+}
+
+TEST_CASE("--flip mirrors array axes of any format; a sidecar's flip those of its raw file", "[volume][orientation]") {
+  const Dims d{7, 5, 3};
+  const Volume v = make_volume(VoxelType::UInt16, d, 9);
+  const std::string raw = tmp("flip_raw.raw");
+  write_file(raw, v.bytes);
+  SeriesSpec spec = spec_of(raw);
+  spec.dims = d;
+  spec.type = VoxelType::UInt16;
+  CHECK(VolumeSeries::open(spec).orientation().text() == "file order");
+
+  spec.flip = parse_flip("z", "--flip");
+  const VolumeSeries z = VolumeSeries::open(spec);
+  CHECK(z.orientation().text() == "file order, flipped z");
+  CHECK_FALSE(z.orientation().from_header);
+  check_oriented(z, {v}, d, [](uint32_t x, uint32_t y, uint32_t k) { return std::array<uint32_t, 3>{x, y, 2 - k}; });
+
+  spec.flip = parse_flip("x,y,z", "--flip");
+  CHECK(VolumeSeries::open(spec).orientation().text() == "file order, flipped x,y,z");
+  check_oriented(VolumeSeries::open(spec), {v}, d, [](uint32_t x, uint32_t y, uint32_t k) {
+    return std::array<uint32_t, 3>{6 - x, 4 - y, 2 - k};
+  });
+
+  // A sidecar saying z is stored mirrored (an ocean series, surface at index 0).
+  write_raw_with_sidecar({v}, tmp("ocean.raw"), nlohmann::json{{"flip", {"z"}}});
+  const VolumeSeries o = VolumeSeries::open(spec_of(tmp("ocean.raw")));
+  CHECK(o.orientation().text() == "file order, flipped z");
+  check_oriented(o, {v}, d, [](uint32_t x, uint32_t y, uint32_t k) { return std::array<uint32_t, 3>{x, y, 2 - k}; });
+  SeriesSpec back = spec_of(tmp("ocean.raw"));
+  back.flip = {false, false, true};  // --flip z undoes it
+  CHECK(VolumeSeries::open(back).orientation().identity());
+
+  // Each file of a pattern series is mirrored alike.
+  fs::create_directories(tmp("flip_pat"));
+  const Volume w = make_volume(VoxelType::UInt16, d, 10);
+  write_raw_with_sidecar({v}, tmp("flip_pat/s_0.raw"));
+  write_raw_with_sidecar({w}, tmp("flip_pat/s_1.raw"));
+  SeriesSpec pat = spec_of(tmp("flip_pat/s_%d.raw"));
+  pat.time = std::array<int, 3>{0, 1, 1};
+  pat.flip = {true, false, false};
+  check_oriented(VolumeSeries::open(pat), {v, w}, d, [](uint32_t x, uint32_t y, uint32_t k) {
+    return std::array<uint32_t, 3>{6 - x, y, k};
+  });
+  // ... and files of different orientations are not one series.
+  write_raw_with_sidecar({w}, tmp("flip_pat/s_1.raw"), nlohmann::json{{"flip", {"y"}}});
+  REQUIRE_THROWS_WITH(VolumeSeries::open(pat), Contains("s_1.raw") && Contains("orientation file order, flipped x,y") &&
+                                                   Contains("same orientation"));
+
+  // parse_flip and the sidecar key: one-line errors naming the option or file.
+  CHECK(parse_flip("x") == std::array<bool, 3>{true, false, false});
+  CHECK(parse_flip(" Y , z ") == std::array<bool, 3>{false, true, true});
+  for (const char* bad : {"", "w", "x,,z", "xz", "x,x", "-z"})
+    REQUIRE_THROWS_WITH(parse_flip(bad, "--flip"), Contains("--flip") && !Contains("\n"));
+  write_text(tmp("badflip.json"), R"({"dims": [7, 5, 3], "dtype": "uint16", "flip": ["up"]})");
+  write_file(tmp("badflip.raw"), v.bytes);
+  REQUIRE_THROWS_WITH(VolumeSeries::open(spec_of(tmp("badflip.raw"))), Contains("badflip.json") && Contains("'flip'"));
+  write_text(tmp("badflip.json"), R"({"dims": [7, 5, 3], "dtype": "uint16", "flip": "z"})");
+  REQUIRE_THROWS_WITH(VolumeSeries::open(spec_of(tmp("badflip.raw"))), Contains("badflip.json") && Contains("'flip' must be"));
 }

@@ -1,5 +1,8 @@
 // NRRD: attached (.nrrd) or detached (.nhdr + data file) headers, raw or gzip
-// encoding, 3-D volumes or 4-D time series with time as the last axis.
+// encoding, 3-D volumes or 4-D time series with time as the last axis. The
+// space directions give the spacing (their lengths) and, with 3 components
+// (4 in a space with time), the orientation, converted to RAS+ from the
+// 'space' (LPS, LAS, ...; scanner-xyz and 3D-*-handed as they are).
 #include "host/volume/format.hpp"
 
 #include <algorithm>
@@ -14,9 +17,16 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Reads "(a,b,c) none (d,e,f)" into one entry per axis: the vector's length, or -1 for none.
-std::vector<double> parse_space_directions(const std::string& value, const std::string& path) {
-  std::vector<double> out;
+// One entry of 'space directions': a vector, or none.
+struct SpaceDirection {
+  bool none = false;
+  double length = 0;
+  std::vector<double> components;
+};
+
+// Reads "(a,b,c) none (d,e,f)" into one entry per axis.
+std::vector<SpaceDirection> parse_space_directions(const std::string& value, const std::string& path) {
+  std::vector<SpaceDirection> out;
   size_t i = 0;
   while (i < value.size()) {
     if (std::isspace(static_cast<unsigned char>(value[i]))) {
@@ -48,18 +58,32 @@ std::vector<double> parse_space_directions(const std::string& value, const std::
       }
       if (!std::isfinite(length))
         fail(path + ": NRRD 'space directions' has a vector too long for double precision: '" + value + "'");
-      out.push_back(length);
+      out.push_back({false, length, comps});
       i = close + 1;
     } else {
       size_t end = i;
       while (end < value.size() && !std::isspace(static_cast<unsigned char>(value[end]))) ++end;
       std::string word = value.substr(i, end - i);
       if (lower(word) != "none") fail(path + ": malformed NRRD 'space directions': '" + value + "'");
-      out.push_back(-1);
+      out.push_back({true, -1, {}});
       i = end;
     }
   }
   return out;
+}
+
+// The signs that take a NRRD space's coordinates to RAS+, and whether it is
+// anatomical; fails on a space NRRD does not define.
+std::array<double, 3> space_to_ras(const std::string& space, const std::string& path, bool& anatomical) {
+  std::string key = lower(space);
+  if (key.size() > 5 && key.compare(key.size() - 5, 5, "-time") == 0) key.erase(key.size() - 5);
+  anatomical = true;
+  if (key == "right-anterior-superior" || key == "ras" || key == "rast") return {1, 1, 1};
+  if (key == "left-posterior-superior" || key == "lps" || key == "lpst") return {-1, -1, 1};
+  if (key == "left-anterior-superior" || key == "las" || key == "last") return {-1, 1, 1};
+  anatomical = false;
+  if (key == "scanner-xyz" || key == "3d-right-handed" || key == "3d-left-handed") return {1, 1, 1};
+  fail(path + ": unknown NRRD space '" + space + "'");
 }
 
 }  // namespace
@@ -173,13 +197,26 @@ FileLayout describe_nrrd(const std::string& path, const SeriesSpec& spec) {
 
   // Space directions (their lengths) win over spacings; unknown spacings stay 1.
   if (fields.count("space directions")) {
-    std::vector<double> len = parse_space_directions(fields["space directions"], path);
-    if (int64_t(len.size()) != dimension)
-      fail(path + ": NRRD 'space directions' has " + std::to_string(len.size()) + " entries but dimension is " +
+    std::vector<SpaceDirection> dirs = parse_space_directions(fields["space directions"], path);
+    if (int64_t(dirs.size()) != dimension)
+      fail(path + ": NRRD 'space directions' has " + std::to_string(dirs.size()) + " entries but dimension is " +
            std::to_string(dimension));
     for (int i = 0; i < 3; ++i) {
-      if (len[size_t(i)] < 0) fail(path + ": NRRD 'space directions' gives no direction for spatial axis " + std::to_string(i));
-      if (len[size_t(i)] > 0) L.spacing[size_t(i)] = len[size_t(i)];
+      if (dirs[size_t(i)].none) fail(path + ": NRRD 'space directions' gives no direction for spatial axis " + std::to_string(i));
+      if (dirs[size_t(i)].length > 0) L.spacing[size_t(i)] = dirs[size_t(i)].length;
+    }
+    // Vectors of 3 components (4 with time) orient the volume; others give only spacings.
+    const size_t n_comp = dirs[0].components.size();
+    bool oriented = n_comp == 3 || n_comp == 4;
+    for (int i = 0; i < 3; ++i) oriented = oriented && dirs[size_t(i)].components.size() == n_comp;
+    if (oriented) {
+      bool anatomical = false;
+      std::array<double, 3> to_ras{1, 1, 1};
+      if (fields.count("space")) to_ras = space_to_ras(fields["space"], path, anatomical);
+      DirectionMatrix m{};
+      for (int c = 0; c < 3; ++c)
+        for (int r = 0; r < 3; ++r) m[size_t(r)][size_t(c)] = to_ras[size_t(r)] * dirs[size_t(c)].components[size_t(r)];
+      L.orientation = nearest_axes(m, anatomical, path, "NRRD 'space directions'");
     }
   } else if (fields.count("spacings")) {
     std::vector<std::string> sp = split_ws(fields["spacings"]);

@@ -73,6 +73,7 @@ FileLayout describe_raw(const std::string& path, const SeriesSpec& spec, std::st
   else if (sc && sc->spacing)
     L.spacing = *sc->spacing;
   L.big_endian = sc && sc->big_endian;
+  if (sc) L.orientation.negative = sc->flip;
 
   if (sc && sc->bytes && *sc->bytes != size)
     fail(sc->path + ": says the data has " + std::to_string(*sc->bytes) + " bytes but " + path + " has " +

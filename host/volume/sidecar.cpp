@@ -1,5 +1,5 @@
 // The JSON sidecar NAME.json beside a raw file NAME.raw (dims, dtype, spacing,
-// time_steps, endianness, bytes, file), and a sidecar given as the volume itself.
+// time_steps, endianness, bytes, file, flip), and a sidecar given as the volume itself.
 #include "host/volume/format.hpp"
 
 #include <cerrno>
@@ -104,6 +104,18 @@ Sidecar read_sidecar(const std::string& path) {
     sc.bytes = b.get<uint64_t>();
   }
   if (j.contains("file") && j["file"].is_string()) sc.file = j["file"].get<std::string>();
+  if (j.contains("flip")) {
+    // ["z"]: the data are stored with z mirrored (an ocean series with the surface at index 0).
+    const auto& f = j["flip"];
+    std::string axes;
+    bool ok = f.is_array();
+    for (size_t i = 0; ok && i < f.size(); ++i) {
+      ok = f[i].is_string();
+      if (ok) axes += (i ? "," : "") + f[i].get<std::string>();
+    }
+    if (!ok) fail(path + ": 'flip' must be an array of axis names such as [\"z\"]");
+    if (!axes.empty()) sc.flip = parse_flip(axes, path + ": 'flip'");
+  }
   return sc;
 }
 
