@@ -286,6 +286,79 @@ TEST_CASE("info reports dims, type, range and emptiness", "[cli]") {
   CHECK(empty == 0.0);
 }
 
+TEST_CASE("render --flip z renders the volume reversed along z; info and the stats say which way is up", "[cli][orientation]") {
+  // A ball near z = 0 (an ocean series' surface at index 0), and the same voxels reversed along z.
+  auto write_ball = [](const std::string& path, bool reversed) {
+    std::ofstream out(path, std::ios::binary);
+    for (int z = 0; z < 16; ++z)
+      for (int y = 0; y < 16; ++y)
+        for (int x = 0; x < 16; ++x) {
+          const int k = reversed ? 15 - z : z;
+          const double dx = x - 9.5, dy = y - 6.5, dz = k - 4.0;
+          out.put(char(dx * dx + dy * dy + dz * dz < 16 ? 200 : 0));
+        }
+  };
+  const std::string ocean = tmp("ocean_16x16x16_uint8.raw"), reversed = tmp("oceanrev_16x16x16_uint8.raw");
+  write_ball(ocean, false);
+  write_ball(reversed, true);
+  fs::remove_all(tmp("flip"));
+  const std::string opts = " --size 32x24 --no-progress --range 0:255 --out ";
+  Run flipped = tvray("render " + ocean + " --flip z" + opts + tmp("flip/flipped.raw"));
+  Run reference = tvray("render " + reversed + opts + tmp("flip/reference.raw"));
+  Run plain = tvray("render " + ocean + opts + tmp("flip/plain.raw"));
+  INFO(flipped.err << reference.err << plain.err);
+  REQUIRE(flipped.status == 0);
+  REQUIRE(reference.status == 0);
+  REQUIRE(plain.status == 0);
+  CHECK(slurp(tmp("flip/flipped.raw")) == slurp(tmp("flip/reference.raw")));
+  CHECK(slurp(tmp("flip/flipped.raw")) != slurp(tmp("flip/plain.raw")));
+  std::ifstream stats(tmp("flip/stats.jsonl"));
+  std::string line;
+  REQUIRE(std::getline(stats, line));
+  CHECK(nlohmann::json::parse(line)["orientation"] == "file order, flipped z");
+
+  Run info = tvray("info " + ocean + " --flip z --json");
+  REQUIRE(info.status == 0);
+  const auto j = nlohmann::json::parse(info.out);
+  CHECK(j["orientation"]["text"] == "file order, flipped z");
+  CHECK(j["orientation"]["flipped"] == nlohmann::json({false, false, true}));
+  CHECK(j["orientation"]["file_axis"] == nlohmann::json({0, 1, 2}));
+  CHECK(j["orientation"]["from_header"] == false);
+  CHECK_THAT(tvray("info " + ocean).out, Catch::Contains("orientation file order (z is up)"));
+
+  require_one_line_error(tvray("render " + ocean + " --flip up" + opts + tmp("flip/bad.raw")), "--flip");
+  require_one_line_error(tvray("info " + ocean + " --flip z,z"), "--flip");
+}
+
+TEST_CASE("an oblique or degenerate header orientation: one note, or one error naming the file", "[cli][orientation]") {
+  auto write_nrrd = [](const std::string& name, const std::string& directions) {
+    const std::string path = tmp(name);
+    std::ofstream out(path, std::ios::binary);
+    out << "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 8 8 8\nspace: RAS\nspace directions: " << directions
+        << "\nencoding: raw\n\n"
+        << std::string(512, char(100));
+    return path;
+  };
+  // 9 degrees about z.
+  const std::string oblique = write_nrrd("oblique.nrrd", "(0.98768834,0.15643447,0) (-0.15643447,0.98768834,0) (0,0,1)");
+  Run info = tvray("info " + oblique);
+  INFO(info.err);
+  REQUIRE(info.status == 0);
+  CHECK(count_lines(info.err) == 1);
+  CHECK_THAT(info.err, Catch::StartsWith("tvray: note: " + oblique + ": orientation is oblique (9") &&
+                           Catch::Contains("rendered along the nearest axes"));
+  CHECK_THAT(info.out, Catch::Contains("orientation x+R y+A z+S (z is up)"));
+  Run render = tvray("render " + oblique + " --size 8x8 --no-progress --force --out " + tmp("oblique/frame.raw"));
+  INFO(render.err);
+  REQUIRE(render.status == 0);
+  const size_t first = render.err.find("is oblique");
+  CHECK(first != std::string::npos);
+  CHECK(render.err.find("is oblique", first + 1) == std::string::npos);  // once
+
+  const std::string degenerate = write_nrrd("degenerate.nrrd", "(1,0,0) (0,1,0) (0,2,0)");
+  require_one_line_error(tvray("info " + degenerate), degenerate);
+}
+
 TEST_CASE("render --structure: every structure and traversal gives the naive image bit for bit", "[cli][skip]") {
   const std::string vol = blobs_volume();
   const std::string dir = tmp("ess_render");

@@ -37,7 +37,7 @@ struct BenchOptions {
 // table and returns the JSON document --json writes.
 json run_bench(BenchOptions& o, bool baseline) {
   if (o.repeat < 1 || o.orbit < 1) throw Error("bench: --repeat and --orbit must be >= 1");
-  VolumeSeries series = VolumeSeries::open(o.series.spec());
+  VolumeSeries series = o.series.open();
   Volume vol = series.load(0);
   const TransferFunction tf = TransferFunction::load(default_tf(o.tf, series));
   RenderSettings base = o.settings;

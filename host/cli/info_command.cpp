@@ -1,4 +1,4 @@
-// `tvray info INPUT`: dims, type, spacing, range, and per step the emptiness
+// `tvray info INPUT`: dims, type, spacing, orientation, range, and per step the emptiness
 // the skipping structures see (the device grid of the step pipeline).
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -29,7 +29,7 @@ class InfoCommand : public Command {
   }
 
   int run() override {
-    VolumeSeries series = VolumeSeries::open(series_.spec());
+    VolumeSeries series = series_.open();
     const TransferFunction tf = TransferFunction::load(default_tf(tf_, series));
     const ValueRange range = series.scan_range();
     json steps = json::array();
@@ -68,11 +68,20 @@ class InfoCommand : public Command {
       previous = occupied;
     }
     const auto& sp = series.spacing();
+    const Orientation& o = series.orientation();
     if (as_json_) {
       json j = {{"input", series_.input},
                 {"dims", {series.dims().x, series.dims().y, series.dims().z}},
                 {"type", voxel_type_name(series.type())},
                 {"spacing", {sp[0], sp[1], sp[2]}},
+                // Which way the array axes run (z is up): e.g. "x+R y+A z+S".
+                {"orientation",
+                 {{"text", o.text()},
+                  {"from_header", o.from_header},
+                  {"file_axis", o.file_axis},
+                  {"flipped", o.flipped},
+                  {"flip", o.flip},
+                  {"note", o.note}}},
                 {"time_steps", series.step_count()},
                 {"range", {range.lo, range.hi}},
                 {"cell_size", cell_size_},
@@ -84,6 +93,7 @@ class InfoCommand : public Command {
     std::printf("%s\n  dims %s, %s, spacing %g,%g,%g, %d step(s), range %g..%g\n", series_.input.c_str(),
                 to_string(series.dims()).c_str(), voxel_type_name(series.type()), sp[0], sp[1], sp[2],
                 series.step_count(), range.lo, range.hi);
+    std::printf("  orientation %s (z is up)\n", o.text().c_str());
     std::printf("  cells of %d^3 voxels (%s) under TF '%s':\n", cell_size_, to_string(
         Dims{(series.dims().x + cell_size_ - 1) / cell_size_, (series.dims().y + cell_size_ - 1) / cell_size_,
              (series.dims().z + cell_size_ - 1) / cell_size_}).c_str(), tf.name.c_str());

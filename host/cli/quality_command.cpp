@@ -141,7 +141,7 @@ class QualityCommand : public Command {
   }
 
   int run() override {
-    VolumeSeries series = VolumeSeries::open(series_.spec());
+    VolumeSeries series = series_.open();
     const TransferFunction tf = TransferFunction::load(default_tf(tf_, series));
     RenderSettings base = settings_;
     base.range = range_ == "auto" ? series.scan_range() : parse_range(range_);

@@ -97,7 +97,7 @@ int run_render(RenderOptions& o) {
     auto bg = parse_vec3(o.background, "--background");
     for (int i = 0; i < 3; ++i) background[size_t(i)] = float(bg[size_t(i)]);
   }
-  VolumeSeries series = VolumeSeries::open(o.series.spec());
+  VolumeSeries series = o.series.open(root);
   const TransferFunction tf = TransferFunction::load(default_tf(o.tf, series));
   const Camera base_camera = make_camera(o, series);
   const bool is_series = series.step_count() > 1;

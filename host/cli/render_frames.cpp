@@ -143,6 +143,7 @@ json frame_record(const StepTimes& t, const FrameStats& st, StepPipeline& pipeli
   for (const auto& ph : pipeline.build_report().phases) phases[ph.first] = ph.second;
   json rec = {{"step", t.step},
               {"input", series.step_file(pipeline.index())},
+              {"orientation", series.orientation().text()},
               {"output", out},
               {"device", cl.info().name},
               {"platform", cl.info().platform},

@@ -13,8 +13,10 @@ CLI::Option* SeriesOptions::add(CLI::App* cmd, bool input_required) {
   if (input_required) in->required();
   cmd->add_option("--dims", dims, "Raw dims X,Y,Z (else from NAME_XxYxZ_TYPE.raw or the JSON sidecar)");
   cmd->add_option("--type", type, "Raw voxel type: uint8|uint16|int16|float32");
-  cmd->add_option("--spacing", spacing, "Voxel spacing SX,SY,SZ (default from header/sidecar, else 1,1,1)");
+  cmd->add_option("--spacing", spacing, "Voxel spacing SX,SY,SZ of the file's axes (default from header/sidecar, else 1,1,1)");
   cmd->add_option("--time", time, "Steps FIRST:LAST[:STRIDE] (pattern numbers, or indices into a 4-D file)");
+  cmd->add_option("--flip", flip,
+                  "Mirror array axes x,y,z (any of them, e.g. z) after the header's orientation; any format");
   cmd->add_flag("--strict", strict, "Reject NaN/Inf voxels instead of rendering them transparent");
   return in;
 }
@@ -27,8 +29,16 @@ SeriesSpec SeriesOptions::spec() const {
   if (!type.empty()) s.type = parse_voxel_type(type, "--type");
   if (!spacing.empty()) s.spacing = parse_vec3(spacing, "--spacing");
   if (!time.empty()) s.time = parse_time_range(time, "--time");
+  if (!flip.empty()) s.flip = parse_flip(flip, "--flip");
   s.strict = strict;
   return s;
+}
+
+VolumeSeries SeriesOptions::open(bool print_note) const {
+  VolumeSeries series = VolumeSeries::open(spec());
+  if (print_note && !series.orientation().note.empty())
+    std::fprintf(stderr, "tvray: note: %s\n", series.orientation().note.c_str());
+  return series;
 }
 
 std::array<double, 3> parse_vec3(const std::string& text, const std::string& what) {

@@ -14,10 +14,13 @@
 namespace tvray {
 
 struct SeriesOptions {
-  std::string input, dims, type, spacing, time;
+  std::string input, dims, type, spacing, time, flip;
   bool strict = false;
   CLI::Option* add(CLI::App* cmd, bool input_required = true);
   SeriesSpec spec() const;  // validated; throws tvray::Error naming the option
+  // The series of spec(); prints its orientation note ("tvray: note: ...")
+  // once where `print_note` (one rank of several prints it).
+  VolumeSeries open(bool print_note = true) const;
 };
 
 // "X,Y,Z" of finite numbers; throws tvray::Error naming `what`.
