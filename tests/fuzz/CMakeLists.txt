@@ -14,6 +14,7 @@ add_library(tvray_fuzz_parsers STATIC
   ${CMAKE_SOURCE_DIR}/host/volume/sidecar.cpp
   ${CMAKE_SOURCE_DIR}/host/volume/nrrd.cpp
   ${CMAKE_SOURCE_DIR}/host/volume/nifti.cpp
+  ${CMAKE_SOURCE_DIR}/host/volume/orientation.cpp
   ${CMAKE_SOURCE_DIR}/host/volume/raw_series_writer.cpp
   ${CMAKE_SOURCE_DIR}/host/base/transfer_function.cpp
   ${CMAKE_SOURCE_DIR}/host/render/camera.cpp
