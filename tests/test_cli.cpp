@@ -316,6 +316,10 @@ TEST_CASE("render --flip z renders the volume reversed along z; info and the sta
   std::string line;
   REQUIRE(std::getline(stats, line));
   CHECK(nlohmann::json::parse(line)["orientation"] == "file order, flipped z");
+  // A frame made without --flip is not kept for a rerun with it: the flip changes the pixels.
+  Run rerun = tvray("render " + ocean + " --flip z" + opts + tmp("flip/plain.raw"));
+  REQUIRE(rerun.status == 0);
+  CHECK(slurp(tmp("flip/plain.raw")) == slurp(tmp("flip/reference.raw")));
 
   Run info = tvray("info " + ocean + " --flip z --json");
   REQUIRE(info.status == 0);

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "host/cli/options/number_checks.hpp"
 #include "tvray/render/renderer.hpp"
 
 namespace tvray {
@@ -55,7 +56,7 @@ ValueRange parse_range(const std::string& text) {
   ValueRange r;
   char tail = 0;
   if (std::sscanf(text.c_str(), "%lf:%lf%c", &r.lo, &r.hi, &tail) != 2 || !(r.hi > r.lo))
-    throw Error("--range: expected 'auto' or LO:HI with LO < HI, got '" + text + "'");
+    throw Error("--range: expected 'auto', LO:HI with LO < HI, or P%:Q%, got '" + text + "'");
   return r;
 }
 
@@ -86,10 +87,10 @@ double fit_distance(const VolumeSeries& series, double fov_deg) {
 }
 
 void add_sampling_options(CLI::App* cmd, RenderSettings& settings) {
-  cmd->add_option("--step", settings.step, "Sample distance (default 2/(5*max dim), thesis 5)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--step", settings.step, "Sample distance (default 2/(5*max dim), thesis 5)")->check(positive_number());
   cmd->add_option("--opacity-unit", settings.opacity_unit, "Distance the TF's opacity refers to (default: default step)")
-      ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--ert", settings.ert_threshold, "Early ray termination opacity")->capture_default_str();
+      ->check(positive_number());
+  cmd->add_option("--ert", settings.ert_threshold, "Early ray termination opacity")->capture_default_str()->check(number_in(0, 1, true, false));
   cmd->add_option_function<std::string>(
       "--adaptive",
       [&settings](const std::string& name) {
@@ -123,9 +124,9 @@ void add_sampling_options(CLI::App* cmd, RenderSettings& settings) {
 }
 
 void add_transfer_options(CLI::App* cmd, RenderSettings& settings) {
-  cmd->add_option("--density", settings.density, "Opacity scale (thesis 5.4)")->capture_default_str();
-  cmd->add_option("--tf-scale", settings.tf_scale, "Transfer scale (thesis 5.4)")->capture_default_str();
-  cmd->add_option("--tf-offset", settings.tf_offset, "Transfer offset")->capture_default_str();
+  cmd->add_option("--density", settings.density, "Opacity scale (thesis 5.4)")->capture_default_str()->check(positive_number());
+  cmd->add_option("--tf-scale", settings.tf_scale, "Transfer scale (thesis 5.4)")->capture_default_str()->check(positive_number());
+  cmd->add_option("--tf-offset", settings.tf_offset, "Transfer offset")->capture_default_str()->check(finite_number());
 }
 
 }  // namespace tvray
