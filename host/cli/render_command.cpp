@@ -11,6 +11,8 @@
 
 #include "host/cli/command.hpp"
 #include "host/cli/frame_settings.hpp"
+#include "host/cli/input_warnings.hpp"
+#include "host/cli/options/tf_range.hpp"
 #include "host/cli/options/device_options.hpp"
 #include "host/cli/options/number_checks.hpp"
 #include "host/cli/interrupt.hpp"
@@ -33,10 +35,15 @@ namespace fs = std::filesystem;
 namespace tvray {
 namespace {
 
+// 8192x8192: 1 GiB of float pixels and about 80 s a frame on a 2-core PoCL
+// machine (16384x16384 took 325 s); larger sizes are mostly a slip.
+constexpr uint64_t kDefaultMaxPixels = 8192ull * 8192;
+
 struct RenderOptions {
   SeriesOptions series;
   DeviceOptions device;
-  std::string sampler = "auto", layout = "auto", range = "auto", tf, size = "512x512";
+  std::string sampler = "auto", layout = "auto", range = "auto", tf_range = "auto", tf, size = "512x512";
+  std::optional<double> rescale_intercept;  // --rescale-intercept: HU = stored + this
   std::string camera_file, eye, target, up, out, stats, background = "0,0,0";
   double azimuth = 30, elevation = 20, distance = 0, fov = 30, orbit_step = 0;
   bool ortho = false, force = false, no_progress = false;
@@ -47,6 +54,7 @@ struct RenderOptions {
   StreamOptions stream;
   int loop = 1;                   // --loop: passes over the steps
   int ranks = 1;                  // --ranks: start mpirun with this many ranks
+  uint64_t max_pixels = kDefaultMaxPixels;  // --max-pixels: larger frames need --force
   std::vector<std::string> args;  // the command line, for --ranks to pass on
 };
 
@@ -101,12 +109,23 @@ std::string choose_render_quality(ClContext& cl, const VolumeSeries& series, con
   return choice.config.name;
 }
 
+// A frame over the pixel budget is refused before any work, unless --force.
+void check_pixel_budget(const RenderOptions& o) {
+  const auto [w, h] = parse_image_size(o.size, "--size");
+  const uint64_t pixels = uint64_t(w) * uint64_t(h);
+  if (pixels <= o.max_pixels || o.force) return;
+  throw Error("--size " + o.size + ": " + std::to_string(pixels) + " pixels a frame, more than --max-pixels " +
+              std::to_string(o.max_pixels) + "; pass --force to render it anyway (it also redoes existing frames) " +
+              "or raise --max-pixels");
+}
+
 int run_render(RenderOptions& o) {
+  check_pixel_budget(o);
   RankGroup& world = RankGroup::world();
   if (o.ranks > 1 && !world.distributed()) return run_ranks(o.ranks, without_option(o.args, "--ranks"));
   const bool root = world.rank() == 0;
   if (world.distributed()) separate_kernel_caches(world);
-  catch_interrupts();  // from here a Ctrl-C finishes the frame in progress
+  catch_interrupts();  // from here a Ctrl-C ends the run after the frame or band in progress
   if (o.quality != "default" && o.quality != "auto")
     throw Error("--quality: expected default or auto, got '" + o.quality + "'");
   if (world.distributed() && o.quality == "auto")
@@ -117,6 +136,8 @@ int run_render(RenderOptions& o) {
   VolumeSeries series = o.series.open(root);
   const std::string tf_source = default_tf(o.tf, series);
   const TransferFunction tf = TransferFunction::load(tf_source);
+  const SidecarHints hints = sidecar_hints(series);
+  if (root) print_input_warnings(hints, tf);
   const Camera base_camera = make_camera(o, series);
   const auto camera_of = [&](int i) { return o.orbit_step != 0 ? base_camera.orbited(o.orbit_step * i) : base_camera; };
   const bool is_series = series.step_count() > 1;
@@ -143,7 +164,10 @@ int run_render(RenderOptions& o) {
     if (const int stale = remove_stale_temporaries(out_folder))
       std::fprintf(stderr, "tvray: removed %d temporary file(s) of an interrupted run from %s\n", stale,
                    out_folder.c_str());
-  o.settings.range = render_range(o.range, series, world, o.device);
+  const TfMapping mapping = tf_mapping(o.tf_range, tf, tf_source, value_units(hints, o.rescale_intercept),
+                                      [&] { return render_range(o.range, series, world, o.device); }, o.range);
+  o.settings.range = mapping.range;
+  if (root) std::fprintf(stderr, "tvray: note: %s\n", mapping.note.c_str());
 
   // Rank 0 writes the stats file; with several ranks each writes a part of
   // its own, which rank 0 merges in step order at the end.
@@ -253,6 +277,8 @@ int run_render(RenderOptions& o) {
         world.report_frame();
     }
     writer.finish();  // every frame in place, its record written
+  } catch (const RenderStopped&) {
+    writer.finish();  // the frames before are whole; the stopped one is dropped, nothing of it written
   } catch (const std::exception& e) {
     if (!world.distributed()) throw;
     // One rank's failure ends the whole job: frames already written are whole.
@@ -304,9 +330,18 @@ class RenderCommand : public Command {
                        "Transfer function: preset name or ParaView colormap JSON (default: the sidecar's suggestion, "
                        "else grayscale)");
     render->add_option("--range", o.range,
-                       "Value range the TF spans: auto (min-max of all steps), LO:HI, or P%:Q% (percentiles of "
-                       "the non-background values: not NaN/Inf, not the series' minimum)")
+                       "The data's value range, which --tf-range data stretches a TF over: auto (min..max of all "
+                       "steps), LO:HI, or P%:Q% (percentiles of the non-background values: not NaN/Inf, not the "
+                       "series' minimum)")
         ->capture_default_str();
+    render->add_option("--tf-range", o.tf_range,
+                       "Values the TF is mapped onto: auto (its own positions where they are data values, as in a "
+                       "ParaView export or the CT presets' HU; else data), data (--range), preset, or LO:HI")
+        ->capture_default_str();
+    render->add_option("--rescale-intercept", o.rescale_intercept,
+                       "HU = stored value + this, for the HU presets (default: the sidecar's rescale_intercept or "
+                       "value_mapping; -1024 for CT stored as HU + 1024)")
+        ->check(finite_number());
     render->add_option("--size", o.size, "Image size WxH")->capture_default_str();
     render->add_option("--camera", o.camera_file, "Camera file: tvray's JSON (look-at or orbit form) or a ParaView .pvcc");
     render->add_option("--azimuth", o.azimuth, "Orbit azimuth in degrees")->capture_default_str()->check(finite_number());
@@ -344,7 +379,12 @@ class RenderCommand : public Command {
         ->capture_default_str()
         ->check(CLI::Range(1.0, 200.0));
     render->add_option("--stats", o.stats, "JSON-lines stats file, '-' for stdout (default OUTDIR/stats.jsonl)");
-    render->add_flag("--force", o.force, "Overwrite existing images (default: keep them, so reruns resume)");
+    render->add_flag("--force", o.force,
+                     "Overwrite existing images (default: keep them, so reruns resume); also renders frames over "
+                     "--max-pixels");
+    render->add_option("--max-pixels", o.max_pixels, "Pixel budget of a frame: a larger --size needs --force")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
     render->add_flag("--no-progress", o.no_progress, "No progress bar on stderr");
     render->add_option("--ranks", o.ranks,
                        "Render over N MPI ranks: starts mpirun -n N with this command (each rank takes a contiguous "
