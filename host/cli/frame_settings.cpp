@@ -56,6 +56,9 @@ RunSettings run_settings(const VolumeSeries& series, const TransferFunction& tf,
   j["tvray_settings"] = 1;  // the version of this record's layout
   j["dims"] = {d.x, d.y, d.z};
   j["spacing"] = vec3(series.spacing());
+  // Which file axis each array axis reads, mirrored or not: --flip changes the pixels.
+  const Orientation& o = series.orientation();
+  j["orientation"] = {{"text", o.text()}, {"file_axis", o.file_axis}, {"flipped", o.flipped}};
   j["type"] = voxel_type_name(series.type());
   j["width"] = s.width;
   j["height"] = s.height;

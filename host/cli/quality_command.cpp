@@ -148,7 +148,7 @@ class QualityCommand : public Command {
   }
 
   int run() override {
-    VolumeSeries series = VolumeSeries::open(series_.spec());
+    VolumeSeries series = series_.open();
     const std::string tf_source = default_tf(tf_, series);
     const TransferFunction tf = TransferFunction::load(tf_source);
     print_input_warnings(sidecar_hints(series), tf);

@@ -133,7 +133,7 @@ int run_render(RenderOptions& o) {
                 "and pass the settings it picked");
   std::tie(o.settings.width, o.settings.height) = parse_image_size(o.size, "--size");
   const std::optional<std::array<float, 3>> background = parse_background(o.background);
-  VolumeSeries series = VolumeSeries::open(o.series.spec());
+  VolumeSeries series = o.series.open(root);
   const std::string tf_source = default_tf(o.tf, series);
   const TransferFunction tf = TransferFunction::load(tf_source);
   const SidecarHints hints = sidecar_hints(series);
