@@ -17,10 +17,13 @@ int band_scatter(size_t groups) {
   return 1;
 }
 
-FrameBands::FrameBands(size_t width, size_t groups, size_t group_h, bool cpu, uint64_t forced_pixels)
+FrameBands::FrameBands(size_t width, size_t groups, size_t group_h, bool cpu, uint64_t forced_pixels,
+                       double predicted_ms)
     : width_(std::max<size_t>(width, 1)), groups_(groups), group_h_(std::max<size_t>(group_h, 1)),
       fixed_(forced_pixels > 0) {
-  groups_next_ = groups_for(double(fixed_ ? forced_pixels : first_band_pixels(cpu)));
+  const bool short_frame = !fixed_ && predicted_ms >= 0 && predicted_ms < kOneLaunchMs;
+  groups_next_ = short_frame ? std::max<size_t>(groups_, 1)
+                             : groups_for(double(fixed_ ? forced_pixels : first_band_pixels(cpu)));
   if (!last()) scatter_ = band_scatter(groups_);
 }
 

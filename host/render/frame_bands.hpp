@@ -13,8 +13,11 @@
 // scattered order (kernels/tvray_band.h), so each one samples the whole
 // frame and costs what the band before predicts: in frame order a run of
 // cheap empty rows would grow the bands until one met the dense middle.
-// DeveloperOptions::band_pixels fixes the size instead (tests force many
-// bands).
+// A frame the renderer expects to take under kOneLaunchMs (from the
+// device time per pixel of its frame before) is one launch: bands cost
+// PoCL up to a third more device time on a 512^2 frame, and a frame that
+// short is finished within a second anyway. DeveloperOptions::band_pixels
+// fixes the size instead (tests force many bands).
 #include <cstddef>
 #include <cstdint>
 
@@ -22,6 +25,7 @@ namespace tvray {
 
 constexpr double kBandTargetMs = 100;
 constexpr double kBandGrowth = 4;
+constexpr double kOneLaunchMs = 400;
 
 uint64_t first_band_pixels(bool cpu);
 
@@ -35,8 +39,10 @@ class FrameBands {
  public:
   // `width`: the launch's global width (whole work-groups); `groups`: the
   // frame's work-group rows of `group_h` rows each; `forced_pixels` > 0:
-  // every band holds about that many pixels.
-  FrameBands(size_t width, size_t groups, size_t group_h, bool cpu, uint64_t forced_pixels);
+  // every band holds about that many pixels; `predicted_ms` >= 0: what the
+  // frame is expected to take (below kOneLaunchMs: one launch).
+  FrameBands(size_t width, size_t groups, size_t group_h, bool cpu, uint64_t forced_pixels,
+             double predicted_ms = -1);
   size_t first_group() const { return first_; }  // the next band's first work-group row, in band order
   size_t groups() const { return groups_next_; }  // the next band's work-group rows
   bool last() const { return first_ + groups_next_ >= groups_; }

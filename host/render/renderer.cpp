@@ -124,6 +124,7 @@ struct Renderer::Impl {
   int stride_cell_size = 0;
   std::string fallback;  // why the last upload took the buffer sampler instead of the image one
   std::function<bool()> stop;  // asked between a frame's bands (set_stop_check)
+  double ms_per_pixel = -1;    // the last frame's device time per pixel: how the next one is banded
 
   Impl(ClContext& c, SamplerKind s, VolumeLayout l) : cl(c), requested(s), layout_requested(l) {}
 
@@ -619,7 +620,9 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   // the stop check is asked between them. The last (on GPUs mostly the
   // only) band is waited for by the read-backs, as a frame of one launch.
   const size_t global_w = (settings.width + lx - 1) / lx * lx, group_rows = (settings.height + ly - 1) / ly;
-  FrameBands bands(global_w, group_rows, ly, m.cl.is_cpu(), m.cl.developer().band_pixels);
+  const double frame_pixels = double(global_w) * double(group_rows * ly);
+  FrameBands bands(global_w, group_rows, ly, m.cl.is_cpu(), m.cl.developer().band_pixels,
+                   m.ms_per_pixel >= 0 ? m.ms_per_pixel * frame_pixels : -1.0);
   std::vector<cl::Event> band_events;
   for (;;) {
     if (!bands.last() || bands.first_group() > 0) {  // a frame of one band keeps its parameters' 0 and 1
@@ -669,6 +672,7 @@ Image Renderer::render(const Camera& camera, const RenderSettings& settings, Fra
   double ms = 0;
   for (const cl::Event& ev : band_events) ms += ClContext::event_ms(ev);
   m.cl.record(kernel_name, ms);
+  m.ms_per_pixel = ms / frame_pixels;
   if (stats) {
     stats->render_ms = ms;
     stats->bands = int(band_events.size());
