@@ -124,7 +124,7 @@ TEST_CASE("output patterns: errors", "[image_io]") {
 TEST_CASE("supported formats follow the build", "[image_io]") {
   CHECK(tvray::image_format_supported("raw"));
   CHECK(tvray::image_format_supported(".RAW"));
-  CHECK_FALSE(tvray::image_format_supported("tiff"));
+  CHECK_FALSE(tvray::image_format_supported("bmp"));
   CHECK_FALSE(tvray::image_format_supported(""));
 #ifdef TVRAY_WITH_OIIO
   CHECK(tvray::image_format_supported("png"));
@@ -257,7 +257,7 @@ TEST_CASE("unknown extensions list the supported formats", "[image_io]") {
   fs::path dir = fresh_dir("unknown");
   tvray::Image img = test_image(4, 4);
   const float bg[3] = {0, 0, 0};
-  for (const char* name : {"a.tiff", "noextension"}) {
+  for (const char* name : {"a.bmp", "noextension"}) {
     std::string path = (dir / name).string();
     try {
       tvray::write_image(img, path, bg);

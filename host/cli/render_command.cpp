@@ -215,7 +215,7 @@ int run_render(RenderOptions& o) {
   if (o.skip.view == "boxes" && pipeline.structure().structure == Structure::Naive)
     throw Error("--view boxes needs a skipping structure (--structure auto chose naive)");
   // Once the device is up: a run that fails before says its one line only.
-  if (root) std::fprintf(stderr, "tvray: note: %s\n", mapping.note.c_str());
+  if (root && !mapping.expected) std::fprintf(stderr, "tvray: note: %s\n", mapping.note.c_str());
   if (root && !pipeline.residency_note().empty()) std::fprintf(stderr, "tvray: note: %s\n", pipeline.residency_note().c_str());
 
   // Frames are encoded and written beside the next steps' work; each

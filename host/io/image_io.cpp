@@ -140,7 +140,22 @@ void write_raw(const Image& image, const std::string& path) {
 // `format` is OIIO's format name: the temporary's name has no usable extension.
 void write_oiio(const std::string& format, OIIO::ImageSpec spec, OIIO::TypeDesc data_type, const void* data,
                 const std::string& path, const std::string& description) {
-  if (!description.empty()) spec.attribute("ImageDescription", description);
+  if (!description.empty()) {
+    // OpenImageIO keeps every string attribute value for good (ustring):
+    // where the format keeps custom attributes, the part a run shares goes
+    // into ImageDescription (one string per run) and the frame's own part
+    // apart, so a long series does not grow the process by a description a
+    // frame.
+    const nlohmann::json j = nlohmann::json::parse(description, nullptr, false);
+    if ((format == "png" || format == "openexr") && j.is_object() && j.contains("frame")) {
+      nlohmann::json common = j;
+      common.erase("frame");
+      spec.attribute("ImageDescription", common.dump());
+      spec.attribute("tvray:frame", j["frame"].dump());
+    } else {
+      spec.attribute("ImageDescription", description);
+    }
+  }
   spec.attribute("Software", "tvray");
   TempFiles temps;
   std::string tmp = temp_path_for(path);
@@ -312,7 +327,14 @@ std::string read_image_description(const std::string& path) {
     OIIO::geterror();  // clear it: an unreadable frame just has no settings
     return "";
   }
-  return in->spec().get_string_attribute("ImageDescription");
+  const std::string text = in->spec().get_string_attribute("ImageDescription");
+  const std::string frame = in->spec().get_string_attribute("tvray:frame");
+  if (frame.empty()) return text;
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  const nlohmann::json f = nlohmann::json::parse(frame, nullptr, false);
+  if (!j.is_object() || f.is_discarded()) return text;
+  j["frame"] = f;
+  return j.dump();
 #else
   return "";
 #endif

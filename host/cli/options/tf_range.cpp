@@ -1,5 +1,6 @@
 #include "host/cli/options/tf_range.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -56,6 +57,9 @@ TfMapping tf_mapping(const std::string& option, const TransferFunction& tf, cons
     m.range = data_range();
     m.note = tf_name + (!tf.positions ? " (normalised)" : preset_span ? " (a preset's span, " + span(*tf.positions) + ")" : "") +
              " stretched over the data range " + span(m.range) + " (--range " + data_range_option + ")";
+    const std::vector<std::string> presets = TransferFunction::preset_names();
+    m.expected = option == "auto" && !tf.positions &&
+                 std::find(presets.begin(), presets.end(), tf_source) != presets.end();
     return m;
   }
   if (option == "preset" || option == "auto") {

@@ -27,6 +27,9 @@ ValueUnits value_units(const SidecarHints& hints, std::optional<double> rescale_
 struct TfMapping {
   ValueRange range;  // RenderSettings::range
   std::string note;  // one sentence for `tvray: note:`
+  // A built-in normalised preset stretched over the data range, as tvray
+  // always did: nothing the user needs told on every run (the stats say it).
+  bool expected = false;
 };
 // `option`: "auto" (the TF's own positions where they are data values, else
 // the data range), "data" (the data range, `data_range()`: --range),
